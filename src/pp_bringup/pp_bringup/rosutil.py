@@ -1,9 +1,15 @@
 """Helpers of pp_bringup's tools: message types by name, private ROS domains."""
 
+import fcntl
 import importlib
 import os
 import random
-from typing import Optional
+import tempfile
+from pathlib import Path
+from typing import Dict, Optional
+
+#: lock files of the domain ids this process holds (kept open for its lifetime)
+_HELD: Dict[int, object] = {}
 
 
 def import_message(type_name: str):
@@ -26,13 +32,36 @@ def private_domain_id(seed: Optional[int] = None) -> int:
     return rng.randint(1, 100)
 
 
+def claim_domain_id(tries: int = 200) -> int:
+    """A domain id no other pp process on this machine holds (an exclusive lock file per
+    id in the temp directory, released when this process exits), so that concurrent
+    tests, demos and benchmarks never share a graph."""
+    if _HELD:
+        return next(iter(_HELD))
+    folder = Path(tempfile.gettempdir()) / 'pp-ros-domains'
+    folder.mkdir(exist_ok=True)
+    rng = random.Random(os.getpid() ^ random.getrandbits(16))
+    for _ in range(tries):
+        domain = rng.randint(1, 100)
+        f = open(folder / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _HELD[domain] = f
+        return domain
+    raise RuntimeError(f'no free ROS domain id in 1-100 (locks in {folder})')
+
+
 def ensure_private_domain(env=None) -> int:
     """Give `env` (default os.environ) a private ROS_DOMAIN_ID and loopback-only discovery.
 
-    A domain id already set is kept. Returns the domain id.
+    A domain id already set is kept; otherwise one no other pp process holds is claimed.
+    Returns the domain id.
     """
     env = os.environ if env is None else env
     if not env.get('ROS_DOMAIN_ID'):
-        env['ROS_DOMAIN_ID'] = str(private_domain_id())
+        env['ROS_DOMAIN_ID'] = str(claim_domain_id())
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return int(env['ROS_DOMAIN_ID'])

@@ -21,7 +21,6 @@ run time (validated first, refused with the reason); the speed mode and the work
 read-only and checked at start: a bad value stops the node with one line saying which.
 """
 
-import sys
 import time
 from collections import Counter
 
@@ -29,7 +28,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
-from pp_common.ros_node import run_node
+from pp_common.ros_node import BadConfiguration, run_node
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor,
                                   ValidatedParameters)
 from pp_common.ros_qos import reliable, RELIABLE_QOS
@@ -58,10 +57,6 @@ _GOAL_PARAMS = ('replan_period', 'replan_distance', 'lost_timeout')
 _TARGET_PARAMS = ('target_pattern', 'default_target')
 _STATUS_NAMES = {getattr(StrikeGoal, n): n[len('STATUS_'):].lower()
                  for n in dir(StrikeGoal) if n.startswith('STATUS_')}
-
-
-class BadConfiguration(ValueError):
-    """A start-up parameter is invalid; the node cannot run."""
 
 
 class PlannerNode(Node):
@@ -279,10 +274,7 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    try:
-        run_node(PlannerNode, args)
-    except BadConfiguration:
-        sys.exit(2)            # the node has logged the one line saying why
+    run_node(PlannerNode, args)
 
 
 if __name__ == '__main__':
