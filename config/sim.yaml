@@ -9,5 +9,7 @@ sim:
     bounces: 1
     presets: [topspin, backspin, nospin, sidespin]
     randomize: true
+    # lockstep with the slowest camera: on a loaded machine the world waits for it
+    max_camera_lag: 0.02
     publish_clock: true
     frame_id: table

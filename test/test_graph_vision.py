@@ -30,8 +30,11 @@ def test_cameras_and_fusion_track_the_true_ball(tmp_path):
         g.wait_for_subscribers('ball/detections', 2, timeout=60)
         # the world's clock runs for a while before the serve: empty frames flow from
         # every camera, so the whole graph has matched before the ball flies
+        # in lockstep with the cameras (a camera process starved on a loaded machine holds
+        # the world back instead of rendering frames the truth has not reached)
         g.start(NodeSpec('sim', 'pp_sim.sim_node', parameters={
-            'seed': 5, 'n_balls': 1, 'first_serve': 3.0, 'rate': 0.5}))
+            'seed': 5, 'n_balls': 1, 'first_serve': 3.0, 'rate': 0.5,
+            'max_camera_lag': 0.02, 'cameras': len(CAMERAS)}))
         g.wait_for(lambda: {d.header.frame_id for d in g.received['ball/detections']} ==
                    {f'{c}_optical' for c in CAMERAS}, 'frames from every camera', timeout=60)
         assert not g.received['ball/truth'], 'the ball flew before the graph was connected'

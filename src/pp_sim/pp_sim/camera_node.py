@@ -1,10 +1,18 @@
 """Simulated camera node: one process per camera of the rig.
 
 Renders the camera's frames from the true ball state (`ball/truth`, world time from
-`/clock` between balls), runs pp_vision's detector core on each frame and publishes the
-same pp_msgs/BallDetection a real camera's detector node publishes, so no 4 MB frame
-crosses DDS. Optionally publishes the rendered frames at a low rate as sensor_msgs/Image
-(`image_rate` > 0), for inspection or as a source for pp_vision's detector node.
+`/clock` between balls). Parameter `output`:
+
+  detections  run pp_vision's detector core on each frame in this process and publish the
+              same pp_msgs/BallDetection a real camera's detector node publishes, so no
+              frame crosses DDS; the rendered frames may be published at a low rate as
+              well (`image_rate` > 0), for inspection
+  images      publish every frame as sensor_msgs/Image on `<camera>/image_raw`, as an
+              industrial camera's driver does (stamp: the middle of the exposure; frame
+              id: the camera's optical frame), for pp_vision's detector node; no detection
+
+Images are rendered in colour and sent in `image_encoding` (bgr8, rgb8, mono8 or a Bayer
+mosaic such as bayer_rggb8: pp_vision.images.from_bgr), reliable, keep last `image_depth`.
 """
 
 from rclpy.node import Node
@@ -21,14 +29,24 @@ from pp_sim.camera_sim import SimCamera
 from pp_sim.render import RenderConfig
 from pp_vision.adapters import bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg
 from pp_vision.detector_config import DetectorConfig
+from pp_vision.images import ENCODINGS
 from pp_vision.rig import load_rig
 
 #: the 1 kHz truth stream, deep enough for a burst of a whole second
 TRUTH_QOS = reliable(1000)
+#: the image stream: reliable, keep last `image_depth` (docs/CAMERAS.md, "Image stream").
+#: A 640x512 bgr8 frame (983 KB) is larger than Fast DDS's 512 KB shared-memory segment and
+#: a Bayer or mono one (328 KB) fills most of it, so frames go as many fragments; under best
+#: effort one lost fragment loses the frame, reliable repairs it while the frame is still
+#: in the writer's history. Measured on two busy cores: 328 KB frames all arrive at depth
+#: 20 (118 ms at 169 fps), bgr8 ones need about 50. Keep-last never blocks the camera: a
+#: detector that falls behind gets the newest frames. Best-effort subscribers match too.
+IMAGE_DEPTH = 20
+OUTPUTS = ('detections', 'images')
 
 
 class CameraNode(Node):
-    """One simulated camera: truth in, detections (and occasional images) out."""
+    """One simulated camera: truth in, detections or images out."""
 
     def __init__(self):
         super().__init__('camera')
@@ -39,9 +57,17 @@ class CameraNode(Node):
             ('phase', 0.0, 'exposure time offset of frame 0 [s] (0: cameras in sync)'),
             ('seed', 0, 'seed of the sensor noise'),
             ('detection_topic', 'ball/detections', 'where BallDetection goes'),
-            ('image_rate', 0.0, 'rendered-image publishing rate [Hz] (0: off)'),
+            ('output', 'detections', 'detections (detector core in this process) or images '
+             '(every frame as sensor_msgs/Image on <camera>/image_raw, no detection)'),
+            ('image_encoding', 'bgr8', 'encoding of the published images: ' +
+             ', '.join(ENCODINGS)),
         ]:
             self.declare_parameter(key, default, descriptor(desc, **ro))
+        self.declare_parameter('image_rate', 0.0, descriptor(
+            'output detections: rendered-image publishing rate [Hz] (0: off); output '
+            'images publishes every frame', float_range=(0.0, 1000.0), **ro))
+        self.declare_parameter('image_depth', IMAGE_DEPTH, descriptor(
+            'history of the reliable image publisher [frames]', int_range=(1, 200), **ro))
         self.declare_parameter('scale', 0.5, descriptor(
             'render scale of the calibrated resolution (0.5: 1280x1024 -> 640x512)',
             float_range=(0.1, 1.0), **ro))
@@ -52,16 +78,31 @@ class CameraNode(Node):
         name = g('camera').value
         if name not in rig.cameras:
             raise ValueError(f'parameter camera: {name!r} is not in the rig ({rig.names})')
+        self.output = g('output').value
+        if self.output not in OUTPUTS:
+            raise ValueError(f'parameter output: {self.output!r} is not one of '
+                             f'{", ".join(OUTPUTS)}')
+        self.encoding = g('image_encoding').value
+        if self.encoding not in ENCODINGS:
+            raise ValueError(f'parameter image_encoding: {self.encoding!r} is not one of '
+                             f'{", ".join(ENCODINGS)}')
+        images = self.output == 'images'
         self.sim = SimCamera(rig.cameras[name], RenderConfig(scale=g('scale').value),
-                             detector, phase=g('phase').value, seed=g('seed').value)
+                             None if images else detector, phase=g('phase').value,
+                             seed=g('seed').value)
         self.frame_id = self.sim.camera.frame_id
-        self.pub = self.create_publisher(BallDetection, g('detection_topic').value,
-                                         SENSOR_QOS)
+        self.pub = (None if images else
+                    self.create_publisher(BallDetection, g('detection_topic').value,
+                                          SENSOR_QOS))
         self.image_rate = g('image_rate').value
+        # output images: every frame (a period of 0 s)
+        self.image_period = 0.0 if images else (
+            1.0 / self.image_rate if self.image_rate > 0.0 else None)
         self.image_pub = (self.create_publisher(Image, f'{name}/image_raw',
-                                                SENSOR_QOS)
-                          if self.image_rate > 0 else None)
+                                                reliable(g('image_depth').value))
+                          if self.image_period is not None else None)
         self._last_image = -1e9
+        self.images = 0
         self.now = None
         self.frames = 0
         self.found = 0
@@ -69,14 +110,19 @@ class CameraNode(Node):
         self.create_timer(5.0, self._report)
         self.create_subscription(BallState, 'ball/truth', self._on_truth, TRUTH_QOS)
         self.create_subscription(Clock, '/clock', self._on_clock, 10)
+        out = (f'{self.image_pub.topic_name} ({self.encoding})' if images else
+               self.pub.topic_name)
         self.get_logger().info(
             f'camera {name} ({self.sim.camera.width}x{self.sim.camera.height} at '
-            f'{1 / self.sim.period:.0f} fps) -> {self.pub.topic_name}')
+            f'{1 / self.sim.period:.0f} fps) -> {out}')
 
     def _report(self):
         if self.frames:
-            self.get_logger().info(f'{self.frames} frames, ball visible in {self.visible}, '
-                                   f'detected in {self.found}')
+            detected = ('' if self.output == 'images' else
+                        f', detected in {self.found}')
+            sent = f', {self.images} images published' if self.image_pub else ''
+            self.get_logger().info(f'{self.frames} frames, ball visible in {self.visible}'
+                                   f'{detected}{sent}')
 
     def _start(self, t: float):
         if self.now is None:
@@ -98,15 +144,17 @@ class CameraNode(Node):
         for frame in self.sim.advance(self.now):
             self.frames += 1
             self.visible += bool(frame.truth.visible)
-            self.found += bool(frame.detection.found)
             stamp = to_time(frame.stamp)
-            self.pub.publish(detection_to_msg(frame.detection, stamp, self.frame_id,
-                                              frame.index, frame.processing_time))
-            if self.image_pub is not None and frame.stamp - self._last_image >= \
-                    1.0 / self.image_rate:
+            if frame.detection is not None:
+                self.found += bool(frame.detection.found)
+                self.pub.publish(detection_to_msg(frame.detection, stamp, self.frame_id,
+                                                  frame.index, frame.processing_time))
+            if self.image_pub is not None and \
+                    frame.stamp - self._last_image >= self.image_period:
                 self._last_image = frame.stamp
                 self.image_pub.publish(bgr_to_image_msg(frame.truth.image, stamp,
-                                                        self.frame_id))
+                                                        self.frame_id, self.encoding))
+                self.images += 1
 
 
 def main(args=None):

@@ -5,6 +5,14 @@ fed in as they arrive; frames are exposed on a fixed schedule of world time (fra
 centred on `phase + k / fps`); a frame is rendered once the truth covers its whole
 exposure (or world time has passed it with no ball in flight, which gives an empty frame),
 then pp_vision's detector core runs on it, exactly as it would on a real camera's image.
+
+Truth (1 kHz) and world time (`/clock`, 200 Hz) come on two topics. When the camera process
+falls behind, its executor takes one message of each ready subscription in turn, so the
+clock's backlog drains five times faster (in world time) than the truth's and the clock
+runs ahead of the truth. A frame that no truth covers yet is therefore taken as ball-less
+only when the truth stream has also gone quiet on the wall clock (`truth_quiet` seconds
+without a sample: the flight is over, not merely queued), not when world time alone has
+passed it.
 """
 
 import collections
@@ -27,25 +35,26 @@ class Frame:
 
     index: int
     stamp: float                    #: middle of the exposure [s] (world time)
-    detection: Detection
+    detection: Optional[Detection]  #: None when the camera runs no detector
     truth: RenderResult
-    processing_time: float          #: detector time [s]
+    processing_time: float          #: detector time [s] (0 without a detector)
 
 
 class SimCamera:
     """Frames of one camera of the rig, rendered from the truth and run through the detector.
 
     `n_exposure_samples` truth positions span each exposure (the renderer resamples them
-    finely for the motion blur). `keep` seconds of truth are buffered.
+    finely for the motion blur). `keep` seconds of truth are buffered. `detector` None:
+    frames are rendered only (`Frame.detection` None).
     """
 
     def __init__(self, camera: CameraModel, render: RenderConfig = RenderConfig(),
-                 detector: DetectorConfig = DetectorConfig(), phase: float = 0.0,
+                 detector: Optional[DetectorConfig] = DetectorConfig(), phase: float = 0.0,
                  seed: int = 0, n_exposure_samples: int = 5, keep: float = 0.5,
-                 truth_wait: float = 0.25):
+                 truth_wait: float = 0.25, truth_quiet: float = 0.05):
         self.renderer = Renderer(camera, render, seed=seed)
         self.camera = self.renderer.camera          # scaled as the render config asks
-        self.detector = BallDetector(detector)
+        self.detector = BallDetector(detector) if detector is not None else None
         self.period = 1.0 / camera.fps
         self.exposure = camera.exposure
         self.phase = phase
@@ -53,6 +62,8 @@ class SimCamera:
         self.n_samples = n_exposure_samples
         self.keep = keep
         self.truth_wait = truth_wait
+        self.truth_quiet = truth_quiet
+        self._last_truth_wall = -float('inf')
         self._t: Deque[float] = collections.deque()
         self._p: Deque[np.ndarray] = collections.deque()
         self._v: Deque[np.ndarray] = collections.deque()
@@ -64,10 +75,11 @@ class SimCamera:
         """Middle of the exposure of frame `index` [s]."""
         return self.phase + index * self.period
 
-    def add_truth(self, t: float, traj_id: int, p, v) -> None:
-        """Buffer one true ball state (in time order)."""
+    def add_truth(self, t: float, traj_id: int, p, v, wall: Optional[float] = None) -> None:
+        """Buffer one true ball state (in time order), received at steady time `wall`."""
         if self._t and t < self._t[-1]:
             raise ValueError(f'truth time went back: {t} < {self._t[-1]}')
+        self._last_truth_wall = time.monotonic() if wall is None else wall
         self._t.append(t)
         self._p.append(np.asarray(p, dtype=float))
         self._v.append(np.asarray(v, dtype=float))
@@ -100,12 +112,15 @@ class SimCamera:
         taus = np.linspace(t0, t1, self.n_samples)
         return np.stack([np.interp(taus, tt, ps[:, k]) for k in range(3)], axis=1)
 
-    def advance(self, now: float, max_frames: int = 50) -> List[Frame]:
+    def advance(self, now: float, max_frames: int = 50,
+                wall: Optional[float] = None) -> List[Frame]:
         """Render and detect every frame whose exposure has ended by world time `now`.
 
-        A frame waits while the truth is still behind its exposure end (up to `truth_wait`
-        after the last truth sample); after that a frame no truth covers is ball-less.
+        A frame the truth has not reached yet waits while the last truth sample is less
+        than `truth_wait` of world time old or less than `truth_quiet` of steady time
+        (`wall`, default now) old; after that a frame no truth covers is ball-less.
         """
+        wall = time.monotonic() if wall is None else wall
         frames = []
         while len(frames) < max_frames:
             t = self.frame_time(self.next_index)
@@ -115,14 +130,17 @@ class SimCamera:
             # truth and clock travel on different topics: a frame past the last truth
             # sample waits up to `truth_wait` for it before it is taken as ball-less
             truth_pending = (bool(self._t) and self._t[-1] < t1
-                             and now - self._t[-1] < self.truth_wait)
+                             and (now - self._t[-1] < self.truth_wait
+                                  or wall - self._last_truth_wall < self.truth_quiet))
             if truth_pending:
                 break
             path = self._exposure_path(t0, t1)
             result = self.renderer.render(path if path is not None else self._no_ball)
-            t_start = time.perf_counter()
-            det = self.detector.detect(result.image)
-            frames.append(Frame(self.next_index, t, det, result,
-                                time.perf_counter() - t_start))
+            det, dt = None, 0.0
+            if self.detector is not None:
+                t_start = time.perf_counter()
+                det = self.detector.detect(result.image)
+                dt = time.perf_counter() - t_start
+            frames.append(Frame(self.next_index, t, det, result, dt))
             self.next_index += 1
         return frames

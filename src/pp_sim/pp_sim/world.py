@@ -9,6 +9,9 @@ at `truth_rate` on a fixed grid of world time.
 
 Goals (pp_msgs/StrikeGoal's re-planning rule, with the time each goal is received):
 
+* a goal is for the ball in play when its trajectory id is that ball's (or, with
+  `adopt_goal_ids`, an id first seen while that ball is in play: the vision's ids are its
+  own); others are not in play;
 * a goal whose `goal_id` is not above the newest one seen for its ball is stale: ignored;
 * an OK goal received by its deadline (and before its hit time) replaces the held one; one
   received after its deadline is late and changes nothing;
@@ -47,6 +50,12 @@ class WorldConfig:
     n_balls: int = 0                    #: balls to serve; 0 = no limit
     #: the serves, with each ball's coefficients (its racket's too: LauncherConfig)
     launcher: LauncherConfig = field(default_factory=LauncherConfig)
+    #: goals name the ball by the vision's trajectory id, which need not be the world's
+    #: (a ball the cameras missed, a track split in two): when true, the first goal of an
+    #: unknown id is taken for the ball then in play, as a robot driver that knows no ids
+    #: would, unless its hit time (a goal without a strike: its deadline) is before that
+    #: ball's launch; false: ids must match
+    adopt_goal_ids: bool = False
 
 
 @dataclass
@@ -133,6 +142,7 @@ class World:
         self.next_launch = config.first_serve
         self.served = 0
         self.verdicts: List[Verdict] = []
+        self._adopted: Dict[int, int] = {}     # goal trajectory id -> world ball id
 
     @property
     def done(self) -> bool:
@@ -148,8 +158,9 @@ class World:
         """
         t_rx = self.t if t_received is None else float(t_received)
         b = self.ball
-        if b is None or b.traj_id != goal.traj_id or b.struck:
+        if b is None or b.struck or self._ball_of(goal) != b.traj_id:
             return NOT_IN_PLAY
+        goal = dataclasses.replace(goal, traj_id=b.traj_id)
         if goal.goal_id <= b.newest_goal_id:
             return STALE
         b.newest_goal_id = goal.goal_id
@@ -176,6 +187,19 @@ class World:
             return WITHDRAWN
         b.miss = Verdict(OUTCOME_NO_GOAL, detail, math.nan)
         return RECORDED
+
+    def _ball_of(self, goal: Goal) -> int:
+        """The world ball id a goal is for (its own id unless `adopt_goal_ids`)."""
+        if not self.config.adopt_goal_ids:
+            return goal.traj_id
+        tid = self._adopted.get(goal.traj_id)
+        b = self.ball
+        when = goal.command.t if goal.command is not None else goal.deadline
+        if tid is None and b is not None and when >= b.t_launch:
+            tid = self._adopted[goal.traj_id] = b.traj_id
+            while len(self._adopted) > 1000:
+                self._adopted.pop(next(iter(self._adopted)))
+        return -1 if tid is None else tid
 
     def command(self, traj_id: int, command: StrikeCommand) -> bool:
         """Hold `command` for ball `traj_id` now, as a new OK goal due by its hit time.

@@ -185,3 +185,31 @@ def test_racket_randomization_follows_the_launcher_switch():
     assert np.array_equal(tight.ball.flight.p, rand.ball.flight.p)
     info = rand.ball.serve.info()
     assert info['racket_k_e'] == rand.ball.serve.racket.k_e != RacketParams().k_e
+
+
+def test_adopted_ids_take_the_vision_numbering_for_the_ball_in_play(stroke):
+    world = World(dataclasses.replace(CONFIG, adopt_goal_ids=True, n_balls=2), seed=SEED)
+    world.advance(0.51)
+    # the vision calls ball 0 "7" (it split a track or missed a ball before)
+    assert world.receive(dataclasses.replace(ok_goal(stroke, 1), traj_id=7), 0.55) == ACCEPTED
+    # another new id while the same ball is in play (a split track) is adopted too, and
+    # the goal-id order still holds across the two
+    assert world.receive(dataclasses.replace(ok_goal(stroke, 1), traj_id=8), 0.56) == STALE
+    assert world.ball.command is not None
+    while not world.verdicts:
+        world.advance(world.t + 0.01)
+    assert world.verdicts[0].outcome != OUTCOME_NO_GOAL
+    # id 7 belongs to ball 0: its goals are not in play for the next ball
+    world.advance(world.next_launch + 0.01)
+    assert world.ball is not None and world.ball.traj_id == 1
+    assert world.receive(dataclasses.replace(ok_goal(stroke, 5), traj_id=7),
+                         world.t) == NOT_IN_PLAY
+
+
+def test_an_adopted_id_needs_a_hit_after_the_launch(stroke):
+    world = World(dataclasses.replace(CONFIG, adopt_goal_ids=True), seed=SEED)
+    world.advance(0.51)
+    t0 = world.ball.t_launch
+    old = Goal(9, 1, GOAL_OK, t0 - 0.2, dataclasses.replace(stroke, t=t0 - 0.1))
+    assert world.receive(old, 0.55) == NOT_IN_PLAY
+    assert world.receive(Goal(10, 2, GOAL_CANCELLED, t0 - 0.1), 0.55) == NOT_IN_PLAY
