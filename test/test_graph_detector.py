@@ -1,5 +1,5 @@
-"""The detector node in its own process on a sensor_msgs/Image topic: detections per frame,
-bad images rejected while the node goes on."""
+"""The detector node in its own process on a sensor_msgs/Image topic: detections per frame
+for colour, Bayer and mono encodings, bad images rejected while the node goes on."""
 
 import numpy as np
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -11,6 +11,7 @@ from pp_bringup.ros_testing import GraphHarness
 from pp_msgs.msg import BallDetection
 from pp_sim.render import exposure_positions, RenderConfig, Renderer
 from pp_vision.detector_config import DetectorConfig
+from pp_vision.images import from_bgr
 from pp_vision.rig import load_rig
 
 QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -76,15 +77,28 @@ def test_detector_node_on_an_image_topic(tmp_path):
                     continue
             raise AssertionError(f'the node never logged the rejection of {text}')
 
-        rejected_until(bad, 'yuv422')           # both rejected: no detection comes of them
+        odd = image_msg(from_bgr(frames[2].image, 'bayer_rggb8')[:, :639], 'bayer_rggb8', 7000)
+        rejected_until(bad, 'yuv422')           # all rejected: no detection comes of them
         rejected_until(short, 'data')
+        rejected_until(odd, 'width, height')
+        rejected_until(image_msg(np.zeros((1, 1), np.uint8), 'mono8', 9000), 'too small')
         good.append(send(image_msg(frames[3].image, 'bgr8', 5000)))
+        # a Bayer mosaic (R at (0, 0)) is demosaiced; mono8 gets the brightness model only,
+        # which the node says once (the orange ball is not brighter than the scene)
+        good.append(send(image_msg(from_bgr(frames[4].image, 'bayer_rggb8'), 'bayer_rggb8',
+                                   6000)))
+        mono = send(image_msg(from_bgr(frames[5].image, 'mono8'), 'mono8', 8000))
+        g.wait_for(lambda: 'brightness model only' in log.read_text(), 'the mono8 notice')
         stamps = {d.header.stamp.nanosec for d in g.received['ball/detections']}
-        assert 3000 not in stamps and 4000 not in stamps
-        for d, f in zip(good, (frames[0], frames[1], frames[3])):
+        assert not stamps & {3000, 4000, 7000, 9000}
+        for d, f in zip(good, (frames[0], frames[1], frames[3], frames[4])):
             assert d.found and d.header.frame_id == 'cam_left_optical'
             assert np.hypot(d.u - f.center_uv[0], d.v - f.center_uv[1]) < 0.5
+        assert mono.header.frame_id == 'cam_left_optical'
         assert g.stop() == {'detector': 0}
+    text = log.read_text()
+    assert text.count('brightness model only') == 1          # once per encoding
+    assert 'rejected: width, height: a Bayer mosaic needs even sides' in text
 
 
 def test_detector_node_on_a_video_file(tmp_path):

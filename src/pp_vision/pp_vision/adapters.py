@@ -10,6 +10,7 @@ from sensor_msgs.msg import Image
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallState
 from pp_vision.detector import Detection
+from pp_vision.images import ENCODINGS, from_bgr, to_bgr
 
 #: The detector's settings are the ROS parameters `detector.<field>`, one for each field of
 #: pp_vision.detector_config.DetectorConfig (the detector node and pp_sim's camera node).
@@ -60,13 +61,28 @@ def state_to_msg(state, frame_id: str) -> BallState:
     return msg
 
 
-def bgr_to_image_msg(image: np.ndarray, stamp: Time, frame_id: str) -> Image:
-    """A bgr8 sensor_msgs/Image of `image` (HxWx3 uint8)."""
+def bgr_to_image_msg(image: np.ndarray, stamp: Time, frame_id: str,
+                     encoding: str = 'bgr8') -> Image:
+    """A sensor_msgs/Image of the BGR image `image` (HxWx3 uint8) in `encoding`.
+
+    `encoding`: bgr8, rgb8, mono8 or a Bayer mosaic (pp_vision.images.from_bgr: what a
+    camera of that kind would send); rows unpadded (step = width x channels).
+    """
+    data = from_bgr(image, encoding)
     msg = Image()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    msg.height, msg.width = int(image.shape[0]), int(image.shape[1])
-    msg.encoding = 'bgr8'
-    msg.step = msg.width * 3
-    msg.data = np.ascontiguousarray(image).tobytes()
+    msg.height, msg.width = int(data.shape[0]), int(data.shape[1])
+    msg.encoding = encoding
+    msg.step = msg.width * ENCODINGS[encoding]
+    msg.data = data.tobytes()
     return msg
+
+
+def image_from_msg(msg: Image) -> np.ndarray:
+    """The pixels of a sensor_msgs/Image as BGR (HxWx3) or mono8 (HxW) uint8.
+
+    Decodes bgr8, rgb8, mono8 and the 8-bit Bayer mosaics (pp_vision.images.to_bgr);
+    ValueError names the malformed field (unsupported encoding, data not step x height).
+    """
+    return to_bgr(msg.data, msg.width, msg.height, msg.encoding, msg.step)

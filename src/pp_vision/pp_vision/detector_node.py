@@ -1,8 +1,12 @@
 """Detector node: one process per camera, one BallDetection per frame (found or not).
 
 Sources (parameter `source`):
-  topic   sensor_msgs/Image on `image_topic` from any camera driver (bgr8, rgb8, mono8);
-          the detection copies the image's header (exposure stamp, camera frame id)
+  topic   sensor_msgs/Image on `image_topic` from any camera driver (bgr8, rgb8, mono8 and
+          the 8-bit Bayer mosaics bayer_rggb8, bayer_bggr8, bayer_gbrg8, bayer_grbg8,
+          demosaiced here); the detection copies the image's header (exposure stamp,
+          camera frame id). mono8 frames get the detector's brightness model only
+          (`detector.mono_threshold`, `detector.mono_ramp`): no colour, no background
+          model, so the ball must be brighter than everything else the camera sees
   video   a video file `video_path`, played at `video_fps` (0 = the file's rate), stamped
           with the node clock at each frame and `frame_id`
 The simulated rig runs the same detector core inside pp_sim's camera processes.
@@ -25,10 +29,14 @@ from pp_common.ros_params import (declare_dataclass_parameters, descriptor, upda
                                   ValidatedParameters)
 from pp_common.ros_qos import reliable, SENSOR_QOS
 from pp_msgs.msg import BallDetection
-from pp_vision.adapters import bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg
+from pp_vision.adapters import (bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg,
+                                image_from_msg)
 from pp_vision.detector import BallDetector
 from pp_vision.detector_config import DetectorConfig
-from pp_vision.images import annotate, to_bgr
+from pp_vision.images import annotate, check_image
+
+#: seconds between the node's frame-count reports
+REPORT_PERIOD = 5.0
 
 
 class DetectorNode(Node):
@@ -42,10 +50,13 @@ class DetectorNode(Node):
         self.declare_parameter('image_topic', 'image_raw', descriptor(
             'sensor_msgs/Image topic (source=topic)', **ro))
         self.declare_parameter('image_reliable', False, descriptor(
-            'subscribe to the images with reliable QoS (else sensor-data best '
-            'effort); frames over the shared-memory segment size (512 KB by '
-            'default) travel as UDP fragments, which best effort drops whole',
-            **ro))
+            'subscribe to the images with reliable QoS, keep last image_depth (else '
+            'sensor-data best effort, which matches any publisher); large frames travel '
+            'as many fragments, and best effort loses a frame with any one of them '
+            '(needs a reliable publisher)', **ro))
+        self.declare_parameter('image_depth', 20, descriptor(
+            'queue depth of the reliable image subscription (image_reliable)',
+            int_range=(1, 100), **ro))
         self.declare_parameter('video_path', '', descriptor(
             'video file (source=video)', **ro))
         self.declare_parameter('video_fps', 0.0, descriptor(
@@ -66,11 +77,17 @@ class DetectorNode(Node):
                                          SENSOR_QOS)
         self.debug_pub = self.create_publisher(Image, 'debug_image', SENSOR_QOS)
         self.frames = 0
+        self.found = 0
         self.rejected = 0
+        self.detect_time = 0.0          # wall time of decoding and detection [s]
+        self.detect_cpu = 0.0           # CPU time of this thread in them [s]
+        self._reported = (0, 0.0, 0.0)  # frames, detect time and CPU at the last report
+        self._encodings = set()
         self._last_debug = 0.0
         source = g('source').value
         if source == 'topic':
-            qos = (reliable(5) if g('image_reliable').value else SENSOR_QOS)
+            qos = (reliable(g('image_depth').value) if g('image_reliable').value
+                   else SENSOR_QOS)
             self.sub = self.create_subscription(Image, g('image_topic').value, self._on_image,
                                                 qos)
             where = self.sub.topic_name
@@ -84,7 +101,19 @@ class DetectorNode(Node):
             where = f'{path} at {fps:.1f} fps'
         else:
             raise ValueError(f'parameter source: {source!r} is not one of topic, video')
+        self.create_timer(REPORT_PERIOD, self._report)
         self.get_logger().info(f'detecting the ball in {where} -> {self.pub.topic_name}')
+
+    def _report(self):
+        n = self.frames - self._reported[0]
+        t = self.detect_time - self._reported[1]
+        cpu = self.detect_cpu - self._reported[2]
+        if n or self.rejected:
+            self.get_logger().info(
+                f'{self.frames} frames, ball found in {self.found}, {self.rejected} '
+                f'rejected; decoding and detection {1e3 * t / max(n, 1):.2f} ms per frame '
+                f'({1e3 * cpu / max(n, 1):.2f} ms CPU) over the last {n}')
+        self._reported = (self.frames, self.detect_time, self.detect_cpu)
 
     def _validate(self, params):
         """The detector configuration `params` make; ValueError if it is invalid."""
@@ -99,15 +128,26 @@ class DetectorNode(Node):
             self.detector = BallDetector(config)
 
     def _on_image(self, msg: Image):
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
-            image = to_bgr(msg.data, msg.width, msg.height, msg.encoding, msg.step)
-        except ValueError as exc:
+            image = check_image(image_from_msg(msg))      # decodable and detectable
+        except (TypeError, ValueError) as exc:
             self.rejected += 1
             self.get_logger().warning(f'image {msg.header.frame_id} rejected: {exc} '
                                       f'({self.rejected} rejected so far)',
                                       throttle_duration_sec=1.0)
             return
-        self._process(image, msg.header)
+        if msg.encoding not in self._encodings:
+            self._encodings.add(msg.encoding)
+            if image.ndim == 2:
+                c = self.config
+                self.get_logger().warning(
+                    f'{msg.encoding} frames from {msg.header.frame_id}: brightness model '
+                    f'only (ball brighter than detector.mono_threshold = '
+                    f'{c.mono_threshold} DN, ramp {c.mono_ramp} DN; no colour, no '
+                    f'background): send colour or Bayer frames unless the ball is the '
+                    f'brightest thing in view')
+        self._process(image, msg.header, t0, c0)
 
     def _on_video_timer(self):
         ok, image = self.cap.read()
@@ -124,12 +164,18 @@ class DetectorNode(Node):
         msg.header.frame_id = self.get_parameter('frame_id').value
         self._process(image, msg.header)
 
-    def _process(self, image, header):
-        t0 = time.perf_counter()
+    def _process(self, image, header, t0=None, c0=None):
+        """Detect in `image`; `t0`, `c0`: perf_counter and thread_time when its decoding
+        began (default now)."""
+        t0 = time.perf_counter() if t0 is None else t0
+        c0 = time.thread_time() if c0 is None else c0
         det = self.detector.detect(image)
         dt = time.perf_counter() - t0
+        self.detect_cpu += time.thread_time() - c0
         self.pub.publish(detection_to_msg(det, header.stamp, header.frame_id, self.frames, dt))
         self.frames += 1
+        self.found += bool(det.found)
+        self.detect_time += dt
         rate = self.get_parameter('debug_image_rate').value
         now = time.monotonic()
         if rate > 0.0 and now - self._last_debug >= 1.0 / rate:
