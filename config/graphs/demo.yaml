@@ -1,23 +1,21 @@
-# The demo graph: the simulated world seen by the paper-000 rig (two main cameras and an
-# auxiliary one, each a process rendering its frames and running the ball detector core),
-# the fusion node triangulating them into ball states, the predictor node, and the racket
-# planner whose strike goals the simulated world executes.
+# The demo graph: the simulated world seen by the cameras of the rig (paper 000's: two
+# main cameras and an auxiliary one, each a process rendering its frames and running the
+# ball detector core), the fusion node triangulating them into ball states, the predictor
+# node, and the racket planner whose strike goals the simulated world executes.
+# `pp launch config/graphs/demo.yaml` runs it (docs/LAUNCH.md); `--no-sim` drops the
+# simulated world (group sim) to run the rest beside real camera drivers.
+rig: rigs/paper000.yaml
 nodes:
   - name: sim
     module: pp_sim.sim_node
+    group: sim
     params_files: [sim.yaml]
-  - name: cam_left
+  - name: '{camera}'
+    for_each_camera: true
     module: pp_sim.camera_node
+    group: sim
     params_files: [sim_cameras.yaml]
-    parameters: {camera: cam_left, seed: 1}
-  - name: cam_right
-    module: pp_sim.camera_node
-    params_files: [sim_cameras.yaml]
-    parameters: {camera: cam_right, seed: 2}
-  - name: cam_aux
-    module: pp_sim.camera_node
-    params_files: [sim_cameras.yaml]
-    parameters: {camera: cam_aux, seed: 3}
+    parameters: {camera: '{camera}', seed: '{number}'}
   - name: fusion
     module: pp_vision.fusion_node
     params_files: [vision.yaml]
@@ -27,3 +25,7 @@ nodes:
   - name: planner
     module: pp_racket.planner_node
     params_files: [racket.yaml]
+  - name: viz
+    module: pp_bringup.viz_node
+    # markers for RViz / Foxglove on viz/markers (docs/VISUALIZATION.md)
+    params_files: [viz.yaml]

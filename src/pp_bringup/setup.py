@@ -25,6 +25,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', ['launch/pp.launch.py']),
     ] + config_files(),
     install_requires=['setuptools'],
     zip_safe=True,
@@ -39,6 +40,9 @@ setup(
         'console_scripts': [
             'pp = pp_bringup.cli:main',
             'relay = pp_bringup.relay_node:main',
+            'viz = pp_bringup.viz_node:main',
+            'recorder = pp_bringup.recorder_node:main',
+            'player = pp_bringup.player_node:main',
         ],
     },
 )

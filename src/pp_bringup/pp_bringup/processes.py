@@ -2,8 +2,14 @@
 
 This is the process layer of the pp launcher and of the graph tests: each node runs in
 its own Python interpreter (`python -m MODULE --ros-args ...`), as a user's launcher would
-start it, with its output captured in a log file so that a node that dies can be reported
-with the last lines it printed.
+start it, in a session of its own (a Ctrl-C on the terminal reaches only the launcher,
+which relays it). Its output goes to `LOG_DIR/NAME.log`, so that a node that dies can be
+reported with the last lines it printed; with a `Console` the output also comes through a
+pipe, teed to the log (in full) and to the console, each line prefixed `[name]`.
+
+Stopping escalates: SIGINT (as Ctrl-C), after `timeout` SIGTERM, after `term_timeout`
+SIGKILL. Nodes marked `stop_last` (the recorder, whose bag must be closed after the
+last message of the others) get their SIGINT once every other node has exited.
 """
 
 import logging
@@ -11,12 +17,16 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, TextIO
 
 _LOG = logging.getLogger(__name__)
+
+#: ANSI colours of the console prefixes, one per node in start order
+COLOURS = ('36', '33', '32', '35', '34', '31', '96', '93', '92', '95', '94', '91')
 
 
 class NodeDied(RuntimeError):
@@ -29,7 +39,11 @@ class NodeSpec:
 
     `module` is a Python module with a `main()` (run as `python -m module`); `parameters`
     are set with `-p name:=value`; `params_files` are ROS 2 parameter YAML files;
-    `remappings` are `from:=to` pairs.
+    `remappings` are `from:=to` pairs; `namespace` is the node's namespace (`__ns`).
+    The launcher's own fields: `respawn` a crashed node (non-zero exit) after
+    `respawn_delay` seconds, at most `max_respawns` times; a `required` node that stays
+    down stops the graph; `group` (`sim`: the simulated world); `stop_last` (stopped once
+    every other node has exited); `origins` says where each parameter was set, for errors.
     """
 
     name: str
@@ -39,11 +53,20 @@ class NodeSpec:
     remappings: Dict[str, str] = field(default_factory=dict)
     args: List[str] = field(default_factory=list)
     env: Dict[str, str] = field(default_factory=dict)
+    namespace: str = ''
+    respawn: bool = False
+    respawn_delay: float = 1.0
+    max_respawns: int = 3
+    required: bool = True
+    group: str = ''
+    stop_last: bool = False
+    origins: Dict[str, str] = field(default_factory=dict)
 
-    def command(self) -> List[str]:
-        """The command line that starts this node."""
-        cmd = [sys.executable, '-m', self.module] + list(self.args)
-        cmd += ['--ros-args', '-r', f'__node:={self.name}']
+    def ros_args(self) -> List[str]:
+        """The `--ros-args ...` part of the command line."""
+        cmd = ['--ros-args', '-r', f'__node:={self.name}']
+        if self.namespace:
+            cmd += ['-r', f'__ns:={self.namespace}']
         for f in self.params_files:
             cmd += ['--params-file', str(f)]
         for k, v in self.parameters.items():
@@ -51,6 +74,16 @@ class NodeSpec:
         for a, b in self.remappings.items():
             cmd += ['-r', f'{a}:={b}']
         return cmd
+
+    def command(self) -> List[str]:
+        """The command line that starts this node."""
+        return [sys.executable, '-m', self.module] + list(self.args) + self.ros_args()
+
+    @property
+    def full_name(self) -> str:
+        """`/namespace/name` as the ROS graph shows the node."""
+        return f'{self.namespace.rstrip("/")}/{self.name}' if self.namespace else \
+            f'/{self.name}'
 
 
 def format_param(value) -> str:
@@ -66,6 +99,35 @@ def format_param(value) -> str:
     return str(value)
 
 
+class Console:
+    """Node output on a terminal: each line prefixed `[name]`, in a colour per node.
+
+    No colour when `stream` is not a TTY or `NO_COLOR` is set (no-color.org).
+    """
+
+    def __init__(self, stream: Optional[TextIO] = None, colour: Optional[bool] = None):
+        self.stream = stream if stream is not None else sys.stdout
+        if colour is None:
+            colour = (not os.environ.get('NO_COLOR')
+                      and hasattr(self.stream, 'isatty') and self.stream.isatty())
+        self.colour = bool(colour)
+        self._lock = threading.Lock()
+        self._colours: Dict[str, str] = {}
+
+    def prefix(self, name: str) -> str:
+        """`[name] `, coloured when the console is."""
+        if not self.colour:
+            return f'[{name}] '
+        code = self._colours.setdefault(name, COLOURS[len(self._colours) % len(COLOURS)])
+        return f'\033[{code}m[{name}]\033[0m '
+
+    def line(self, name: str, text: str) -> None:
+        """Write one line of node `name`."""
+        with self._lock:
+            self.stream.write(self.prefix(name) + text.rstrip('\n') + '\n')
+            self.stream.flush()
+
+
 @dataclass
 class ManagedProcess:
     """One running node process and its log file."""
@@ -73,9 +135,15 @@ class ManagedProcess:
     spec: NodeSpec
     popen: subprocess.Popen
     log_path: Path
+    reader: Optional[threading.Thread] = None
+    respawns: int = 0
+    #: the signal that ended it at stop (SIGINT, SIGTERM, SIGKILL), None if it had exited
+    stopped_by: Optional[str] = None
 
     def tail(self, lines: int = 30) -> str:
         """The last lines the process printed."""
+        if self.reader is not None and self.popen.poll() is not None:
+            self.reader.join(2.0)
         try:
             text = self.log_path.read_text(errors='replace')
         except OSError:
@@ -83,28 +151,65 @@ class ManagedProcess:
         return '\n'.join(text.splitlines()[-lines:])
 
 
+def _tee(pipe, log_path: Path, name: str, console: Console) -> None:
+    """Copy a child's output, line by line, to its log file and the console."""
+    with open(log_path, 'ab') as logf:
+        for raw in iter(pipe.readline, b''):
+            logf.write(raw)
+            logf.flush()
+            console.line(name, raw.decode('utf-8', errors='replace'))
+    pipe.close()
+
+
 class ProcessGroup:
     """A set of node processes started together and stopped together."""
 
-    def __init__(self, log_dir: Path, env: Optional[Dict[str, str]] = None):
+    def __init__(self, log_dir: Path, env: Optional[Dict[str, str]] = None,
+                 console: Optional[Console] = None):
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = dict(os.environ if env is None else env)
+        self.console = console
         self.procs: List[ManagedProcess] = []
+
+    def _spawn(self, spec: NodeSpec, log_path: Path, append: bool):
+        env = dict(self.env)
+        env.update(spec.env)
+        env.setdefault('PYTHONUNBUFFERED', '1')
+        if self.console is None:
+            with open(log_path, 'ab' if append else 'wb') as logf:
+                popen = subprocess.Popen(spec.command(), stdout=logf, stderr=subprocess.STDOUT,
+                                         stdin=subprocess.DEVNULL, env=env,
+                                         start_new_session=True)
+            return popen, None
+        if not append:
+            log_path.write_bytes(b'')
+        popen = subprocess.Popen(spec.command(), stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                                 start_new_session=True)
+        reader = threading.Thread(target=_tee, args=(popen.stdout, log_path, spec.name,
+                                                     self.console),
+                                  name=f'tee-{spec.name}', daemon=True)
+        reader.start()
+        return popen, reader
 
     def start(self, spec: NodeSpec) -> ManagedProcess:
         """Start one node process."""
         log_path = self.log_dir / f'{spec.name}.log'
-        env = dict(self.env)
-        env.update(spec.env)
-        env.setdefault('PYTHONUNBUFFERED', '1')
-        logf = open(log_path, 'wb')
-        popen = subprocess.Popen(spec.command(), stdout=logf, stderr=subprocess.STDOUT,
-                                 stdin=subprocess.DEVNULL, env=env, start_new_session=True)
-        logf.close()
-        proc = ManagedProcess(spec, popen, log_path)
+        popen, reader = self._spawn(spec, log_path, append=False)
+        proc = ManagedProcess(spec, popen, log_path, reader)
         self.procs.append(proc)
         _LOG.info('started %s (pid %d)', spec.name, popen.pid)
+        return proc
+
+    def restart(self, proc: ManagedProcess) -> ManagedProcess:
+        """Start an exited node again (its log continues in the same file)."""
+        if proc.popen.poll() is None:
+            raise RuntimeError(f'node {proc.spec.name!r} is still running')
+        if proc.reader is not None:
+            proc.reader.join(2.0)
+        proc.popen, proc.reader = self._spawn(proc.spec, proc.log_path, append=True)
+        proc.respawns += 1
         return proc
 
     def check(self) -> None:
@@ -120,22 +225,53 @@ class ProcessGroup:
         """Names of the nodes still running."""
         return [p.spec.name for p in self.procs if p.popen.poll() is None]
 
-    def stop(self, timeout: float = 10.0) -> Dict[str, int]:
-        """Interrupt every node (SIGINT, like Ctrl-C), then terminate stragglers.
+    def stop(self, timeout: float = 10.0, term_timeout: float = 3.0) -> Dict[str, int]:
+        """Interrupt every node (SIGINT, like Ctrl-C); after `timeout` s terminate the
+        stragglers (SIGTERM), after `term_timeout` s more kill them (SIGKILL).
 
-        Returns the exit code of each node by name.
+        Nodes marked `stop_last` are interrupted once the others have exited. Returns the
+        exit code of each node by name (negative: the signal that killed it).
         """
+        codes: Dict[str, int] = {}
+        for last in (False, True):
+            batch = [p for p in self.procs if p.spec.stop_last == last]
+            codes.update(_stop_batch(batch, timeout, term_timeout))
         for p in self.procs:
+            if p.reader is not None:
+                p.reader.join(2.0)
+        return {p.spec.name: codes[p.spec.name] for p in self.procs}
+
+
+def _signal(proc: ManagedProcess, signum: int) -> None:
+    """Send `signum` to the node's process group (its session), or the process."""
+    try:
+        os.killpg(proc.popen.pid, signum)
+    except (ProcessLookupError, PermissionError):
+        try:
+            proc.popen.send_signal(signum)
+        except ProcessLookupError:
+            pass
+
+
+def _stop_batch(batch: List[ManagedProcess], timeout: float,
+                term_timeout: float) -> Dict[str, int]:
+    steps = [(signal.SIGINT, timeout), (signal.SIGTERM, term_timeout),
+             (signal.SIGKILL, 10.0)]
+    left = [p for p in batch if p.popen.poll() is None]
+    for signum, wait in steps:
+        for p in left:
             if p.popen.poll() is None:
-                p.popen.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + timeout
-        codes = {}
-        for p in self.procs:
-            left = max(0.1, deadline - time.monotonic())
-            try:
-                codes[p.spec.name] = p.popen.wait(left)
-            except subprocess.TimeoutExpired:
-                _LOG.warning('%s did not stop on SIGINT; killing it', p.spec.name)
-                p.popen.kill()
-                codes[p.spec.name] = p.popen.wait()
-        return codes
+                if signum != signal.SIGINT:
+                    _LOG.warning('%s did not stop; sending %s', p.spec.name,
+                                 signal.Signals(signum).name)
+                p.stopped_by = signal.Signals(signum).name
+                _signal(p, signum)
+        deadline = time.monotonic() + wait
+        while left and time.monotonic() < deadline:
+            left = [p for p in left if p.popen.poll() is None]
+            if left:
+                time.sleep(0.02)
+        left = [p for p in left if p.popen.poll() is None]
+        if not left:
+            break
+    return {p.spec.name: p.popen.wait() for p in batch}

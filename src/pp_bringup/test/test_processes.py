@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from pp_bringup.processes import format_param, NodeDied, NodeSpec, ProcessGroup
+from pp_bringup.processes import Console, format_param, NodeDied, NodeSpec, ProcessGroup
 
 
 @pytest.mark.parametrize('value,text', [
@@ -32,3 +32,96 @@ def test_dead_process_is_reported_with_its_output(tmp_path):
     with pytest.raises(NodeDied, match=r"(?s)'crasher'.*exited with code 1.*No module named"):
         group.check()
     assert group.stop() == {'crasher': 1}
+
+
+#: a stand-in node (no ROS): prints, then waits for a signal; how it treats SIGINT and
+#: SIGTERM is its first argument
+STANDIN = '''
+import signal, sys, time
+mode = sys.argv[1]
+if mode in ('ignore_int', 'ignore_both'):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+if mode == 'ignore_both':
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+print('ready', mode, flush=True)
+try:
+    while True:
+        time.sleep(0.01)
+except KeyboardInterrupt:
+    print('stopped at', repr(time.monotonic()), flush=True)
+'''
+
+
+def standin(tmp_path, name, mode, **kw):
+    (tmp_path / 'standin_mod.py').write_text(STANDIN)
+    return NodeSpec(name, 'standin_mod', args=[mode], env={'PYTHONPATH': str(tmp_path)}, **kw)
+
+
+def wait_ready(group, tmp_path):
+    import time
+    deadline = time.monotonic() + 20
+    for p in group.procs:
+        while 'ready' not in p.log_path.read_text():
+            assert time.monotonic() < deadline, p.tail()
+            time.sleep(0.01)
+
+
+def test_stop_escalates_from_sigint_to_sigterm_to_sigkill(tmp_path):
+    import time
+    group = ProcessGroup(tmp_path / 'logs')
+    for name, mode in (('polite', 'polite'), ('deaf', 'ignore_int'), ('stone', 'ignore_both')):
+        group.start(standin(tmp_path, name, mode))
+    wait_ready(group, tmp_path)
+    t0 = time.monotonic()
+    codes = group.stop(timeout=0.5, term_timeout=0.5)
+    took = time.monotonic() - t0
+    assert codes == {'polite': 0, 'deaf': -15, 'stone': -9}
+    assert [p.stopped_by for p in group.procs] == ['SIGINT', 'SIGTERM', 'SIGKILL']
+    assert took < 0.5 + 0.5 + 2.0
+    assert group.running() == []
+
+
+def test_the_stop_last_node_is_interrupted_after_the_others(tmp_path):
+    group = ProcessGroup(tmp_path / 'logs')
+    group.start(standin(tmp_path, 'recorder', 'polite', stop_last=True))
+    group.start(standin(tmp_path, 'a', 'polite'))
+    group.start(standin(tmp_path, 'b', 'polite'))
+    wait_ready(group, tmp_path)
+    assert group.stop(timeout=5) == {'recorder': 0, 'a': 0, 'b': 0}
+
+    def stopped_at(p):
+        line = [ln for ln in p.log_path.read_text().splitlines() if ln.startswith('stopped')]
+        return float(line[0].split()[-1])
+    rec, a, b = group.procs
+    assert stopped_at(rec) > max(stopped_at(a), stopped_at(b))
+
+
+def test_console_tee_prefixes_lines_and_keeps_the_full_log(tmp_path):
+    import io
+    out = io.StringIO()
+    console = Console(out)
+    assert not console.colour                          # not a TTY: no colour
+    assert Console(out, colour=True).prefix('x') == '\033[36m[x]\033[0m '
+    group = ProcessGroup(tmp_path / 'logs', console=console)
+    proc = group.start(standin(tmp_path, 'talker', 'polite'))
+    wait_ready(group, tmp_path)
+    assert group.stop() == {'talker': 0}
+    assert '[talker] ready polite' in out.getvalue().splitlines()
+    assert proc.log_path.read_text().startswith('ready polite\n')
+    # a restart appends to the same log
+    crash = NodeSpec('crasher', 'pp_bringup.no_such_module')
+    p = group.start(crash)
+    p.popen.wait(30)
+    group.restart(p)
+    p.popen.wait(30)
+    assert p.respawns == 1 and p.tail().count('No module named') == 2
+
+
+def test_console_colour_follows_no_color(monkeypatch):
+    class Tty:
+        def isatty(self):
+            return True
+    monkeypatch.setenv('NO_COLOR', '1')
+    assert not Console(Tty()).colour
+    monkeypatch.delenv('NO_COLOR')
+    assert Console(Tty()).colour
