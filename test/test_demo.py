@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 
-from pp_bringup.demo import ball_report
+from pp_bringup.demo_report import ball_report
 from pp_common.stamps import to_time
 from pp_msgs.msg import BallState, PredictedTrajectory
 
@@ -48,26 +48,84 @@ def test_ball_report_scores_fused_states_and_predictions_against_the_truth():
     assert ball_report(truth[:1], fused, [pred]) == {'fused': 100, 'predictions': 1}
 
 
-def test_demo_runs_the_graph_and_reports_each_ball(tmp_path):
+def test_demo_runs_the_closed_loop_and_reports_each_ball(tmp_path):
     out = tmp_path / 'demo.json'
-    # a quarter of real time: three camera processes rendering at 169 fps keep up on two
-    # busy cores (the cameras drop the ball when the truth lags their clock by 0.25 s)
-    res = subprocess.run([sys.executable, '-m', 'pp_bringup.cli', 'demo', '--balls', '1',
-                          '--set', 'sim.rate=0.25', '--set', 'sim.seed=3',  # crosses x = 0.4
-                          '--json', str(out),
+    # real time: the world waits for a camera that falls behind (sim.max_camera_lag), so a
+    # loaded machine slows the run down instead of losing the ball
+    res = subprocess.run([sys.executable, '-m', 'pp_bringup.cli', 'demo', '--balls', '3',
+                          '--set', 'sim.seed=3', '--json', str(out),
                           '--log-dir', str(tmp_path / 'logs')],
-                         capture_output=True, text=True, timeout=300, env=dict(os.environ))
+                         capture_output=True, text=True, timeout=400, env=dict(os.environ))
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     result = json.loads(out.read_text())
-    assert result['ok'] and result['balls'] == 1
+    assert result['ok'] and result['balls'] == 3
     assert set(result['exit_codes']) == {'sim', 'cam_left', 'cam_right', 'cam_aux', 'fusion',
-                                         'predictor', 'planner'}
+                                         'predictor', 'planner', 'viz'}
     assert all(code == 0 for code in result['exit_codes'].values())
-    (ball,) = result['per_ball'].values()
-    assert ball['fused'] > 20 and ball['fused_error_mm'] < 10.0
-    assert ball['predictions'] > 10 and ball['predictor'] == 'physics/ekf'
-    assert ball['strike_error_10_mm'] < 300.0 and ball['strike_error_30_mm'] < 100.0
-    # the planner's goal reached the world, which executed it and judged the return
-    assert ball['outcome'] == 'returned' and result['outcomes']['returned'] == 1
+    assert sum(result['outcomes'].values()) == 3
+    for ball in result['per_ball']:
+        # every camera saw the ball, every state reached the monitor, fusion fused it
+        assert ball['truth_missing'] == 0
+        assert len(ball['frames_seen']) == 3 and min(ball['frames_seen'].values()) > 20
+        assert ball['fused_states'] > 40 and ball['fused_error_mm'] < 5.0
+    returned = [b for b in result['per_ball'] if b['outcome'] == 'returned']
+    # the closed loop: the planner's goals reached the world, which executed them
+    assert result['returned'] == len(returned) >= 1
+    for ball in returned:
+        assert ball['strike_error_mm'] < 60.0       # racket aimed at the ball
+        assert ball['landing_error_mm'] < 600.0     # and it landed near the target
+    assert result['topics']['ball/state']['published'] >= sum(
+        b['fused_states'] for b in result['per_ball'])
+    assert result['bag'] is None
     assert '| ball |' in res.stdout and 'node exit codes' in res.stdout
+    assert res.stdout.count('  ball ') >= 3            # one live line per ball
     assert sorted(p.name for p in (tmp_path / 'logs').iterdir())
+
+
+def test_demo_refuses_bad_arguments_in_one_line():
+    for args, what in [(['--balls', '0'], '--balls 0'),
+                       (['--set', 'nosuchnode.x=1'], 'nosuchnode')]:
+        res = subprocess.run([sys.executable, '-m', 'pp_bringup.cli', 'demo'] + args,
+                             capture_output=True, text=True, timeout=60, env=dict(os.environ))
+        assert res.returncode == 2, res.stderr
+        assert what in res.stderr and 'Traceback' not in res.stderr
+
+
+def _processes_in_domain(domain: str):
+    """Pids of processes whose environment names ROS domain `domain`."""
+    out = []
+    for d in os.listdir('/proc'):
+        if not d.isdigit():
+            continue
+        try:
+            env = open(f'/proc/{d}/environ', 'rb').read().split(b'\0')
+        except OSError:
+            continue
+        if f'ROS_DOMAIN_ID={domain}'.encode() in env:
+            out.append(int(d))
+    return out
+
+
+def test_sigterm_stops_the_demo_and_every_node_it_started(tmp_path):
+    import re
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, '-m', 'pp_bringup.cli', 'demo', '--balls', '5',
+                             '--log-dir', str(tmp_path / 'logs')], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    domain = None
+    for line in proc.stdout:
+        m = re.match(r'ROS_DOMAIN_ID=(\d+)', line)
+        if m:
+            domain = m.group(1)
+            break
+    assert domain is not None
+    deadline = time.monotonic() + 60
+    while len(_processes_in_domain(domain)) < 5 and time.monotonic() < deadline:
+        time.sleep(0.2)                       # the nodes are starting (not a discovery wait)
+    assert len(_processes_in_domain(domain)) >= 5
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert 'Traceback' not in err and 'interrupted' in err
+    assert _processes_in_domain(domain) == []        # every node stopped

@@ -2,22 +2,27 @@
 
 Commands:
   test                  run every test (extra arguments go to pytest)
+  launch GRAPH.yaml     start a node graph (config/graphs/) until Ctrl-C or SIGTERM
   demo                  run the simulated table-tennis graph and report each ball
   bench sim             speed of the simulated world
   bench vision          detector speed and accuracy, triangulation error
   bench predict         every predictor on held-out simulated trajectories
   bench racket          every racket planner on paper 004's landing protocol
+  bench e2e             the closed loop through DDS: latency from exposure to strike goal
   train dual-ann        train the dual network predictor (writes config/models/)
   train cascade         train the racket planner's cascade network (also cascade-free,
                         cascade-spin, lwr, lwr-free)
   eval-predict FILE     score predictors on a trajectory CSV
   sim generate          write a simulated trajectory data set
   sim stats             launcher calibration against figures from real play
+  bag info|export|compare|play|reindex
+                        rosbag2 (MCAP) sessions: inspect, export to CSV, compare, replay
 """
 
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 
@@ -101,6 +106,12 @@ def cmd_bench(args):
                            progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
         results.update(res)
         print(format_racket_tables(res))
+    if args.what == 'e2e':
+        from pp_bringup.bench_e2e import bench_e2e, format_e2e, PATHS
+        res = bench_e2e(balls=args.balls, paths=args.path or list(PATHS), sets=args.set,
+                        log_dir=args.log_dir)
+        results.update(res)
+        print(format_e2e(res))
     if args.what == 'predict':
         from pp_bringup.bench_predict import bench_predict, format_table
         res = bench_predict(n_test=args.n, names=args.predictor or None)
@@ -201,6 +212,8 @@ def cmd_train_racket(args):
 
 def cmd_demo(args):
     from pp_bringup.demo import run_demo
+    if args.balls < 1:
+        raise ValueError(f'--balls {args.balls}: serve at least one ball')
     result = run_demo(args)
     if args.json:
         with open(args.json, 'w') as f:
@@ -217,15 +230,22 @@ def build_parser():
     demo = sub.add_parser('demo', help='run the simulated graph and report each ball')
     demo.add_argument('--graph', default='graphs/demo.yaml',
                       help='graph file (relative to config/)')
-    demo.add_argument('--balls', type=int, default=5, help='balls to serve')
-    demo.add_argument('--timeout', type=float, default=120.0, help='give up after [s]')
+    demo.add_argument('--balls', type=int, default=30, help='balls to serve (default 30)')
+    demo.add_argument('--timeout', type=float, default=None,
+                      help='give up after [s] (default 90 + 15 per ball)')
     demo.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                       help='override a node parameter (repeatable)')
+    demo.add_argument('--record', metavar='DIR', help='record the session as a rosbag2 '
+                      '(MCAP) bag in DIR (a new directory)')
+    demo.add_argument('--plot', metavar='PNG', help='write top and side views of the balls')
+    demo.add_argument('--images', action='store_true',
+                      help='cameras publish images; pp_vision detector nodes detect '
+                      '(config/graphs/demo_images.yaml)')
     demo.add_argument('--json', metavar='PATH', help='write the results as JSON')
     demo.add_argument('--log-dir', default=None, help='node logs (default: a temp dir)')
 
     bench = sub.add_parser('bench', help='benchmarks (print tables; --json writes figures)')
-    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'racket'],
+    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'racket', 'e2e'],
                        help='what to measure')
     bench.add_argument('--accuracy-frames', type=int, default=5000,
                        help='rendered frames for the detector accuracy (vision)')
@@ -247,6 +267,12 @@ def build_parser():
                             'true_nominal_racket: the truth, racket as the planners assume')
     bench.add_argument('--no-ablation', action='store_true',
                        help="skip paper 004's ablation on the strike test set (racket)")
+    bench.add_argument('--balls', type=int, default=10, help='balls per path (e2e)')
+    bench.add_argument('--path', action='append', choices=['in_camera', 'images'],
+                       help='only these detection paths (e2e; repeatable)')
+    bench.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                       help='override a node parameter of the graph (e2e)')
+    bench.add_argument('--log-dir', default=None, help='node logs (e2e; default: a temp dir)')
     bench.add_argument('--json', metavar='PATH', help='write the figures as JSON')
 
     tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
@@ -276,6 +302,11 @@ def build_parser():
     ev.add_argument('--observations', type=int, default=10, help='observations used')
     ev.add_argument('--json', metavar='PATH', help='write the figures as JSON')
 
+    from pp_bringup.bag_cli import add_bag_parser
+    from pp_bringup.launch_cli import add_launch_parser
+    add_bag_parser(sub)
+    add_launch_parser(sub)
+
     sim = sub.add_parser('sim', help='simulator tools')
     simsub = sim.add_subparsers(dest='sim_command', metavar='SIM_COMMAND', required=True)
     gen = simsub.add_parser('generate', help='write a simulated trajectory data set')
@@ -300,7 +331,27 @@ def build_parser():
     return parser
 
 
+def _on_sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None):
+    """Run one command; a user's mistake (bad value, missing file) is one line, exit 2.
+
+    SIGTERM ends a command as Ctrl-C does: the node processes it started are stopped
+    (`pp demo`, benchmarks), then it exits 130."""
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print('pp: interrupted', file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError) as exc:
+        print(f'pp: error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ['test']:
         return cmd_test(argv[1:])
@@ -315,6 +366,12 @@ def main(argv=None):
         return cmd_bench(args)
     if args.command == 'eval-predict':
         return cmd_eval_predict(args)
+    if args.command == 'bag':
+        from pp_bringup.bag_cli import cmd_bag
+        return cmd_bag(args)
+    if args.command == 'launch':
+        from pp_bringup.launch_cli import cmd_launch
+        return cmd_launch(args)
     if args.command == 'train':
         if args.what in RACKET_MODELS:
             return cmd_train_racket(args)

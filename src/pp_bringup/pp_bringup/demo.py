@@ -1,161 +1,271 @@
-"""`pp demo`: run the simulated graph, follow each ball, print what happened to it.
+"""`pp demo`: the closed loop on the simulated world, each ball followed and reported.
 
-Starts the graph file's nodes as processes in a private ROS domain (loopback discovery),
-watches the truth and the referee with a probe node, prints one line per ball and a
-summary table, then stops the nodes and checks their exit codes.
+Starts the graph file's nodes as processes in a private ROS domain (loopback discovery):
+the simulated world, its cameras (detecting in the camera processes, or publishing
+images to pp_vision's detector nodes with `--images`), fusion, predictor, planner, and,
+with `--record DIR`, a recorder writing the session as a rosbag2 (MCAP) bag. A monitor
+node follows the truth, the detections, the fused states, the predictions, the strike
+goals and the referee: one line per ball as its verdict comes, a summary table at the
+end, a plot with `--plot PNG`, the figures with `--json PATH`.
 """
 
+import json
 import math
 import tempfile
 import time
 from pathlib import Path
-from typing import Dict
+from typing import Dict, List
 
+from pp_bringup.demo_report import (ball_report, frames_seen, goal_report, live_line,
+                                    OUTCOMES, outcome_counts, published_detections,
+                                    summary_tables, TAIL, truth_arrays, verdict_report)
 from pp_bringup.launch import load_graph, parse_overrides
+from pp_bringup.processes import NodeSpec
 from pp_bringup.ros_testing import GraphHarness
-from pp_common.ros_qos import best_effort
+from pp_common.ros_qos import best_effort, reliable
 from pp_common.stamps import from_time
 
-OUTCOMES = ['returned', 'missed', 'net', 'out', 'no_goal', 'serve_fault']
+__all__ = ['ball_report', 'run_demo', 'OUTCOMES']
+
+#: topics the monitor counts (reliable ones: what it receives is what was published)
+COUNTED = ['ball/truth', 'ball/state', 'ball/prediction', 'strike_goal', 'referee/result']
 
 
-def ball_report(truth, fused, predictions, strike_x: float = 0.4) -> Dict[str, object]:
-    """Vision and prediction figures of one ball against its truth samples."""
-    import numpy as np
-    from pp_physics.trajectory_io import ObservedTrajectory
-    from pp_predict.evaluate import find_reference
+class Monitor:
+    """What the demo's probe node receives, by topic."""
 
-    out: Dict[str, object] = {'fused': len(fused), 'predictions': len(predictions)}
-    if len(truth) < 2:
+    def __init__(self, g: GraphHarness):
+        from pp_msgs.msg import (BallDetection, BallState, PredictedTrajectory, RefereeResult,
+                                 StrikeGoal)
+        self.truth: Dict[int, list] = {}
+        self.detections: list = []
+        self.fused: list = []
+        self.predictions: list = []
+        self.goals: list = []
+        self.verdicts: list = []
+        self.camera_stamps: Dict[str, float] = {}
+        node = g.node
+        node.create_subscription(BallState, 'ball/truth', self._on_truth, reliable(5000))
+        node.create_subscription(RefereeResult, 'referee/result', self.verdicts.append,
+                                 reliable(100))
+        node.create_subscription(BallDetection, 'ball/detections', self._on_detection,
+                                 best_effort(5000))
+        node.create_subscription(BallState, 'ball/state', self.fused.append, reliable(5000))
+        node.create_subscription(PredictedTrajectory, 'ball/prediction',
+                                 self.predictions.append, reliable(5000))
+        node.create_subscription(StrikeGoal, 'strike_goal', self.goals.append, reliable(500))
+
+    def _on_truth(self, msg):
+        self.truth.setdefault(int(msg.trajectory_id), []).append(msg)
+
+    def _on_detection(self, msg):
+        self.detections.append(msg)
+        self.camera_stamps[msg.header.frame_id] = from_time(msg.header.stamp)
+
+    def counts(self) -> Dict[str, int]:
+        """Messages received per counted topic; detections: what the cameras published."""
+        out = {'ball/truth': sum(len(v) for v in self.truth.values()),
+               'ball/state': len(self.fused), 'ball/prediction': len(self.predictions),
+               'strike_goal': len(self.goals), 'referee/result': len(self.verdicts)}
+        out['ball/detections'] = sum(published_detections(self.detections).values())
         return out
-    tt = np.array([from_time(m.header.stamp) for m in truth])
-    tp = np.array([[m.position.x, m.position.y, m.position.z] for m in truth])
-    inside = [m for m in fused if tt[0] <= from_time(m.header.stamp) <= tt[-1]]
-    if inside:
-        ft = np.array([from_time(m.header.stamp) for m in inside])
-        fp = np.array([[m.position.x, m.position.y, m.position.z] for m in inside])
-        ref = np.stack([np.interp(ft, tt, tp[:, k]) for k in range(3)], axis=1)
-        out['fused_error_mm'] = float(np.median(np.linalg.norm(fp - ref, axis=1)) * 1e3)
-    crossing = find_reference(ObservedTrajectory(0, tt, tp), strike_x)
-    if crossing is not None:
-        for k in (10, 30):
-            pk = [m for m in predictions if m.observations_used >= k and m.strike_valid]
-            if pk:
-                s = pk[0].strike_point
-                out[f'strike_error_{k}_mm'] = float(math.hypot(
-                    s.y - crossing.strike_point[1], s.z - crossing.strike_point[2]) * 1e3)
-                out['predictor'] = pk[0].predictor
+
+    def ball(self, traj_id: int, verdict) -> Dict[str, object]:
+        """Everything about one ball, by the time window of its truth."""
+        truth = self.truth.get(traj_id, [])
+        b: Dict[str, object] = {'ball': traj_id}
+        if truth:
+            v, s = truth[0].velocity, truth[0].spin
+            b['speed'] = math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2)
+            b['spin'] = math.sqrt(s.x ** 2 + s.y ** 2 + s.z ** 2)
+            t0, t1 = from_time(truth[0].header.stamp), from_time(truth[-1].header.stamp)
+            # samples the monitor missed (truth on a fixed grid, reliable: should be 0)
+            if len(truth) > 2:
+                dt = sorted(from_time(b_.header.stamp) - from_time(a_.header.stamp)
+                            for a_, b_ in zip(truth, truth[1:]))[len(truth) // 2]
+                b['truth_missing'] = max(0, int(round((t1 - t0) / dt)) + 1 - len(truth))
+        else:
+            t0, t1 = 0.0, -1.0
+        fused = [m for m in self.fused if t0 <= from_time(m.header.stamp) <= t1 + TAIL]
+        ids = {m.trajectory_id for m in fused}
+        preds = [m for m in self.predictions if m.trajectory_id in ids]
+        goals = [m for m in self.goals if t0 <= from_time(m.hit_time) <= t1 + TAIL]
+        b.update(ball_report(truth, fused, preds))
+        b['frames_seen'] = frames_seen(self.detections, t0, t1)
+        b.update(goal_report(truth, goals))
+        b.update(verdict_report(verdict))
+        b['_fused'] = fused
+        b['_preds'] = preds
+        return b
+
+
+def _plot_data(balls: Dict[int, Dict[str, object]], mon: Monitor) -> List[Dict[str, object]]:
+    import numpy as np
+    out = []
+    for k, b in sorted(balls.items()):
+        tr = truth_arrays(mon.truth.get(k, []))
+        fused = b.get('_fused') or []
+        preds = [m for m in b.get('_preds') or [] if m.strike_valid]
+        item = {'truth': tr if tr is not None else np.zeros((0, 4)),
+                'fused': np.array([[from_time(m.header.stamp), m.position.x, m.position.y,
+                                    m.position.z] for m in fused]).reshape(-1, 4),
+                'predicted_strike': [(from_time(m.strike_time), m.strike_point.x,
+                                      m.strike_point.y, m.strike_point.z) for m in preds],
+                'target': tuple(b['target_point']) if 'target_point' in b else None,
+                'landing': tuple(b['landing_point']) if 'landing_point' in b else None,
+                'outcome': b.get('outcome', '-')}
+        if preds:
+            item['predicted_path'] = np.array([[p.x, p.y, p.z] for p in preds[-1].points]
+                                              ).reshape(-1, 3)
+        out.append(item)
     return out
 
 
-def run_demo(args) -> Dict[str, object]:
-    from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, RefereeResult
+def detection_sources(specs: List[NodeSpec]) -> int:
+    """Nodes of the graph that publish ball/detections (one per camera)."""
+    return sum(1 for s in specs if s.module == 'pp_vision.detector_node' or (
+        s.module == 'pp_sim.camera_node'
+        and s.parameters.get('output', 'detections') == 'detections'))
 
+
+def set_world_cameras(specs: List[NodeSpec]) -> None:
+    """The simulated world waits for every camera of the graph before its first ball."""
+    n = detection_sources(specs)
+    for s in specs:
+        if s.module == 'pp_sim.sim_node':
+            s.parameters.setdefault('cameras', n)
+
+
+def _graph_specs(args) -> List[NodeSpec]:
     overrides = parse_overrides(args.set)
     overrides.setdefault('sim', {})['n_balls'] = args.balls
-    specs = load_graph(args.graph, overrides)
-    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix='pp-demo-'))
-    balls: Dict[int, Dict[str, object]] = {}
-    print(f'pp demo: {len(specs)} nodes ({", ".join(s.name for s in specs)}), '
-          f'{args.balls} balls; node logs in {log_dir}')
-    with GraphHarness(log_dir, probe_name='demo_monitor') as g:
-        print(f'ROS_DOMAIN_ID={g.domain_id}, discovery on localhost only')
+    graph = 'graphs/demo_images.yaml' if args.images else args.graph
+    specs = load_graph(graph, overrides)
+    set_world_cameras(specs)
+    if args.record:
+        bag = Path(args.record)
+        if bag.exists():
+            raise ValueError(f'--record {bag}: already exists (give a new directory)')
+        specs.insert(0, NodeSpec('recorder', 'pp_bringup.recorder_node',
+                                 parameters={'output': str(bag.resolve())},
+                                 stop_last=True))
+    return specs
 
-        truth_msgs: Dict[int, list] = {}
-        fused_msgs: list = []
-        pred_msgs: list = []
 
-        def on_truth(msg):
-            b = balls.setdefault(msg.trajectory_id, {'samples': 0, 'min_x': math.inf})
-            truth_msgs.setdefault(msg.trajectory_id, []).append(msg)
-            b['samples'] += 1
-            if b['samples'] == 1:
-                v = msg.velocity
-                b['speed'] = math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2)
-                s = msg.spin
-                b['spin'] = math.sqrt(s.x ** 2 + s.y ** 2 + s.z ** 2)
-            b['min_x'] = min(b['min_x'], msg.position.x)
-
-        verdicts = []
-        camera_stamps: Dict[str, float] = {}
-
-        def on_detection(msg):
-            camera_stamps[msg.header.frame_id] = from_time(msg.header.stamp)
-        g.node.create_subscription(BallState, 'ball/truth', on_truth, 1000)
-        g.node.create_subscription(RefereeResult, 'referee/result', verdicts.append, 100)
-        g.node.create_subscription(BallDetection, 'ball/detections', on_detection,
-                                   best_effort(1000))
-        g.node.create_subscription(BallState, 'ball/state', fused_msgs.append, 1000)
-        g.node.create_subscription(PredictedTrajectory, 'ball/prediction', pred_msgs.append,
-                                   1000)
-        t0 = time.monotonic()
-        # every other stage first; the world last, once they listen to it
-        world = [s for s in specs if s.module == 'pp_sim.sim_node']
-        for spec in specs:
-            if spec not in world:
-                g.start(spec)
-        n_cameras = sum(1 for s in specs if s.module == 'pp_sim.camera_node')
-        n_truth = n_cameras + 1
-        g.wait_for_subscribers('ball/truth', n_truth, timeout=60.0)
-        if any(s.module == 'pp_vision.fusion_node' for s in specs):
-            g.wait_for_subscribers('ball/state', 2, timeout=60.0)
-        for spec in world:
+def _wait_for_graph(g: GraphHarness, specs: List[NodeSpec],
+                    monitors: int = 1) -> List[NodeSpec]:
+    """Start every node but the world, wait until they (and `monitors` probes of the
+    truth) listen, start the world."""
+    world = [s for s in specs if s.module == 'pp_sim.sim_node']
+    for spec in specs:
+        if spec not in world:
             g.start(spec)
-        g.wait_for_publishers('referee/result', timeout=30.0)
+    n_cameras = sum(1 for s in specs if s.module == 'pp_sim.camera_node')
+    g.wait_for_subscribers('ball/truth', n_cameras + monitors, timeout=60.0)
+    if any(s.module == 'pp_vision.fusion_node' for s in specs):
+        g.wait_for_subscribers('ball/state', 2, timeout=60.0)
+    if any(s.module == 'pp_vision.detector_node' for s in specs):
+        n_det = sum(1 for s in specs if s.module == 'pp_vision.detector_node')
+        g.wait_for_publishers('ball/detections', n_det, timeout=60.0)
+    if any(s.module == 'pp_bringup.recorder_node' for s in specs):
+        # the recorder subscribes to topics as their publishers appear
+        g.wait_for(lambda: g.node.count_subscribers('ball/state') >= 3,
+                   'the recorder to subscribe to ball/state', timeout=60.0)
+    for spec in world:
+        g.start(spec)
+    g.wait_for_publishers('referee/result', timeout=30.0)
+    return world
+
+
+def run_demo(args) -> Dict[str, object]:
+    """Run the demo graph for `args.balls` balls; returns the figures (--json's content)."""
+    specs = _graph_specs(args)
+    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix='pp-demo-'))
+    timeout = args.timeout or 90.0 + 15.0 * args.balls
+    print(f'pp demo: {len(specs)} nodes ({", ".join(s.name for s in specs)}), '
+          f'{args.balls} balls; node logs in {log_dir}', flush=True)
+    balls: Dict[int, Dict[str, object]] = {}
+    with GraphHarness(log_dir, probe_name='demo_monitor') as g:
+        print(f'ROS_DOMAIN_ID={g.domain_id}, discovery on localhost only', flush=True)
+        mon = Monitor(g)
+        t_start = time.monotonic()
+        _wait_for_graph(g, specs)
+        n_cameras = detection_sources(specs)
         shown = 0
 
         def verdicts_in():
             nonlocal shown
-            for r in verdicts[shown:]:
-                print(f'  ball {r.trajectory_id}: {OUTCOMES[r.outcome]} ({r.detail})',
-                      flush=True)
-            shown = len(verdicts)
-            return len(verdicts) >= args.balls
+            for r in mon.verdicts[shown:]:
+                b = balls[int(r.trajectory_id)] = mon.ball(int(r.trajectory_id), r)
+                print(live_line(int(r.trajectory_id), b), flush=True)
+            shown = len(mon.verdicts)
+            return len(mon.verdicts) >= args.balls
 
-        g.wait_for(verdicts_in, f'{args.balls} referee results', timeout=args.timeout)
-        # the cameras may run behind the world on a loaded machine: let every camera's
-        # detections (one per frame, found or not) catch up with the end of the last
-        # flight, and the fusion and the predictor go quiet, before scoring
-        end = max((from_time(m[-1].header.stamp) for m in truth_msgs.values() if m),
-                  default=0.0) + 0.05
+        g.wait_for(verdicts_in, f'{args.balls} referee results', timeout=timeout)
+        # let every camera's detections catch up with the end of the last flight, and
+        # the fusion, predictor and planner go quiet, before the final figures
+        end = max((from_time(m[-1].header.stamp) for m in mon.truth.values() if m),
+                  default=0.0) + TAIL
         quiet = {'n': -1, 'since': time.monotonic()}
 
         def settled():
-            n = len(fused_msgs) + len(pred_msgs)
+            n = len(mon.fused) + len(mon.predictions) + len(mon.goals)
             if n != quiet['n']:
                 quiet['n'], quiet['since'] = n, time.monotonic()
-            caught_up = len(camera_stamps) >= n_cameras and min(camera_stamps.values()) >= end
+            caught_up = (len(mon.camera_stamps) >= n_cameras
+                         and min(mon.camera_stamps.values()) >= end)
             return caught_up and time.monotonic() - quiet['since'] > 0.5
         g.wait_for(settled, 'the cameras to catch up with the last ball', timeout=120.0)
-        for r in verdicts:
-            b = balls.setdefault(r.trajectory_id, {})
-            truth = truth_msgs.get(r.trajectory_id, [])
-            t0_, t1_ = ((from_time(truth[0].header.stamp), from_time(truth[-1].header.stamp))
-                        if truth else (0.0, -1.0))
-            fused = [m for m in fused_msgs if t0_ <= from_time(m.header.stamp) <= t1_ + 0.05]
-            ids = {m.trajectory_id for m in fused}
-            preds = [m for m in pred_msgs if m.trajectory_id in ids]
-            b.update(ball_report(truth, fused, preds))
-            b['outcome'] = OUTCOMES[r.outcome]
-        wall = time.monotonic() - t0
+        for r in mon.verdicts:
+            balls[int(r.trajectory_id)] = mon.ball(int(r.trajectory_id), r)
+        wall = time.monotonic() - t_start
         codes = g.stop()
-    counts = {name: sum(1 for r in verdicts if OUTCOMES[r.outcome] == name) for name in OUTCOMES}
-    ok = all(c == 0 for c in codes.values())
+        # what the nodes published before they stopped and the monitor has not taken yet
+        drain_until = time.monotonic() + 0.5
+        while time.monotonic() < drain_until:
+            g.executor.spin_once(timeout_sec=0.02)
+        counts = mon.counts()
+        cameras = sorted(published_detections(mon.detections))
+        plot_data = _plot_data(balls, mon) if args.plot else None
+    return _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data)
+
+
+def _recorded(bag: Path) -> Dict[str, int]:
+    try:
+        info = json.loads((bag / 'recording.json').read_text())
+    except (OSError, ValueError):
+        return {}
+    return {t.lstrip('/'): int(v.get('written', 0)) for t, v in info.get('topics', {}).items()}
+
+
+def _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data):
+    ok = all(c == 0 for c in codes.values()) and len(balls) >= args.balls
     print()
-    print('| ball | served [m/s] | spin [rad/s] | fused states | median 3D error [mm] | '
-          'predictor | strike error, 10 states [mm] | 30 states [mm] | outcome |')
-    print('|---|---|---|---|---|---|---|---|---|')
-    for k, b in sorted(balls.items()):
-        print(f'| {k} | {b.get("speed", math.nan):.1f} | {b.get("spin", math.nan):.0f} | '
-              f'{b.get("fused", 0)} | {b.get("fused_error_mm", math.nan):.1f} | '
-              f'{b.get("predictor", "-")} | {b.get("strike_error_10_mm", math.nan):.0f} | '
-              f'{b.get("strike_error_30_mm", math.nan):.0f} | {b.get("outcome", "-")} |')
-    print()
-    print('| outcome | balls |')
-    print('|---|---|')
-    for name, c in counts.items():
-        print(f'| {name} | {c} |')
-    print(f'\n{len(verdicts)} balls in {wall:.1f} s; node exit codes: {codes}')
-    return {'ok': ok, 'balls': len(verdicts), 'wall_s': wall, 'outcomes': counts,
-            'exit_codes': codes,
-            'per_ball': {str(k): v for k, v in balls.items()}}
+    print(summary_tables(balls, cameras))
+    outcomes = outcome_counts(balls)
+    returned = outcomes['returned']
+    print(f'\n{len(balls)} balls, {returned} returned ({100.0 * returned / max(1, len(balls)):.0f}'
+          f' %) in {wall:.1f} s; node exit codes: {codes}')
+    bag = Path(args.record).resolve() if args.record else None
+    recorded = _recorded(bag) if bag is not None else {}
+    topics = {t: {'published': n, 'recorded': recorded.get(t) if bag else None}
+              for t, n in sorted(counts.items())}
+    if bag is not None:
+        print(f'session recorded in {bag}')
+        print('| topic | published | recorded |\n|---|---|---|')
+        for t, v in topics.items():
+            print(f'| {t} | {v["published"]} | {v["recorded"]} |')
+    if args.plot:
+        from pp_bringup.demo_plot import plot_session
+        plot_session(plot_data, args.plot)
+        print(f'plot written to {args.plot}')
+    per_ball = [{k: v for k, v in b.items() if not k.startswith('_')}
+                for _, b in sorted(balls.items())]
+    for b in per_ball:
+        b['fused_states'] = b.get('fused', 0)
+        b.setdefault('strike_error_mm', None)
+        b.setdefault('landing_error_mm', None)
+    return {'ok': ok, 'balls': len(balls), 'returned': returned, 'outcomes': outcomes,
+            'per_ball': per_ball, 'bag': str(bag) if bag else None, 'topics': topics,
+            'wall_s': wall, 'exit_codes': codes, 'log_dir': str(log_dir),
+            'images': bool(args.images)}

@@ -1,0 +1,179 @@
+"""The demo's bookkeeping: what happened to each ball, from the messages the monitor saw.
+
+No rclpy: the functions take message objects (or anything with the same fields) and
+return plain dicts, so tests feed them hand-made messages.
+"""
+
+import math
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from pp_common.stamps import from_time
+
+OUTCOMES = ['returned', 'missed', 'net', 'out', 'no_goal', 'serve_fault']
+#: fused states and detections this long after the ball's last truth sample still count
+TAIL = 0.05
+
+
+def _xyz(p) -> np.ndarray:
+    return np.array([p.x, p.y, p.z], dtype=float)
+
+
+def truth_arrays(truth: Sequence) -> Optional[np.ndarray]:
+    """(N, 4) t, x, y, z of a ball's truth messages, or None for fewer than 2."""
+    if len(truth) < 2:
+        return None
+    return np.array([[from_time(m.header.stamp), m.position.x, m.position.y, m.position.z]
+                     for m in truth])
+
+
+def _incoming(truth, tr: np.ndarray, strike_x: float):
+    """Times and positions of the incoming flight, up to the hit: a ball hit right at the
+    strike plane turns back before a truth sample lies behind it, so the plane crossing
+    is extrapolated from the last incoming sample's velocity (up to 10 ms)."""
+    turn = int(np.argmin(tr[:, 1]))
+    t, p = tr[: turn + 1, 0], tr[: turn + 1, 1:]
+    v = truth[turn].velocity
+    if p[-1, 0] >= strike_x and v.x < 0.0:
+        dt = (p[-1, 0] - strike_x) / -v.x + 1e-4
+        if dt <= 0.01:
+            t = np.append(t, t[-1] + dt)
+            p = np.vstack([p, p[-1] + dt * np.array([v.x, v.y, v.z])])
+    return t, p
+
+
+def ball_report(truth, fused, predictions, strike_x: float = 0.4) -> Dict[str, object]:
+    """Vision and prediction figures of one ball against its truth samples."""
+    from pp_physics.trajectory_io import ObservedTrajectory
+    from pp_predict.evaluate import find_reference
+
+    out: Dict[str, object] = {'fused': len(fused), 'predictions': len(predictions)}
+    tr = truth_arrays(truth)
+    if tr is None:
+        return out
+    tt, tp = tr[:, 0], tr[:, 1:]
+    inside = [m for m in fused if tt[0] <= from_time(m.header.stamp) <= tt[-1]]
+    if inside:
+        ft = np.array([from_time(m.header.stamp) for m in inside])
+        fp = np.array([_xyz(m.position) for m in inside])
+        ref = np.stack([np.interp(ft, tt, tp[:, k]) for k in range(3)], axis=1)
+        out['fused_error_mm'] = float(np.median(np.linalg.norm(fp - ref, axis=1)) * 1e3)
+    crossing = find_reference(ObservedTrajectory(0, *_incoming(truth, tr, strike_x)), strike_x)
+    if crossing is not None:
+        for k in (10, 30):
+            pk = [m for m in predictions if m.observations_used >= k and m.strike_valid]
+            if pk:
+                s = pk[0].strike_point
+                out[f'strike_error_{k}_mm'] = float(math.hypot(
+                    s.y - crossing.strike_point[1], s.z - crossing.strike_point[2]) * 1e3)
+                out['predictor'] = pk[0].predictor
+    return out
+
+
+def goal_report(truth, goals) -> Dict[str, object]:
+    """The last OK strike goal of a ball against where the ball truly was at its hit time.
+
+    `strike_error_mm`: distance between the goal's hit point and the true ball position
+    at the goal's hit time (the truth of the incoming flight, before the racket touches
+    it), i.e. how far the racket was aimed from the ball.
+    """
+    ok = [g for g in goals if g.status == 0]
+    out: Dict[str, object] = {'goals': len(goals), 'ok_goals': len(ok)}
+    tr = truth_arrays(truth)
+    if not ok or tr is None:
+        return out
+    g = ok[-1]
+    t_hit = from_time(g.hit_time)
+    out['planner'] = g.planner
+    out['hit_point'] = _xyz(g.hit_point).round(4).tolist()
+    # the incoming flight ends where the ball turns back toward +x (the hit); after that
+    # the truth is the outgoing ball
+    turn = int(np.argmin(tr[:, 1]))
+    i = int(np.searchsorted(tr[: turn + 1, 0], t_hit, side='right')) - 1
+    if 0 <= i <= turn and t_hit - tr[i, 0] <= 0.01:
+        v = truth[i].velocity
+        actual = tr[i, 1:] + (t_hit - tr[i, 0]) * np.array([v.x, v.y, v.z])
+        out['actual_hit_point'] = actual.round(4).tolist()
+        out['strike_error_mm'] = float(np.linalg.norm(_xyz(g.hit_point) - actual) * 1e3)
+    return out
+
+
+def frames_seen(detections: Sequence, t0: float, t1: float) -> Dict[str, int]:
+    """Frames with the ball found, per camera frame id, stamped within [t0, t1]."""
+    out: Dict[str, int] = {}
+    for m in detections:
+        if m.found and t0 <= from_time(m.header.stamp) <= t1:
+            out[m.header.frame_id] = out.get(m.header.frame_id, 0) + 1
+    return out
+
+
+def published_detections(detections: Sequence) -> Dict[str, int]:
+    """Detections each camera published, from the span of its frame indices (one per
+    frame, found or not), whether or not the monitor received them all."""
+    lo: Dict[str, int] = {}
+    hi: Dict[str, int] = {}
+    for m in detections:
+        k, i = m.header.frame_id, int(m.frame_index)
+        lo[k] = min(lo.get(k, i), i)
+        hi[k] = max(hi.get(k, i), i)
+    return {k: hi[k] - lo[k] + 1 for k in lo}
+
+
+def verdict_report(r) -> Dict[str, object]:
+    """The referee's verdict of one ball as plain values."""
+    out: Dict[str, object] = {'outcome': OUTCOMES[r.outcome] if r.outcome < len(OUTCOMES)
+                              else str(r.outcome), 'detail': r.detail,
+                              'target_point': [r.target_point.x, r.target_point.y]}
+    if r.landing_valid:
+        out['landing_point'] = [r.landing_point.x, r.landing_point.y]
+        out['landing_error_mm'] = float(r.landing_error * 1e3)
+    return out
+
+
+def live_line(ball: int, b: Dict[str, object]) -> str:
+    """One line per ball, printed as its verdict arrives."""
+    parts = [f'ball {ball}: {b.get("outcome", "-")}']
+    if 'hit_point' in b:
+        hp = b['hit_point']
+        act = b.get('actual_hit_point')
+        parts.append(f'hit at ({hp[1]:+.3f}, {hp[2]:.3f}) m' + (
+            f' vs ball at ({act[1]:+.3f}, {act[2]:.3f}) m [{b["strike_error_mm"]:.0f} mm]'
+            if act is not None else ''))
+    if 'landing_point' in b:
+        tp, lp = b['target_point'], b['landing_point']
+        parts.append(f'target ({tp[0]:.2f}, {tp[1]:+.2f}) landed ({lp[0]:.2f}, {lp[1]:+.2f}) '
+                     f'[{b["landing_error_mm"]:.0f} mm]')
+    parts.append(f'{b.get("fused", 0)} states')
+    detail = b.get('detail')
+    if detail and b.get('outcome') != 'returned':
+        parts.append(str(detail))
+    return '  ' + '; '.join(parts)
+
+
+def summary_tables(balls: Dict[int, Dict[str, object]], cameras: List[str]) -> str:
+    """The per-ball table and the outcome counts, as markdown."""
+    lines = ['| ball | served [m/s] | spin [rad/s] | frames with the ball (' +
+             ' / '.join(c.replace('_optical', '') for c in cameras) +
+             ') | fused states | 3D error [mm] | strike error 10 / 30 states [mm] | '
+             'racket-ball [mm] | landing error [mm] | outcome |',
+             '|---|---|---|---|---|---|---|---|---|---|']
+    nan = math.nan
+    for k, b in sorted(balls.items()):
+        seen = b.get('frames_seen', {})
+        lines.append(
+            f'| {k} | {b.get("speed", nan):.1f} | {b.get("spin", nan):.0f} | '
+            f'{" / ".join(str(seen.get(c, 0)) for c in cameras)} | {b.get("fused", 0)} | '
+            f'{b.get("fused_error_mm", nan):.1f} | {b.get("strike_error_10_mm", nan):.0f} / '
+            f'{b.get("strike_error_30_mm", nan):.0f} | {b.get("strike_error_mm", nan):.0f} | '
+            f'{b.get("landing_error_mm", nan):.0f} | {b.get("outcome", "-")} |')
+    counts = outcome_counts(balls)
+    lines += ['', '| outcome | balls |', '|---|---|']
+    lines += [f'| {name} | {c} |' for name, c in counts.items()]
+    return '\n'.join(lines)
+
+
+def outcome_counts(balls: Dict[int, Dict[str, object]]) -> Dict[str, int]:
+    """Balls per referee outcome."""
+    return {name: sum(1 for b in balls.values() if b.get('outcome') == name)
+            for name in OUTCOMES}
