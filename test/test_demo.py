@@ -129,3 +129,39 @@ def test_sigterm_stops_the_demo_and_every_node_it_started(tmp_path):
     assert proc.returncode == 130, err
     assert 'Traceback' not in err and 'interrupted' in err
     assert _processes_in_domain(domain) == []        # every node stopped
+
+
+def test_goal_verdict_and_camera_bookkeeping_of_a_ball():
+    from pp_bringup.demo_report import (frames_seen, goal_report, live_line,
+                                        published_detections, verdict_report)
+    from pp_msgs.msg import BallDetection, RefereeResult, StrikeGoal
+    truth = _flight()
+    for m in truth:                     # 4 m/s toward the robot, 0.1 m/s to the left
+        m.velocity.x, m.velocity.y = -4.0, 0.1
+    goal = StrikeGoal(status=StrikeGoal.STATUS_OK, planner='physics')
+    goal.hit_time = to_time(10.55)
+    goal.hit_point.x, goal.hit_point.y, goal.hit_point.z = 0.4, 0.055 + 0.02, 0.14
+    rejected = StrikeGoal(status=StrikeGoal.STATUS_NO_SOLUTION)
+    g = goal_report(truth, [goal, rejected])
+    assert g['goals'] == 2 and g['ok_goals'] == 1 and g['planner'] == 'physics'
+    # the ball was at (0.4, 0.055, 0.14) at the hit time: the racket 20 mm off in y
+    assert math.isclose(g['strike_error_mm'], 20.0, abs_tol=0.5)
+    r = RefereeResult(outcome=RefereeResult.OUTCOME_RETURNED, detail='landed', hit=True,
+                      landing_valid=True, landing_error=0.07)
+    r.target_point.x, r.landing_point.x, r.landing_point.y = 2.1, 2.1, 0.07
+    v = verdict_report(r)
+    assert v['outcome'] == 'returned' and math.isclose(v['landing_error_mm'], 70.0)
+    assert v['target_point'] == [2.1, 0.0] and v['landing_point'] == [2.1, 0.07]
+    missed = verdict_report(RefereeResult(outcome=RefereeResult.OUTCOME_NO_GOAL))
+    assert 'target_point' not in missed and 'landing_point' not in missed
+    line = live_line(3, {**g, **v, 'fused': 42})
+    assert line.startswith('  ball 3: returned') and '[20 mm]' in line and '42 states' in line
+    dets = []
+    for i, (cam, found) in enumerate([('a', True), ('a', False), ('b', True), ('a', True)]):
+        d = BallDetection(found=found, frame_index=10 + i)
+        d.header.frame_id = cam
+        d.header.stamp = to_time(10.0 + 0.01 * i)
+        dets.append(d)
+    assert frames_seen(dets, 10.0, 10.025) == {'a': 1, 'b': 1}
+    # frame indices 10..13 of camera a: 4 published, 3 received
+    assert published_detections(dets) == {'a': 4, 'b': 1}

@@ -13,7 +13,8 @@ newest state's). World time reaches a stamp when the first /clock message at or 
 arrives; the world ticks every `sim.tick` seconds, so a frame waits up to one tick to
 exist, which is counted. States lost: exposure instants at which at least `min_cameras`
 cameras published a detection with the ball, without a fused state at that stamp.
-CPU per node: user + system time of each process over the run, in % of one core.
+CPU per node: user + system time of each process over the run, in % of one core. The
+graph is the demo's without the visualization node.
 """
 
 import bisect
@@ -87,6 +88,34 @@ class TimedProbe:
         return np.array(out)
 
 
+def _key(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def hops(probe: 'TimedProbe') -> Dict[str, np.ndarray]:
+    """Per-hop latency [s] on the probe's steady clock, independent of world time: a fused
+    state after the last detection of its instant, a prediction after the state it was
+    made from (same stamp), a goal after its prediction (same stamp)."""
+    last_det: Dict[int, float] = {}
+    for wall, m in probe.got['detection']:
+        if m.found:
+            k = _key(m.header.stamp)
+            last_det[k] = max(last_det.get(k, wall), wall)
+    first = {}
+    for stage in ('state', 'prediction'):
+        first[stage] = {}
+        for wall, m in probe.got[stage]:
+            first[stage].setdefault(_key(m.header.stamp), wall)
+    out = {}
+    for name, stage, before in [('detection->state', 'state', last_det),
+                                ('state->prediction', 'prediction', first['state']),
+                                ('prediction->goal', 'goal', first['prediction'])]:
+        x = [wall - before[_key(m.header.stamp)] for wall, m in probe.got[stage]
+             if _key(m.header.stamp) in before and (stage != 'goal' or m.status == 0)]
+        out[name] = np.array(x)
+    return out
+
+
 def _stats_ms(x: np.ndarray) -> Dict[str, float]:
     if not len(x):
         return {'p50': math.nan, 'p99': math.nan, 'max': math.nan, 'n': 0}
@@ -119,7 +148,9 @@ def run_path(path: str, balls: int, sets: List[str], log_dir: Path,
     """One detection path, `balls` balls; the figures of `--json`'s paths[path]."""
     overrides = parse_overrides(sets)
     overrides.setdefault('sim', {})['n_balls'] = balls
-    specs = load_graph(PATHS[path], overrides)
+    # the robot's pipeline: the visualization node (an observer) is left out
+    specs = [s for s in load_graph(PATHS[path], overrides)
+             if s.module != 'pp_bringup.viz_node']
     set_world_cameras(specs)
     with GraphHarness(log_dir / path, probe_name='bench_e2e') as g:
         probe = TimedProbe(g)
@@ -148,6 +179,7 @@ def run_path(path: str, balls: int, sets: List[str], log_dir: Path,
     returned = sum(1 for r in probe.verdicts if r.outcome == 0)
     lost = _lost_states(probe, 2)
     return {'latency_ms': {s: _stats_ms(probe.latencies(s)) for s in STAGES},
+            'hops_ms': {k: _stats_ms(v) for k, v in hops(probe).items()},
             'topics': topics, 'lost_states': lost['lost'], 'states': lost,
             'returned_rate': returned / max(1, len(probe.verdicts)),
             'balls': len(probe.verdicts), 'cpu_percent': cpu,
@@ -172,6 +204,12 @@ def format_e2e(res: Dict[str, object]) -> str:
         for s in STAGES:
             v = r['latency_ms'][s]
             lines.append(f'| {path} | exposure -> {s} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
+                         f'{v["max"]:.2f} | {v["n"]} |')
+    lines += ['', '| path | hop | p50 [ms] | p99 [ms] | max [ms] | messages |',
+              '|---|---|---|---|---|---|']
+    for path, r in res['paths'].items():
+        for hop, v in r['hops_ms'].items():
+            lines.append(f'| {path} | {hop} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
                          f'{v["max"]:.2f} | {v["n"]} |')
     lines += ['', '| path | balls | returned | states lost / expected | real-time factor | '
               'detections published / received |', '|---|---|---|---|---|---|']

@@ -123,8 +123,9 @@ def published_detections(detections: Sequence) -> Dict[str, int]:
 def verdict_report(r) -> Dict[str, object]:
     """The referee's verdict of one ball as plain values."""
     out: Dict[str, object] = {'outcome': OUTCOMES[r.outcome] if r.outcome < len(OUTCOMES)
-                              else str(r.outcome), 'detail': r.detail,
-                              'target_point': [r.target_point.x, r.target_point.y]}
+                              else str(r.outcome), 'detail': r.detail}
+    if r.hit:                   # a ball the racket never touched had no target
+        out['target_point'] = [r.target_point.x, r.target_point.y]
     if r.landing_valid:
         out['landing_point'] = [r.landing_point.x, r.landing_point.y]
         out['landing_error_mm'] = float(r.landing_error * 1e3)
@@ -140,7 +141,7 @@ def live_line(ball: int, b: Dict[str, object]) -> str:
         parts.append(f'hit at ({hp[1]:+.3f}, {hp[2]:.3f}) m' + (
             f' vs ball at ({act[1]:+.3f}, {act[2]:.3f}) m [{b["strike_error_mm"]:.0f} mm]'
             if act is not None else ''))
-    if 'landing_point' in b:
+    if 'landing_point' in b and 'target_point' in b:
         tp, lp = b['target_point'], b['landing_point']
         parts.append(f'target ({tp[0]:.2f}, {tp[1]:+.2f}) landed ({lp[0]:.2f}, {lp[1]:+.2f}) '
                      f'[{b["landing_error_mm"]:.0f} mm]')

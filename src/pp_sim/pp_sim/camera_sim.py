@@ -6,13 +6,14 @@ centred on `phase + k / fps`); a frame is rendered once the truth covers its who
 exposure (or world time has passed it with no ball in flight, which gives an empty frame),
 then pp_vision's detector core runs on it, exactly as it would on a real camera's image.
 
-Truth (1 kHz) and world time (`/clock`, 200 Hz) come on two topics. When the camera process
-falls behind, its executor takes one message of each ready subscription in turn, so the
-clock's backlog drains five times faster (in world time) than the truth's and the clock
-runs ahead of the truth. A frame that no truth covers yet is therefore taken as ball-less
-only when the truth stream has also gone quiet on the wall clock (`truth_quiet` seconds
-without a sample: the flight is over, not merely queued), not when world time alone has
-passed it.
+Truth (1 kHz) and world time (`/clock`, one per world tick) come on two topics. When the
+camera process falls behind, its executor takes one message of each ready subscription
+in turn, so the clock's backlog drains faster (in world time) than the truth's and the
+clock runs ahead of the truth. A frame that no truth covers yet is therefore taken as
+ball-less only when the truth stream has gone quiet on the steady clock (`truth_quiet`
+seconds without a sample: the flight is over, not merely queued), whatever world time
+says. (A rule in world time would deadlock a world that waits for its cameras:
+sim.max_camera_lag.)
 """
 
 import collections
@@ -51,7 +52,7 @@ class SimCamera:
     def __init__(self, camera: CameraModel, render: RenderConfig = RenderConfig(),
                  detector: Optional[DetectorConfig] = DetectorConfig(), phase: float = 0.0,
                  seed: int = 0, n_exposure_samples: int = 5, keep: float = 0.5,
-                 truth_wait: float = 0.25, truth_quiet: float = 0.05):
+                 truth_quiet: float = 0.2):
         self.renderer = Renderer(camera, render, seed=seed)
         self.camera = self.renderer.camera          # scaled as the render config asks
         self.detector = BallDetector(detector) if detector is not None else None
@@ -61,7 +62,6 @@ class SimCamera:
         self.next_index = 0
         self.n_samples = n_exposure_samples
         self.keep = keep
-        self.truth_wait = truth_wait
         self.truth_quiet = truth_quiet
         self._last_truth_wall = -float('inf')
         self._t: Deque[float] = collections.deque()
@@ -116,9 +116,9 @@ class SimCamera:
                 wall: Optional[float] = None) -> List[Frame]:
         """Render and detect every frame whose exposure has ended by world time `now`.
 
-        A frame the truth has not reached yet waits while the last truth sample is less
-        than `truth_wait` of world time old or less than `truth_quiet` of steady time
-        (`wall`, default now) old; after that a frame no truth covers is ball-less.
+        A frame the truth has not reached yet waits while the last truth sample arrived
+        less than `truth_quiet` of steady time (`wall`, default now) ago; after that a
+        frame no truth covers is ball-less.
         """
         wall = time.monotonic() if wall is None else wall
         frames = []
@@ -128,10 +128,9 @@ class SimCamera:
             if now < t1:
                 break
             # truth and clock travel on different topics: a frame past the last truth
-            # sample waits up to `truth_wait` for it before it is taken as ball-less
+            # sample waits for it while the truth still flows
             truth_pending = (bool(self._t) and self._t[-1] < t1
-                             and (now - self._t[-1] < self.truth_wait
-                                  or wall - self._last_truth_wall < self.truth_quiet))
+                             and wall - self._last_truth_wall < self.truth_quiet)
             if truth_pending:
                 break
             path = self._exposure_path(t0, t1)

@@ -20,8 +20,11 @@ from pp_vision.fusion import FusionCore
 from pp_vision.rig import load_rig
 from pp_vision.triangulation import TriangulationConfig
 
-#: sensor-data QoS (best effort) with room for a burst from every camera of the rig
-DETECTION_QOS = best_effort(50)
+#: sensor-data QoS (best effort) with room for a burst from every camera of the rig: about
+#: a second of three cameras at 169 fps, so that a fusion process starved of CPU for a
+#: moment (two cores shared with rendering cameras) loses no detection (`pp bench e2e`
+#: measured 38 of 748 states lost at a depth of 50)
+DETECTION_QOS = best_effort(500)
 
 
 class FusionNode(Node):
