@@ -33,6 +33,9 @@ def _incoming(truth, tr: np.ndarray, strike_x: float):
     strike plane turns back before a truth sample lies behind it, so the plane crossing
     is extrapolated from the last incoming sample's velocity (up to 10 ms)."""
     turn = int(np.argmin(tr[:, 1]))
+    for _ in range(5):                  # the sample at the turn may already be outgoing
+        if turn > 0 and truth[turn].velocity_valid and truth[turn].velocity.x >= 0.0:
+            turn -= 1
     t, p = tr[: turn + 1, 0], tr[: turn + 1, 1:]
     v = truth[turn].velocity
     if p[-1, 0] >= strike_x and v.x < 0.0:
