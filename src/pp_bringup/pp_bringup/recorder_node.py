@@ -21,14 +21,13 @@ import time
 from typing import Dict, List, Sequence
 
 import rclpy.logging
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pp_bringup.bag_writer import BagWriter, qos_from_profile
 from pp_bringup.rosutil import import_message
-from pp_common.ros_node import BadConfiguration, run_node
+from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
 
 #: topics never recorded unless named in `topics` (as `ros2 bag record --all`)
@@ -86,14 +85,10 @@ class RecorderNode(Node):
             ('depth', 1000, descriptor('history depth of each subscription',
                                        int_range=(1, 100000), **ro)),
         ]
-        try:
+        with start_up_checks(self):
             for name, default, desc in params:
                 self.declare_parameter(name, default, desc)
             self._configure()
-        except (ValueError, ParameterException) as exc:
-            line = f'bad configuration: {exc}'.replace('\n', ' ')
-            self.get_logger().fatal(line)
-            raise BadConfiguration(line) from exc
         self.received: Dict[str, int] = {}
         self._subs = {}
         self._closed = False

@@ -27,13 +27,12 @@ from typing import Iterable, Optional
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pp_bringup import viz
-from pp_common.ros_node import BadConfiguration, run_node
+from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
 from pp_common.ros_qos import best_effort, LATCHED_QOS, RELIABLE_QOS
 from pp_common.stamps import from_time, to_time
@@ -149,17 +148,13 @@ class VizNode(Node):
             ('markers', 'viz/markers', 'MarkerArray output'))]
         params.append(('max_points', d.max_points, descriptor(
             'most points of a path (evenly thinned out)', int_range=(2, 100000), **ro)))
-        try:
+        with start_up_checks(self):
             for name, default, desc in params:
                 self.declare_parameter(name, default, desc)
             g = self.get_parameter
             config = viz.VizConfig(frame_id=g('frame_id').value,
                                    max_points=g('max_points').value,
                                    **{k: g(k).value for k in _SIZES})
-        except (ValueError, ParameterException) as exc:
-            line = f'bad configuration: {exc}'.replace('\n', ' ')
-            self.get_logger().fatal(line)
-            raise BadConfiguration(line) from exc
         self.core = viz.Visualizer(config)
         self.frame_id = config.frame_id
         self.counts = Counter()

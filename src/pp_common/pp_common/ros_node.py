@@ -1,11 +1,13 @@
 """The one `main()` of every pp node (ros2/demos talker.py, shared/STYLE.md)."""
 
+import contextlib
 import signal
 import sys
 import threading
 from typing import Callable, Optional, Sequence
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -16,6 +18,19 @@ _interrupted = threading.Event()
 class BadConfiguration(ValueError):
     """A start-up parameter is invalid and the node cannot run: the node logs the one
     line saying why and raises this; `run_node` then exits with code 2, no traceback."""
+
+
+@contextlib.contextmanager
+def start_up_checks(node: Node):
+    """Declare and check a node's start-up parameters inside this block: a ValueError or
+    an rclpy ParameterException is logged as one FATAL line and becomes BadConfiguration
+    (exit 2 through `run_node`)."""
+    try:
+        yield
+    except (ValueError, ParameterException) as exc:
+        line = f'bad configuration: {exc}'.replace('\n', ' ')
+        node.get_logger().fatal(line)
+        raise BadConfiguration(line) from exc
 
 
 def _on_interrupt(signum, frame):

@@ -25,10 +25,9 @@ import time
 from collections import Counter
 
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
-from pp_common.ros_node import BadConfiguration, run_node
+from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor,
                                   ValidatedParameters)
 from pp_common.ros_qos import reliable, RELIABLE_QOS
@@ -98,14 +97,10 @@ class PlannerNode(Node):
             ('pose_topic', 'racket/pose', descriptor('PoseStamped output', **ro)),
             ('twist_topic', 'racket/twist', descriptor('TwistStamped output', **ro)),
         ]
-        try:
+        with start_up_checks(self):
             for name, default, desc in params:
                 self.declare_parameter(name, default, desc)
             self._configure()
-        except (ValueError, ParameterException) as exc:
-            line = f'bad configuration: {exc}'.replace('\n', ' ')
-            self.get_logger().fatal(line)
-            raise BadConfiguration(line) from exc
         g = self.get_parameter
         self.counts = Counter()
         self.goal_pub = self.create_publisher(StrikeGoal, g('goal_topic').value, RELIABLE_QOS)
