@@ -39,6 +39,9 @@ def test_dead_process_is_reported_with_its_output(tmp_path):
 STANDIN = '''
 import signal, sys, time
 mode = sys.argv[1]
+# as a ROS node does (rclpy, pp_common.ros_node): its own SIGINT handler, so that it
+# stops on SIGINT even when started from a shell that ignores SIGINT (a background job)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 if mode in ('ignore_int', 'ignore_both'):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 if mode == 'ignore_both':
