@@ -1,32 +1,156 @@
 """`pp eval-predict` and `pp bench predict`: the predictors on one protocol, side by side."""
 
 import json
+import math
+import os
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from pp_bringup.paths import repo_root
 from pp_common.config import config_path
-from pp_physics.trajectory_io import read_trajectories
-from pp_predict.evaluate import evaluate
+from pp_physics.trajectory_io import ObservedTrajectory, read_trajectories
+from pp_predict.base import check_strike_x
+from pp_predict.evaluate import check_protocol, duplicate_stamps, evaluate
 from pp_predict.registry import make_predictor, predictor_names
 
 COLUMNS = [('n', 'n', '{:d}'), ('skipped', 'skipped', '{:d}'),
+           ('failed_predictions', 'failed', '{:d}'),
            ('mean_error_mm', 'mean [mm]', '{:.1f}'), ('sd_error_mm', 'SD [mm]', '{:.1f}'),
-           ('success_rate', 'success', '{:.1%}'), ('bounce_error_mm', 'bounce [mm]', '{:.1f}'),
+           ('median_error_mm', 'median [mm]', '{:.1f}'), ('p95_error_mm', 'p95 [mm]', '{:.1f}'),
+           ('share_over_500mm', '>0.5 m', '{:.1%}'), ('success_rate', 'success', '{:.1%}'),
+           ('covariance_coverage_95', 'cov. 95 %', '{:.1%}'),
+           ('bounce_error_mm', 'bounce [mm]', '{:.1f}'),
            ('p50_latency_ms', 'p50 [ms]', '{:.3f}'), ('p99_latency_ms', 'p99 [ms]', '{:.3f}'),
            ('training_time_s', 'training [s]', '{}')]
+#: the figures' definitions, under every table
+TABLE_NOTE = ('mean and SD over the successful predictions; a failed prediction counts as '
+              'an infinite error in median, p95, >0.5 m and success; cov. 95 %: share of '
+              'strikes inside the predicted 95 % y-z ellipse (- = no covariance)')
+#: bytes of a trajectory file looked at for a binary (NUL) byte before it is parsed
+SNIFF_BYTES = 4096
 
 
-def eval_file(path, names: Sequence[str], observations: int = 10,
-              strike_x: float = 0.4) -> Dict[str, Dict[str, object]]:
-    """Evaluate each named predictor on a trajectory CSV; figures by predictor name."""
-    trajectories = read_trajectories(path)
+def read_trajectory_file(path) -> List[ObservedTrajectory]:
+    """The trajectories of a CSV file; FileNotFoundError/ValueError name the file's problem."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f'{path}: no such file')
+    if not path.is_file():
+        raise ValueError(f'{path}: not a file (expected a trajectory CSV)')
+    with open(path, 'rb') as f:
+        head = f.read(SNIFF_BYTES)
+    if not head.strip():
+        raise ValueError(f'{path}: empty file, expected a trajectory CSV (traj_id,t,x,y,z)')
+    if b'\0' in head:
+        raise ValueError(f'{path}: binary file, expected a trajectory CSV (traj_id,t,x,y,z)')
+    try:
+        trajectories = read_trajectories(path)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f'{path}: not a text file (byte {exc.start} is not UTF-8), '
+                         'expected a trajectory CSV') from exc
+    if not trajectories:
+        raise ValueError(f'{path}: no trajectories (only a header)')
+    return trajectories
+
+
+def stamp_report(trajectories: Sequence[ObservedTrajectory]) -> Dict[str, object]:
+    """Trajectories with duplicate stamps (passed to the predictors as recorded)."""
+    dup = {}
+    for tr in trajectories:
+        idx = duplicate_stamps(tr)
+        if len(idx):
+            dup[str(tr.traj_id)] = {'count': int(len(idx)), 'first_sample': int(idx[0]),
+                                    'first_t': float(tr.t[idx[0]])}
+    return {'trajectories': len(trajectories), 'samples': sum(len(t) for t in trajectories),
+            'duplicate_stamps': dup}
+
+
+def check_eval_arguments(names: Optional[Sequence[str]], use_all: bool = False,
+                         observations: Optional[int] = None,
+                         lead_time: Optional[float] = None, strike_x: float = 0.4,
+                         json_path=None) -> Tuple[List[str], Optional[int], Optional[float]]:
+    """(predictor names, observations, lead_time) of `pp eval-predict`, checked before any
+    work; ValueError names the bad argument. No names and no ``use_all``: every predictor."""
+    if names and use_all:
+        raise ValueError('--predictor and --all are mutually exclusive')
+    known = predictor_names()
+    if names:
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ValueError(f'unknown predictor {unknown[0]!r}; known: {", ".join(known)}')
+        names = list(dict.fromkeys(names))
+    else:
+        names = known
+    observations, lead_time = check_protocol(observations, lead_time)
+    check_strike_x(strike_x)
+    if json_path is not None:
+        check_writable(json_path, '--json')
+    return names, observations, lead_time
+
+
+def check_writable(path, what: str = 'output') -> None:
+    """ValueError naming `path` unless a file can be written there."""
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path('.')
+    if path.is_dir():
+        raise ValueError(f'{what} {path}: is a directory')
+    if not parent.is_dir():
+        raise ValueError(f'{what} {path}: directory {parent} does not exist')
+    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise ValueError(f'{what} {path}: not writable')
+
+
+def eval_file(path, names: Sequence[str], observations: Optional[int] = None,
+              strike_x: float = 0.4, lead_time: Optional[float] = None,
+              trajectories: Optional[Sequence[ObservedTrajectory]] = None
+              ) -> Dict[str, Dict[str, object]]:
+    """Evaluate each named predictor on a trajectory CSV (or on `trajectories` read from
+    it) under one protocol (:mod:`pp_predict.evaluate`); figures by predictor name."""
+    if trajectories is None:
+        trajectories = read_trajectory_file(path)
     out = {}
     for name in names:
-        res = evaluate(make_predictor(name), trajectories, observations, strike_x)
+        res = evaluate(make_predictor(name), trajectories, observations, strike_x, lead_time)
         res['training_time_s'] = training_time(name)
         out[name] = res
     return out
+
+
+def eval_document(results: Dict[str, Dict[str, object]], path, strike_x: float,
+                  observations: Optional[int], lead_time: Optional[float],
+                  stamps: Optional[Dict[str, object]] = None) -> Dict[str, object]:
+    """The `pp eval-predict --json` document: ``{"predictors": {NAME: figures}, ...}``,
+    with null for an infinite or undefined figure (JSON has no infinity)."""
+    protocol = ({'lead_time_s': lead_time} if lead_time is not None
+                else {'observations': observations})
+    doc = {'predictors': results, 'file': str(path), 'strike_x': strike_x,
+           'protocol': protocol, 'input': stamps, 'figures': TABLE_NOTE}
+    return json_safe(doc)
+
+
+def json_safe(obj):
+    """`obj` with every non-finite float replaced by None (valid JSON)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
+def write_json(path, doc) -> None:
+    """Write a document as strict JSON (no NaN/Infinity)."""
+    with open(path, 'w') as f:
+        json.dump(json_safe(doc), f, indent=1, allow_nan=False)
+        f.write('\n')
+
+
+def protocol_title(observations: Optional[int], lead_time: Optional[float]) -> str:
+    """'10 observations' or 'lead time 150 ms' (the protocol in words)."""
+    if lead_time is not None:
+        return f'lead time {lead_time * 1e3:g} ms'
+    return f'{observations} observations'
 
 
 def training_time(name: str) -> Optional[float]:
@@ -46,17 +170,25 @@ def training_time(name: str) -> Optional[float]:
     return None
 
 
-def format_table(results: Dict[str, Dict[str, object]], title: str = '') -> str:
-    """Markdown table of eval_file results, one row per predictor."""
+def _cell(value, fmt: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return '-'
+    if isinstance(value, float) and math.isinf(value):
+        return 'inf'
+    return fmt.format(value)
+
+
+def format_table(results: Dict[str, Dict[str, object]], title: str = '',
+                 note: bool = True) -> str:
+    """Markdown table of eval_file results, one row per predictor (figures' note below)."""
     lines = [title, ''] if title else []
     lines.append('| predictor | ' + ' | '.join(h for _, h, _ in COLUMNS) + ' |')
     lines.append('|---' * (len(COLUMNS) + 1) + '|')
     for name, r in results.items():
-        cells = []
-        for key, _, fmt in COLUMNS:
-            v = r.get(key)
-            cells.append('-' if v is None else fmt.format(v))
+        cells = [_cell(r.get(key), fmt) for key, _, fmt in COLUMNS]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    if note:
+        lines += ['', TABLE_NOTE]
     return '\n'.join(lines)
 
 
@@ -72,10 +204,20 @@ def dataset(n: int, seed: int, out_dir: Optional[Path] = None) -> Path:
 
 def bench_predict(n_test: int = 300, test_seed: int = 2001,
                   names: Optional[List[str]] = None,
-                  observations: Sequence[int] = (10, 30)) -> Dict[str, object]:
+                  observations: Sequence[int] = (10, 30),
+                  lead_times: Sequence[float] = ()) -> Dict[str, object]:
     """Every predictor on the same held-out simulated trajectories (test seeds 2000+;
-    the shipped models are trained on seeds 1000+)."""
+    the shipped models are trained on seeds 1000+), per observation count and, where
+    `lead_times` [s] are given, per lead time (``by_lead_time``, keyed by ms). Figures
+    may be inf or nan: write the result with :func:`write_json` (null for those)."""
     path = dataset(n_test, test_seed)
     names = names or predictor_names()
-    return {'test_file': str(path), 'n_test': n_test, 'test_seed': test_seed,
-            'by_observations': {str(k): eval_file(path, names, k) for k in observations}}
+    trajectories = read_trajectory_file(path)
+    res = {'test_file': str(path), 'n_test': n_test, 'test_seed': test_seed,
+           'by_observations': {str(k): eval_file(path, names, k, trajectories=trajectories)
+                               for k in observations}}
+    if lead_times:
+        res['by_lead_time'] = {f'{s * 1e3:g}': eval_file(path, names, lead_time=s,
+                                                         trajectories=trajectories)
+                               for s in lead_times}
+    return res

@@ -114,29 +114,51 @@ def cmd_bench(args):
         print(format_e2e(res))
     if args.what == 'predict':
         from pp_bringup.bench_predict import bench_predict, format_table
-        res = bench_predict(n_test=args.n, names=args.predictor or None)
+        res = bench_predict(n_test=args.n, names=args.predictor or None,
+                            lead_times=(0.15, 0.2))
         results['predict'] = res
         for k, table in res['by_observations'].items():
             print(format_table(table, f'{res["n_test"]} held-out simulated trajectories '
                                       f'(seed {res["test_seed"]}), {k} observations:'))
             print()
+        for k, table in res.get('by_lead_time', {}).items():
+            print(format_table(table, f'{res["n_test"]} held-out simulated trajectories '
+                                      f'(seed {res["test_seed"]}), lead time {k} ms:'))
+            print()
     if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(results, f, indent=1)
+        from pp_bringup.bench_predict import write_json
+        write_json(args.json, results)           # inf and nan as null: strict JSON
     return 0
 
 
 def cmd_eval_predict(args):
-    from pp_bringup.bench_predict import eval_file, format_table
-    from pp_predict.registry import predictor_names
-    names = predictor_names() if args.all or not args.predictor else args.predictor
-    res = eval_file(args.file, names, args.observations, args.strike_x)
-    print(format_table(res, f'{args.file}: {args.observations} observations, strike plane '
+    from pp_bringup.bench_predict import (check_eval_arguments, eval_document, eval_file,
+                                          format_table, protocol_title, read_trajectory_file,
+                                          stamp_report, write_json)
+    # every argument is checked before the file is scored (ValueError: one line, exit 2)
+    names, k, lead = check_eval_arguments(args.predictor, args.all, args.observations,
+                                          args.lead_time, args.strike_x, args.json)
+    trajectories = read_trajectory_file(args.file)
+    stamps = stamp_report(trajectories)
+    if stamps['duplicate_stamps']:
+        ids = ', '.join(stamps['duplicate_stamps'])
+        print(f'pp eval-predict: note: {args.file}: duplicate stamps in trajectories {ids}; '
+              'passed to the predictors as recorded', file=sys.stderr)
+    res = eval_file(args.file, names, k, args.strike_x, lead, trajectories=trajectories)
+    print(format_table(res, f'{args.file}: {protocol_title(k, lead)}, strike plane '
                             f'x = {args.strike_x} m'))
     if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(res, f, indent=1)
+        write_json(args.json, eval_document(res, args.file, args.strike_x, k, lead, stamps))
     return 0
+
+
+def _one_line_errors(parser):
+    """Usage errors of `parser` as one line on stderr, exit 2 (no usage block)."""
+    def error(message):
+        print(f'{parser.prog}: error: {message}', file=sys.stderr)
+        sys.exit(2)
+    parser.error = error
+    return parser
 
 
 def cmd_train(args):
@@ -294,12 +316,17 @@ def build_parser():
     tr.add_argument('--optimizer', choices=['lm', 'adam_lbfgs'])
     tr.add_argument('--max-iterations', type=int)
 
-    ev = sub.add_parser('eval-predict', help='score predictors on a trajectory CSV')
+    ev = _one_line_errors(sub.add_parser('eval-predict',
+                                         help='score predictors on a trajectory CSV'))
     ev.add_argument('file', help='trajectory CSV (traj_id,t,x,y,z; table frame)')
     ev.add_argument('--predictor', action='append', help='predictor name (repeatable)')
-    ev.add_argument('--all', action='store_true', help='every predictor')
+    ev.add_argument('--all', action='store_true', help='every predictor (the default)')
     ev.add_argument('--strike-x', type=float, default=0.4, help='strike plane x [m]')
-    ev.add_argument('--observations', type=int, default=10, help='observations used')
+    ev.add_argument('--observations', type=int, default=None,
+                    help='protocol: the first K observations (default 10)')
+    ev.add_argument('--lead-time', type=float, default=None, metavar='S',
+                    help='protocol: every observation up to S [s] before the reference '
+                         'strike')
     ev.add_argument('--json', metavar='PATH', help='write the figures as JSON')
 
     from pp_bringup.bag_cli import add_bag_parser
@@ -346,6 +373,10 @@ def main(argv=None):
     except KeyboardInterrupt:
         print('pp: interrupted', file=sys.stderr)
         return 130
+    except BrokenPipeError:                  # `pp ... | head`: the reader has gone
+        # Python's documented recipe: no error at the final flush of stdout
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except (ValueError, FileNotFoundError) as exc:
         print(f'pp: error: {exc}', file=sys.stderr)
         return 2
