@@ -23,6 +23,8 @@ from pp_predict.ann_poly import BOUNCE_Z, check_degrees, DEGREES, n_coefficients
 MODEL_FORMAT = 'pp-ann-model/1'
 SINGLE_OUTPUTS = ('t', 'y', 'z', 'vx', 'vy', 'vz')
 KINDS = ('dual', 'single')
+#: [Hz] frame rate of the simulated rig the shipped models were trained on
+TRAINING_RATE_HZ = 169.0
 
 
 @dataclass
@@ -135,6 +137,17 @@ class AnnModel:
         if got != want:
             raise ValueError(f'model: nets of a {self.kind} model with {n_in} inputs must '
                              f'have (inputs, outputs) {want}, got {got}')
+
+    @property
+    def rate_hz(self) -> float:
+        """Frame rate [Hz] of the observations the model was trained on: the training
+        set's ``observation.fps`` in the metadata, else the simulated rig's 169 Hz."""
+        data = self.metadata.get('data')
+        try:
+            fps = float(data['generator']['observation']['fps'])   # type: ignore[index]
+        except (KeyError, TypeError, ValueError):
+            return TRAINING_RATE_HZ
+        return fps if fps > 0.0 else TRAINING_RATE_HZ
 
     @property
     def n_inputs(self) -> int:

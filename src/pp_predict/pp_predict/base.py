@@ -17,6 +17,8 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from pp_predict.observations import clean_observations
+
 
 @dataclass
 class FlightEvent:
@@ -44,6 +46,9 @@ class Prediction:
     bounce: Optional[FlightEvent] = None         #: bounce on the robot's half
     strike: Optional[FlightEvent] = None         #: strike-plane crossing after the bounce
     strike_covariance: Optional[np.ndarray] = None   #: (3, 3) [m^2] or None (unknown)
+    #: why there is no strike when the predictor declined (e.g. inputs outside a network's
+    #: training range), else None
+    reason: Optional[str] = None
 
 
 class Predictor:
@@ -62,19 +67,11 @@ class Predictor:
 
 
 def check_observations(t, p, min_observations: int) -> Tuple[np.ndarray, np.ndarray]:
-    """Validated float arrays (t (K,), p (K, 3)); ValueError names the bad input."""
-    t = np.asarray(t, dtype=float)
-    p = np.asarray(p, dtype=float)
-    if t.ndim != 1 or p.shape != (len(t), 3):
-        raise ValueError(f'observations: t must be (K,) and p (K, 3), got {t.shape} and '
-                         f'{p.shape}')
-    if len(t) < min_observations:
-        raise ValueError(f'observations: need at least {min_observations}, got {len(t)}')
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
-        raise ValueError('observations: t and p must be finite')
-    if np.any(np.diff(t) <= 0):
-        raise ValueError('observations: t must increase strictly')
-    return t, p
+    """Checked float arrays (t (K,), p (K, 3)) of every predictor's entry point:
+    :func:`pp_predict.observations.clean_observations` (duplicate stamps merged, stamps
+    increasing, finite); ValueError names the bad input."""
+    obs = clean_observations(t, p, min_observations)
+    return obs.t, obs.p
 
 
 def check_strike_x(strike_x: float) -> float:

@@ -24,8 +24,12 @@ import numpy as np
 from pp_common.config import find_config_file
 from pp_predict.ann_model import AnnModel, input_features, load_model
 from pp_predict.ann_poly import descending_root, pv_matrix
-from pp_predict.base import (check_observations, check_strike_x, FlightEvent, Prediction,
-                             Predictor)
+from pp_predict.base import check_strike_x, FlightEvent, Prediction, Predictor
+from pp_predict.observations import clean_observations, resample
+
+
+#: stamps within this fraction of a frame of the model's grid are used as they are
+GRID_TOLERANCE = 0.05
 
 
 def _crossing(pv: np.ndarray, tc: float, t0: float) -> FlightEvent:
@@ -40,6 +44,13 @@ class AnnPredictorConfig:
 
     sample_dt: float = 0.005        #: [s] spacing of the sampled future points
     max_samples: int = 400          #: at most this many sampled points
+    #: refuse (no prediction, with the reason) when an input or a first-net output lies
+    #: more than this many training standard deviations from the training mean (the
+    #: models store the mean and SD of their training inputs and outputs; the simulated
+    #: test set stays within 3.3)
+    range_sd: float = 4.0
+    #: [s] the longest gap between observations bridged when resampling to the model's rate
+    max_gap: float = 0.05
 
 
 class AnnPredictor(Predictor):
@@ -67,6 +78,8 @@ class AnnPredictor(Predictor):
         self.config = config or AnnPredictorConfig()
         if not self.config.sample_dt > 0.0 or self.config.max_samples < 1:
             raise ValueError('config: sample_dt must be > 0 and max_samples >= 1')
+        if not self.config.range_sd > 0.0 or not self.config.max_gap > 0.0:
+            raise ValueError('config: range_sd and max_gap must be > 0')
         self.min_observations = self.model.observations
         self._steps = self.config.sample_dt * np.arange(1, self.config.max_samples + 1)
         for m in self.models:
@@ -103,16 +116,53 @@ class AnnPredictor(Predictor):
         return (m.nets[0](x),)
 
     def predict(self, t: np.ndarray, p: np.ndarray, strike_x: float = 0.4) -> Prediction:
-        """Predict the rest of the flight from observations `t` (K,), `p` (K, 3)."""
-        t, p = check_observations(t, p, self.min_observations)
+        """Predict the rest of the flight from observations `t` (K,), `p` (K, 3).
+
+        The observations are resampled to the model's training rate (linear interpolation,
+        :func:`pp_predict.observations.resample`); a gap longer than ``config.max_gap`` or
+        too short a span is refused (:class:`~pp_predict.observations.Refusal`, a
+        ValueError). Inputs or first-net outputs outside the training range return a
+        prediction without a strike whose ``reason`` says which.
+        """
+        obs = clean_observations(t, p, self.min_observations)
         strike_x = check_strike_x(strike_x)
-        model = self.model if len(self.models) == 1 else self.model_for(len(t))
-        t0 = float(t[0])
+        model = self.model if len(self.models) == 1 else self.model_for(len(obs.t))
+        k = model.observations
+        t0 = float(obs.t[0])
+        tk = t0 + np.arange(k) / model.rate_hz
+        if len(obs.t) >= k and np.max(np.abs(obs.t[:k] - tk)) <= GRID_TOLERANCE / model.rate_hz:
+            pk, used = obs.p[:k], k                 # already at the model's rate
+        else:
+            pk = resample(obs, model.rate_hz, k, self.config.max_gap)
+            # the observations the resampled grid was interpolated from
+            used = min(len(obs.t), int(np.searchsorted(obs.t, tk[-1] - 1e-9)) + 1)
+        t_ref = float(obs.t[used - 1])
+        net = model.nets[0]
+        x = input_features(tk, pk, k, model.with_time)
+        c1 = net(x)
+        reason = self._out_of_range(x, c1, net)
+        if reason is not None:
+            return Prediction(self.name, t_ref, used, reason=reason)
         if model.kind == 'dual':
-            c1, c2 = self.coefficients(t, p, model)
-            return self._dual(model, t, t0, c1, c2, strike_x)
-        (s,) = self.coefficients(t, p, model)
-        return self._single(model, t, t0, s, strike_x)
+            pred = self._dual(model, obs.t, t0, c1, model.nets[1](c1), strike_x)
+        else:
+            pred = self._single(model, obs.t, t0, c1, strike_x)
+        pred.t_ref, pred.observations_used = t_ref, used
+        return pred
+
+    def _out_of_range(self, x: np.ndarray, y: np.ndarray, net) -> Optional[str]:
+        """Why the inputs ``x`` or outputs ``y`` of the first net are outside its training
+        range (more than ``config.range_sd`` training SDs from the mean), else None."""
+        lim = self.config.range_sd
+        for what, v, mean, sd in (('input', x, net.x_mean, net.x_scale),
+                                  ('output', y, net.y_mean, net.y_scale)):
+            z = np.abs(v - mean)
+            if (z > lim * sd).any():
+                z /= sd
+                i = int(np.argmax(z))
+                return (f'{self.name}: net 1 {what} {i} = {v[i]:.4g} is {z[i]:.1f} training '
+                        f'SDs from its training mean {mean[i]:.4g} (limit {lim:g})')
+        return None
 
     def _dual(self, model, t, t0, c1, c2, strike_x) -> Prediction:
         k = model.observations
@@ -127,7 +177,7 @@ class AnnPredictor(Predictor):
         strike = None if ts is None else _crossing(m2, ts, t0)
         t_end = ts if ts is not None else tb
         if t_end is None or t_end <= t_now:
-            return Prediction(self.name, float(t[k - 1]), k, bounce=bounce, strike=strike)
+            return Prediction(self.name, float(t[-1]), k, bounce=bounce, strike=strike)
         dt = self.config.sample_dt
         n = min(self.config.max_samples, int((t_end - t_now) / dt) + 1)
         basis = np.empty((n, 3))
@@ -150,12 +200,12 @@ class AnnPredictor(Predictor):
             pv = np.empty((n, 6))
             np.matmul(basis[:nb], m1, out=pv[:nb])
             np.matmul(basis[nb:], m2, out=pv[nb:])
-        return Prediction(self.name, float(t[k - 1]), k, times + t0, pv[:, :3], pv[:, 3:],
+        return Prediction(self.name, float(t[-1]), k, times + t0, pv[:, :3], pv[:, 3:],
                           bounce, strike)
 
     def _single(self, model, t, t0, s, strike_x) -> Prediction:
         k = model.observations
-        pred = Prediction(self.name, float(t[k - 1]), k)
+        pred = Prediction(self.name, float(t[-1]), k)
         v = s[3:6]
         point = np.array([model.strike_x, s[1], s[2]])
         ts = float(s[0])

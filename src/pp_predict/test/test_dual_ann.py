@@ -115,7 +115,7 @@ def test_input_features():
 @pytest.mark.parametrize('t, p, match', [
     (np.arange(9) * 0.006, np.ones((9, 3)), 'at least 10'),
     (np.arange(10) * 0.006, np.ones((10, 2)), 'must be'),
-    (np.zeros(10), np.ones((10, 3)), 'increase'),
+    (np.arange(10)[::-1] * 0.006, np.ones((10, 3)), 'increase'),
     (np.arange(10) * 0.006, np.full((10, 3), np.nan), 'finite'),
 ])
 def test_bad_observations_raise(t, p, match):

@@ -300,7 +300,7 @@ BAD = [
     (np.arange(5) * 0.006, np.zeros((5, 2))),                   # p not (K, 3)
     (np.arange(2) * 0.006, np.zeros((2, 3))),                   # too few
     (np.arange(5) * 0.006, np.full((5, 3), np.nan)),            # not finite
-    (np.array([0.0, 0.01, 0.01, 0.02, 0.03]), np.zeros((5, 3))),  # t not increasing
+    (np.array([0.0, 0.01, 0.005, 0.02, 0.03]), np.zeros((5, 3))),  # t out of order
 ]
 
 

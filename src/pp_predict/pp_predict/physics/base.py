@@ -12,14 +12,16 @@ is reported as observed; with fewer, the samples before it are fitted. Integrati
 the centroid time of the fit window, where a fit's position and velocity are best determined.
 """
 
+import math
 from typing import Optional, Tuple
 
 import numpy as np
 
-from pp_physics.params import TableParams
+from pp_physics.params import BallParams, TableParams
 from pp_predict.base import (check_observations, check_strike_x, FlightEvent, Prediction,
                              Predictor)
 from pp_predict.bounces import find_live_bounce
+from pp_predict.spin import poly_position_ascending
 from pp_predict.physics.rollout import (prediction_from_rollout, ReboundFn, rollout,
                                         RolloutState, StepFn)
 
@@ -66,6 +68,72 @@ def check_fit_config(config, least_order: int = 2) -> None:
         raise ValueError(f'{name}.order must be >= {least_order}, got {config.order!r}')
     if config.window is not None and config.window < config.order + 2:
         raise ValueError(f'{name}.window must be >= order + 2, got {config.window!r}')
+
+
+#: [rad/s] the largest spin a table-tennis ball is given to (about 150 rev/s by the best
+#: players' loops; launchers far less): estimates beyond it are scaled down to it
+MAX_SPIN = 1000.0
+#: the normal restitution a rebound estimate is kept within (a table bounce measures 0.84 ..
+#: 0.96, docs/PHYSICS.md; 0.5 and 1.0 bound what any estimate may claim)
+RESTITUTION_RANGE = (0.5, 1.0)
+#: [m] the least position noise assumed when a fit's residuals are smaller (noise-free input)
+MIN_POSITION_SD = 2e-5
+#: spins within this many standard errors of zero are mostly shrunk away (:func:`shrink_spin`)
+SPIN_SHRINK_SDS = 3.0
+
+
+def bound_spin(w: np.ndarray, max_spin: float = MAX_SPIN) -> np.ndarray:
+    """``w`` [rad/s] scaled down to ``|w| <= max_spin`` (a copy)."""
+    w = np.array(w, dtype=float)
+    n = float(np.linalg.norm(w))
+    if not math.isfinite(n):
+        return np.zeros(3)
+    return w * (max_spin / n) if n > max_spin else w
+
+
+def bound_restitution(v_in: np.ndarray, v_out: np.ndarray,
+                      limits: Tuple[float, float] = RESTITUTION_RANGE) -> np.ndarray:
+    """``v_out`` with its vertical part set so that ``-v_out_z / v_in_z`` lies in
+    ``limits`` (a copy; unchanged when the ball does not come down)."""
+    v_out = np.array(v_out, dtype=float)
+    vz = float(v_in[2])
+    if vz < 0.0:
+        e = -v_out[2] / vz
+        v_out[2] = -vz * min(max(e, limits[0]), limits[1])
+    return v_out
+
+
+def shrink_spin(w: np.ndarray, t: np.ndarray, p: np.ndarray, coef: np.ndarray, tc: float,
+                ball: BallParams) -> np.ndarray:
+    """``w`` [rad/s] shrunk by what the fit can resolve, then bounded by :data:`MAX_SPIN`.
+
+    A spin shows only through the curvature of the fitted window: the Magnus acceleration
+    ``k_m |w| |v|`` competes with the standard error of the fit's acceleration, ``2 SE(c2)``
+    from the fit's residual position noise (at least :data:`MIN_POSITION_SD`) and the
+    window's times. A 10-sample window (50 ms) resolves only a few hundred rad/s, so its
+    spin estimate is mostly noise and would be rolled out into a strike metres away; the
+    estimate is scaled by ``|w|^2 / (|w|^2 + sd_w^2)`` (the shrinkage of a noisy
+    estimate toward zero spin), which leaves well resolved spins (long windows) alone.
+    """
+    w = np.asarray(w, dtype=float)
+    dt = np.asarray(t, dtype=float) - tc
+    order = len(coef) - 1
+    speed = float(np.linalg.norm(coef[1])) if order >= 1 else 0.0
+    if order < 2 or ball.k_m <= 0.0 or speed <= 0.0 or len(dt) <= order + 1:
+        return bound_spin(w)
+    vander = np.vander(dt, order + 1, increasing=True)
+    resid = np.asarray(p, dtype=float) - poly_position_ascending(coef, dt)
+    dof = 3 * (len(dt) - order - 1)
+    sd_p = max(math.sqrt(float(np.sum(resid * resid)) / dof), MIN_POSITION_SD)
+    try:
+        se_c2 = sd_p * math.sqrt(float(np.linalg.inv(vander.T @ vander)[2, 2]))
+    except np.linalg.LinAlgError:
+        return np.zeros(3)
+    sd_w = SPIN_SHRINK_SDS * 2.0 * se_c2 / (ball.k_m * speed)
+    w2 = float(w @ w)
+    if not math.isfinite(w2):
+        return np.zeros(3)
+    return bound_spin(w * (w2 / (w2 + sd_w * sd_w)) if w2 > 0.0 else w)
 
 
 def state_tuple(position: np.ndarray, velocity: np.ndarray, spin: np.ndarray

@@ -15,6 +15,7 @@ from pp_predict.base import (check_observations, check_strike_x, FlightEvent, Pr
                              Predictor)
 from pp_predict.filters import (BallEkf, EkfConfig, physical_rebound, rebound_jacobian,
                                 TableState, transition_matrix)
+from pp_predict.physics.base import bound_spin
 from pp_predict.physics.rollout import (prediction_from_rollout, Rollout, rollout,
                                         RolloutConfig, standard_step)
 
@@ -84,7 +85,9 @@ class EkfPredictor(Predictor):
             if 0.0 <= b.before[0] < f.table.net_x:
                 bounce = FlightEvent(b.t, np.array(b.before[0:3]), np.array(b.before[3:6]))
                 break
-        state = tuple(ekf.x.tolist())
+        x = ekf.x.copy()
+        x[6:9] = bound_spin(x[6:9])         # the filter's spin within physical limits
+        state = tuple(x.tolist())
         ro = rollout(state, ekf.t, ekf.t, sx, self._step, self._rebound, f.table,
                      f.ball.radius, c.rollout, bounce is not None)
         pred = prediction_from_rollout(self.name, ekf.t, ekf.n, ro, bounce)

@@ -16,7 +16,8 @@ import numpy as np
 from pp_physics.flight import rk4_stages
 from pp_physics.params import BallParams, TableParams
 from pp_predict.filters import physical_rebound
-from pp_predict.physics.base import check_fit_config, FitRolloutPredictor, state_tuple
+from pp_predict.physics.base import (bound_restitution, bound_spin, check_fit_config,
+                                     FitRolloutPredictor, shrink_spin, state_tuple)
 from pp_predict.physics.rebound_model import apply_rebound_model, validate_rebound_model
 from pp_predict.physics.rollout import RolloutConfig
 from pp_predict.spin import (ball_frame, estimate_spin_paper002, magnus_q,
@@ -87,6 +88,8 @@ class Paper002Predictor(FitRolloutPredictor):
         w_b = np.array(s[6:9])
         if self.rebound_model is not None:
             v_out, w_out_b = apply_rebound_model(self.rebound_model, v, w_b)
+            v_out = bound_restitution(v, v_out)
+            w_out_b = bound_spin(w_out_b)
         else:
             w = ball_frame(v) @ w_b                 # {B} spin -> table frame and back
             after = physical_rebound(tuple(s[0:6]) + tuple(w.tolist()), self.config.ball,
@@ -101,7 +104,8 @@ class Paper002Predictor(FitRolloutPredictor):
         c = self.config
         tc = float(np.mean(t))
         coef = poly_fit_ascending(t, p, c.order, tc)
-        w_b = estimate_spin_paper002(t, coef, tc, c.ball, c.spin)
+        w_b = shrink_spin(estimate_spin_paper002(t, coef, tc, c.ball, c.spin), t, p, coef,
+                          tc, c.ball)
         return tc, coef[0].copy(), coef[1].copy(), w_b
 
     def fit_samples(self) -> int:

@@ -13,7 +13,8 @@ import numpy as np
 
 from pp_physics.params import BallParams, TableParams
 from pp_predict.filters import physical_rebound, TableState
-from pp_predict.physics.base import check_fit_config, FitRolloutPredictor, state_tuple
+from pp_predict.physics.base import (check_fit_config, FitRolloutPredictor, shrink_spin,
+                                     state_tuple)
 from pp_predict.physics.rollout import RolloutConfig, standard_step
 from pp_predict.spin import (estimate_spin_paper003, Paper003SpinConfig, poly_fit_ascending,
                              poly_position_ascending, poly_velocity_ascending)
@@ -73,6 +74,7 @@ class Paper003Predictor(FitRolloutPredictor):
         starts_v = poly_velocity_ascending(coef, t - tc)
         w0 = curvature_spin(coef[1], 2.0 * coef[2], c.ball) if c.order >= 2 else None
         w, _ = estimate_spin_paper003(t, p, starts_p, starts_v, c.ball, c.spin, w0)
+        w = shrink_spin(w, t, p, coef, tc, c.ball)
         return tc, coef[0].copy(), coef[1].copy(), w
 
     def fit_samples(self) -> int:

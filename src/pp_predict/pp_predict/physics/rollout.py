@@ -143,9 +143,17 @@ def prediction_from_rollout(name: str, t_ref: float, used: int, ro: Rollout,
         points, velocities = arr[:, 0:3].copy(), arr[:, 3:6].copy()
     else:
         times, points, velocities = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+    bounce = bounce if bounce is not None else ro.bounce
+    reason = None
+    if ro.strike is None:
+        if bounce is None:
+            reason = f"{name}: the predicted flight has no bounce on the robot's half"
+        else:
+            reason = (f'{name}: the predicted flight does not cross the strike plane after '
+                      f'its bounce at x = {float(bounce.point[0]):.3f} m')
     return Prediction(predictor=name, t_ref=float(t_ref), observations_used=int(used),
                       sample_times=times, points=points, velocities=velocities,
-                      bounce=bounce if bounce is not None else ro.bounce, strike=ro.strike)
+                      bounce=bounce, strike=ro.strike, reason=reason)
 
 
 def standard_step(ball: BallParams) -> Callable[[TableState, float], TableState]:
