@@ -127,9 +127,8 @@ def _lost_states(probe: TimedProbe, min_cameras: int) -> Dict[str, int]:
     found: Dict[int, set] = {}
     for _, m in probe.got['detection']:
         if m.found:
-            key = int(round(from_time(m.header.stamp) * 1e5))
-            found.setdefault(key, set()).add(m.header.frame_id)
-    fused = {int(round(from_time(m.header.stamp) * 1e5)) for _, m in probe.got['state']}
+            found.setdefault(_key(m.header.stamp), set()).add(m.header.frame_id)
+    fused = {_key(m.header.stamp) for _, m in probe.got['state']}
     expected = {k for k, cams in found.items() if len(cams) >= min_cameras}
     return {'expected': len(expected), 'fused': len(expected & fused),
             'lost': len(expected - fused)}

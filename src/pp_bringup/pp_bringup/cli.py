@@ -238,8 +238,8 @@ def cmd_demo(args):
         raise ValueError(f'--balls {args.balls}: serve at least one ball')
     result = run_demo(args)
     if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(result, f, indent=1)
+        from pp_bringup.bench_predict import write_json
+        write_json(args.json, result)            # nan as null: strict JSON
     return 0 if result['ok'] else 1
 
 

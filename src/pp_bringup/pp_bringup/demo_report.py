@@ -28,14 +28,22 @@ def truth_arrays(truth: Sequence) -> Optional[np.ndarray]:
                      for m in truth])
 
 
+def _last_incoming(truth, tr: np.ndarray) -> int:
+    """Index of the last truth sample of the incoming flight: the incoming flight ends
+    where the ball turns back toward +x (the hit), and the sample at the turn may already
+    be outgoing (its velocity says so); after it the truth is the outgoing ball."""
+    turn = int(np.argmin(tr[:, 1]))
+    for _ in range(5):
+        if turn > 0 and truth[turn].velocity_valid and truth[turn].velocity.x >= 0.0:
+            turn -= 1
+    return turn
+
+
 def _incoming(truth, tr: np.ndarray, strike_x: float):
     """Times and positions of the incoming flight, up to the hit: a ball hit right at the
     strike plane turns back before a truth sample lies behind it, so the plane crossing
     is extrapolated from the last incoming sample's velocity (up to 10 ms)."""
-    turn = int(np.argmin(tr[:, 1]))
-    for _ in range(5):                  # the sample at the turn may already be outgoing
-        if turn > 0 and truth[turn].velocity_valid and truth[turn].velocity.x >= 0.0:
-            turn -= 1
+    turn = _last_incoming(truth, tr)
     t, p = tr[: turn + 1, 0], tr[: turn + 1, 1:]
     v = truth[turn].velocity
     if p[-1, 0] >= strike_x and v.x < 0.0:
@@ -90,9 +98,7 @@ def goal_report(truth, goals) -> Dict[str, object]:
     t_hit = from_time(g.hit_time)
     out['planner'] = g.planner
     out['hit_point'] = _xyz(g.hit_point).round(4).tolist()
-    # the incoming flight ends where the ball turns back toward +x (the hit); after that
-    # the truth is the outgoing ball
-    turn = int(np.argmin(tr[:, 1]))
+    turn = _last_incoming(truth, tr)
     i = int(np.searchsorted(tr[: turn + 1, 0], t_hit, side='right')) - 1
     if 0 <= i <= turn and t_hit - tr[i, 0] <= 0.01:
         v = truth[i].velocity

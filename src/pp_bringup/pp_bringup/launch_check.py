@@ -30,7 +30,7 @@ from typing import Dict, List, Tuple
 
 from pp_bringup.launch import is_wildcard_origin
 from pp_bringup.processes import format_param, NodeSpec
-from pp_bringup.rosutil import private_domain_id
+from pp_bringup.rosutil import another_domain
 
 
 def check_specs(specs: List[NodeSpec], label: str, timeout: float = 120.0) -> List[str]:
@@ -42,9 +42,12 @@ def check_specs(specs: List[NodeSpec], label: str, timeout: float = 120.0) -> Li
     jobs = [{'name': s.name, 'module': s.module, 'ros_args': s.ros_args(),
              'origins': s.origins} for s in specs]
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(private_domain_id())
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    with tempfile.TemporaryDirectory(prefix='pp-check-') as tmp:
+    # a domain of its own for the check, held by no pp process (not even this one's
+    # running graph) while the check runs
+    with another_domain() as domain, \
+            tempfile.TemporaryDirectory(prefix='pp-check-') as tmp:
+        env['ROS_DOMAIN_ID'] = str(domain)
         job_file, out_file = os.path.join(tmp, 'jobs.json'), os.path.join(tmp, 'out.json')
         with open(job_file, 'w') as f:
             json.dump(jobs, f)

@@ -1,12 +1,13 @@
 """Helpers of pp_bringup's tools: message types by name, private ROS domains."""
 
+import contextlib
 import fcntl
 import importlib
 import os
 import random
 import tempfile
 from pathlib import Path
-from typing import Dict, Optional
+from typing import Dict
 
 #: lock files of the domain ids this process holds (kept open for its lifetime)
 _HELD: Dict[int, object] = {}
@@ -26,18 +27,9 @@ def import_message(type_name: str):
         raise ValueError(f'message type {type_name!r} cannot be imported: {exc}') from exc
 
 
-def private_domain_id(seed: Optional[int] = None) -> int:
-    """A ROS domain id for a private graph (1-100), random unless seeded."""
-    rng = random.Random(seed if seed is not None else os.getpid() ^ random.getrandbits(16))
-    return rng.randint(1, 100)
-
-
-def claim_domain_id(tries: int = 200) -> int:
-    """A domain id no other pp process on this machine holds (an exclusive lock file per
-    id in the temp directory, released when this process exits), so that concurrent
-    tests, demos and benchmarks never share a graph."""
-    if _HELD:
-        return next(iter(_HELD))
+def _lock_free_domain(tries: int):
+    """(domain id, its locked file): an id no open lock holds, this process's included
+    (flock locks belong to the open file, so an id held here fails too)."""
     folder = Path(tempfile.gettempdir()) / 'pp-ros-domains'
     folder.mkdir(exist_ok=True)
     rng = random.Random(os.getpid() ^ random.getrandbits(16))
@@ -49,9 +41,29 @@ def claim_domain_id(tries: int = 200) -> int:
         except OSError:
             f.close()
             continue
-        _HELD[domain] = f
-        return domain
+        return domain, f
     raise RuntimeError(f'no free ROS domain id in 1-100 (locks in {folder})')
+
+
+def claim_domain_id(tries: int = 200) -> int:
+    """A domain id no other pp process on this machine holds (an exclusive lock file per
+    id in the temp directory, released when this process exits), so that concurrent
+    tests, demos and benchmarks never share a graph; one per process."""
+    if not _HELD:
+        domain, f = _lock_free_domain(tries)
+        _HELD[domain] = f
+    return next(iter(_HELD))
+
+
+@contextlib.contextmanager
+def another_domain(tries: int = 200):
+    """A domain id for a while: held by no pp process (this one's graph included) until
+    the block ends, e.g. for the launcher's parameter check beside a running graph."""
+    domain, f = _lock_free_domain(tries)
+    try:
+        yield domain
+    finally:
+        f.close()
 
 
 def ensure_private_domain(env=None) -> int:

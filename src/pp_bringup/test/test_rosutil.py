@@ -35,3 +35,21 @@ def test_a_claimed_domain_is_not_given_to_another_process():
     finally:
         for f in held:
             f.close()
+
+
+def test_another_domain_is_not_this_process_id_and_is_released_after():
+    import fcntl as _f
+    from pp_bringup.rosutil import another_domain
+    mine = claim_domain_id()
+    folder = Path(tempfile.gettempdir()) / 'pp-ros-domains'
+    with another_domain() as other:
+        assert other != mine
+        with open(folder / f'{other}.lock', 'w') as f:    # held while the block runs
+            try:
+                _f.flock(f, _f.LOCK_EX | _f.LOCK_NB)
+                locked = False
+            except OSError:
+                locked = True
+        assert locked
+    with open(folder / f'{other}.lock', 'w') as f:        # released after it
+        _f.flock(f, _f.LOCK_EX | _f.LOCK_NB)

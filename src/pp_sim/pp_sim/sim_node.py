@@ -108,10 +108,9 @@ class SimNode(Node):
                                   adopt_goal_ids=g('adopt_goal_ids').value)
         self.world = World(self.config, seed=g('seed').value)
         self.frame_id = g('frame_id').value
-        self.rate = g('rate').value
         # a camera silent for 3 s of wall time (gone, or starved on a loaded machine) stops
         # holding the world back
-        self.pacer = Pacer(self.rate, g('max_camera_lag').value, stale=3.0,
+        self.pacer = Pacer(g('rate').value, g('max_camera_lag').value, stale=3.0,
                            wall0=time.monotonic(),
                            expect=g('cameras').value,
                            hold=max(0.0, g('first_serve').value - 0.3))
@@ -134,7 +133,7 @@ class SimNode(Node):
         self._start_wall = time.monotonic()
         self.create_timer(5.0, self._report_pace)
         ValidatedParameters(self, self._validate, self._apply)
-        self.get_logger().info(f'sim world running at rate {self.rate}, truth at '
+        self.get_logger().info(f'sim world running at rate {self.pacer.rate}, truth at '
                                f'{self.config.truth_rate:.0f} Hz, seed {g("seed").value}')
 
     @staticmethod
@@ -150,7 +149,6 @@ class SimNode(Node):
     def _apply(self, rate):
         if rate is not None:
             self.pacer.set_rate(rate, time.monotonic())
-            self.rate = rate
 
     def _report_pace(self):
         wall = time.monotonic() - self._start_wall
