@@ -1,4 +1,14 @@
-"""Conversions between pp_predict's core types and pp_msgs messages (no rclpy needed)."""
+"""Conversions between pp_predict's core types and pp_msgs messages (no rclpy needed).
+
+A BallState's ``position_covariance`` (row-major 3 x 3, [m^2]) is read by
+:func:`state_covariance_from_msg`: all zeros is the sentinel for unknown (None); a field
+that is not finite, not symmetric or not positive semi-definite
+(:func:`pp_predict.filters.covariance_problem`) is malformed and raises ValueError naming
+the problem. The predictor node keeps such a state, predicts from it with the default
+observation noise (as for an unknown covariance), counts it and logs a throttled warning.
+"""
+
+from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import Point, Vector3
@@ -6,6 +16,7 @@ from geometry_msgs.msg import Point, Vector3
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallState, PredictedTrajectory
 from pp_predict.base import Prediction
+from pp_predict.filters import covariance_problem
 
 
 def state_from_msg(msg: BallState):
@@ -14,6 +25,21 @@ def state_from_msg(msg: BallState):
     if not np.all(np.isfinite(p)):
         raise ValueError(f'position is not finite: {p.tolist()}')
     return int(msg.trajectory_id), from_time(msg.header.stamp), p
+
+
+def state_covariance_from_msg(msg: BallState) -> Optional[np.ndarray]:
+    """The (3, 3) position covariance [m^2] of a BallState, None if unknown (all zeros);
+    ValueError names the problem of a malformed one."""
+    c = np.array(msg.position_covariance, dtype=float)
+    if c.shape != (9,):
+        raise ValueError(f'position_covariance must have 9 entries, got {c.size}')
+    if not c.any():
+        return None
+    c = c.reshape(3, 3)
+    problem = covariance_problem(c)
+    if problem is not None:
+        raise ValueError(f'position_covariance is {problem}')
+    return c
 
 
 def prediction_to_msg(pred: Prediction, header, trajectory_id: int, strike_x: float,

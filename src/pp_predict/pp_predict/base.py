@@ -62,6 +62,17 @@ class Predictor:
         """Predict the rest of the flight from observations `t` (K,), `p` (K, 3)."""
         raise NotImplementedError
 
+    def predict_with_covariance(self, t: np.ndarray, p: np.ndarray,
+                                covariances: Optional[np.ndarray],
+                                strike_x: float = 0.4) -> Prediction:
+        """:meth:`predict`, given also each observation's position covariance.
+
+        ``covariances``: (K, 3, 3) [m^2] aligned with `t`, an all-NaN block where unknown,
+        or None (all unknown). This default ignores them; a predictor that models the
+        observation noise (``physics/ekf``) uses them.
+        """
+        return self.predict(t, p, strike_x)
+
     def reset(self) -> None:
         """Forget any state kept between calls."""
 

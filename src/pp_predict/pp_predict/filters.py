@@ -16,9 +16,12 @@ nominal Magnus constant.
   contact (cubic Hermite root), the table rebound (:func:`pp_physics.contacts.table_rebound`,
   nominal e, mu) is applied to the mean, its finite-difference Jacobian to the covariance,
   and the spread of e and mu is added as noise.
-* **Measurement update** with position observations whose noise is anisotropic like
-  triangulated data: ``R = s_along^2 u u^T + s_across^2 (I - u u^T)`` with u the predicted
-  flight direction.
+* **Measurement update** with position observations whose noise is, by default,
+  anisotropic like triangulated data: ``R = s_along^2 u u^T + s_across^2 (I - u u^T)`` with
+  u the predicted flight direction. An observation may bring its own covariance (the fused
+  state's ``position_covariance``); its eigenvalues are then floored at ``min_noise^2``
+  (:meth:`BallEkf.measurement_noise`), so that an over-confident triangulation cannot make
+  the filter brittle. The configured default is used as it is.
 * **Spin prior**: in the frame of the initial horizontal flight direction d, topspin axis
   n = z x d and z: mean ``topspin_mean n``, standard deviations along d (spin about the flight
   direction, which barely shows in flight), n (top/backspin) and z (sidespin).
@@ -179,6 +182,76 @@ def rebound_jacobian(state: TableState, ball: BallParams, table: TableParams,
     return after, g, q
 
 
+#: relative tolerance of :func:`covariance_problem` (of the largest entry's magnitude)
+COVARIANCE_TOLERANCE = 1e-6
+
+
+def covariance_problems(cov: np.ndarray, tolerance: float = COVARIANCE_TOLERANCE
+                        ) -> Optional[Tuple[int, str]]:
+    """The first of a stack (M, 3, 3) of position covariances [m^2] that cannot be a
+    measurement noise, as (index, short phrase naming the problem), or None if all can.
+
+    Each must be finite, symmetric and positive semi-definite (every principal minor >= 0),
+    within ``tolerance`` relative to the block's largest entry (to its power for the
+    minors). Vectorized: cheap enough for every call of a predictor.
+    """
+    c = np.asarray(cov, dtype=float)
+    if c.ndim != 3 or c.shape[1:] != (3, 3):
+        return 0, f'not 3 x 3 (shape {c.shape})'
+    finite = np.isfinite(c).all(axis=(1, 2))
+    c = np.where(finite[:, None, None], c, 0.0)
+    s = np.abs(c).max(axis=(1, 2))
+    tol = tolerance * s
+    asym = np.abs(c - np.transpose(c, (0, 2, 1))).max(axis=(1, 2))
+    symmetric = asym <= tol
+    m = 0.5 * (c + np.transpose(c, (0, 2, 1)))
+    a, b, d = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    xy, xz, yz = m[:, 0, 1], m[:, 0, 2], m[:, 1, 2]
+    minors2 = np.stack([a * b - xy * xy, a * d - xz * xz, b * d - yz * yz], axis=1)
+    det = a * minors2[:, 2] - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)
+    psd = ((np.stack([a, b, d], axis=1) >= -tol[:, None]).all(axis=1)
+           & (minors2 >= -(tol * s)[:, None]).all(axis=1) & (det >= -tol * s * s))
+    ok = finite & symmetric & psd
+    if ok.all():
+        return None
+    i = int(np.argmin(ok))
+    if not finite[i]:
+        return i, 'not finite'
+    if not symmetric[i]:
+        return i, f'not symmetric (largest |c_ij - c_ji| = {asym[i]:.3g} m^2)'
+    low = float(np.linalg.eigvalsh(m[i])[0])
+    return i, f'not positive semi-definite (smallest eigenvalue {low:.3g} m^2)'
+
+
+def covariance_problem(cov: np.ndarray, tolerance: float = COVARIANCE_TOLERANCE
+                       ) -> Optional[str]:
+    """What is wrong with one (3, 3) position covariance [m^2] as a measurement noise (a
+    short phrase), or None: see :func:`covariance_problems`."""
+    c = np.asarray(cov, dtype=float)
+    if c.shape != (3, 3):
+        return f'not 3 x 3 (shape {c.shape})'
+    found = covariance_problems(c[None], tolerance)
+    return None if found is None else found[1]
+
+
+def floor_covariance(cov: np.ndarray, min_sd: float) -> np.ndarray:
+    """``cov`` (3, 3) or a stack (..., 3, 3) [m^2] with each block's eigenvalues raised to
+    at least ``min_sd^2`` (one batched eigen-decomposition).
+
+    A block with no eigenvalue below the floor keeps its values exactly.
+    """
+    c = np.asarray(cov, dtype=float)
+    floor = min_sd * min_sd
+    vals, vecs = np.linalg.eigh(0.5 * (c + np.swapaxes(c, -1, -2)))
+    low = vals[..., 0] < floor
+    if not np.any(low):
+        return c
+    out = np.array(c)
+    v = vecs[low]
+    out[low] = (v * np.maximum(vals[low], floor)[..., None, :]) @ np.swapaxes(v, -1, -2)
+    return out
+
+
 @dataclass(frozen=True)
 class EkfConfig:
     """Noise, prior and contact settings of :class:`BallEkf` (SI units)."""
@@ -193,6 +266,9 @@ class EkfConfig:
     along_sd: float = 60.0              #: prior sd about the flight direction d [rad/s]
     restitution_sd: float = 0.017       #: spread of e added at a bounce in the filter [-]
     friction_sd: float = 0.058          #: spread of mu added at a bounce in the filter [-]
+    #: least observation noise [m] RMS in any direction for a covariance that comes with an
+    #: observation (not applied to noise_along / noise_across)
+    min_noise: float = 0.0005
     ball: BallParams = field(default_factory=BallParams)
     #: contact model: nominal friction, restitution at the real-play median 0.93
     table: TableParams = field(default_factory=lambda: TableParams(restitution=0.93))
@@ -202,7 +278,7 @@ class EkfConfig:
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'EkfConfig.{name} must be > 0, got {getattr(self, name)!r}')
         for name in ('accel_noise', 'spin_noise', 'topspin_sd', 'sidespin_sd', 'along_sd',
-                     'restitution_sd', 'friction_sd'):
+                     'restitution_sd', 'friction_sd', 'min_noise'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'EkfConfig.{name} must be finite and >= 0, got {value!r}')
@@ -231,7 +307,7 @@ class BallEkf:
         self.P = np.eye(9)
         self.n = 0
         self.bounces: List[FilterBounce] = []
-        self._first: Optional[Tuple[float, np.ndarray]] = None
+        self._first: Optional[Tuple[float, np.ndarray, Optional[np.ndarray]]] = None
 
     @property
     def started(self) -> bool:
@@ -250,6 +326,11 @@ class BallEkf:
                          [d * uy * ux, across + d * uy * uy, d * uy * uz],
                          [d * uz * ux, d * uz * uy, across + d * uz * uz]])
 
+    def measurement_noise(self, covariances: np.ndarray) -> np.ndarray:
+        """Observation covariances (3, 3) or (..., 3, 3) [m^2] as the filter takes them:
+        eigenvalues floored at ``min_noise^2`` (:func:`floor_covariance`, batched)."""
+        return floor_covariance(covariances, self.config.min_noise)
+
     def spin_prior(self, v: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """(mean (3,), covariance (3, 3)) of the spin for a flight with velocity ``v``."""
         c = self.config
@@ -262,38 +343,47 @@ class BallEkf:
                + c.sidespin_sd ** 2 * np.outer(z, z))
         return c.topspin_mean * n, cov
 
-    def add(self, t: float, z: np.ndarray) -> None:
-        """Take one observation (time [s], position (3,) [m]); times must increase."""
+    def add(self, t: float, z: np.ndarray, covariance: Optional[np.ndarray] = None) -> None:
+        """Take one observation (time [s], position (3,) [m]); times must increase.
+
+        ``covariance`` (3, 3) [m^2]: the observation's noise R, used as given: check it
+        (:func:`covariance_problem`) and floor it (:meth:`measurement_noise`) first; None:
+        the configured default.
+        """
         z = np.asarray(z, dtype=float)
+        r = covariance
         if self.n == 0:
-            self._first = (float(t), z.copy())
+            self._first = (float(t), z.copy(), r)
             self.t = float(t)
             self.n = 1
             return
         if self.n == 1:
-            self._start(float(t), z)
+            self._start(float(t), z, r)
             return
         self._propagate(float(t) - self.t)
         self.t = float(t)
-        self._update(z)
+        self._update(z, r)
         self.n += 1
 
-    def _start(self, t2: float, z2: np.ndarray) -> None:
+    def _start(self, t2: float, z2: np.ndarray, r2: Optional[np.ndarray]) -> None:
         c = self.config
-        t1, z1 = self._first
+        t1, z1, r1 = self._first
         dt = t2 - t1
         chord = (z2 - z1) / dt
         w_mean, w_cov = self.spin_prior(chord)
         acc = np.array(rk4_step_tuple(tuple(z2) + tuple(chord) + tuple(w_mean), 0.5 * dt,
                                       c.ball)[3:6]) - chord
-        r = self._noise(chord)
+        if r1 is None or r2 is None:
+            r = self._noise(chord)
+            r1 = r if r1 is None else r1
+            r2 = r if r2 is None else r2
         _, aw = flight_jacobian_blocks(chord, w_mean, c.ball)
         half = 0.5 * dt
         p = np.zeros((9, 9))
-        p[0:3, 0:3] = r
-        p[0:3, 3:6] = r / dt
-        p[3:6, 0:3] = r / dt
-        p[3:6, 3:6] = 2.0 * r / dt ** 2 + half ** 2 * aw @ w_cov @ aw.T
+        p[0:3, 0:3] = r2
+        p[0:3, 3:6] = r2 / dt
+        p[3:6, 0:3] = r2 / dt
+        p[3:6, 3:6] = (r1 + r2) / dt ** 2 + half ** 2 * aw @ w_cov @ aw.T
         p[3:6, 6:9] = half * aw @ w_cov
         p[6:9, 3:6] = p[3:6, 6:9].T
         p[6:9, 6:9] = w_cov
@@ -341,8 +431,9 @@ class BallEkf:
         self._covariance_step(self.x, h)
         self.x = np.array(s1)
 
-    def _update(self, z: np.ndarray) -> None:
-        r = self._noise(self.x[3:6])
+    def _update(self, z: np.ndarray, r: Optional[np.ndarray]) -> None:
+        if r is None:
+            r = self._noise(self.x[3:6])
         p = self.P
         k = p[:, 0:3] @ _inv3((p[0:3, 0:3] + r).tolist())
         self.x = self.x + k @ (z - self.x[0:3])

@@ -1,10 +1,10 @@
 """The predictor node's bookkeeping of ball flights: observations by trajectory id.
 
-A :class:`FlightBook` keeps the states of the last few flights in arrival order, refuses a
-state that is not newer than its flight's last one, and says for each new state what to
-predict from: nothing while the flight has too few states or is over (past the strike
-plane after its bounce), else its most recent states. No rclpy: the node converts the
-messages and calls it.
+A :class:`FlightBook` keeps the states of the last few flights in arrival order (each with
+its position covariance, None where unknown), refuses a state that is not newer than its
+flight's last one, and says for each new state what to predict from: nothing while the
+flight has too few states or is over (past the strike plane after its bounce), else its
+most recent states. No rclpy: the node converts the messages and calls it.
 """
 
 from collections import OrderedDict
@@ -29,12 +29,18 @@ PAST_STRIKE_MARGIN = 0.05
 TURNED_BACK_MARGIN = 0.05
 
 
+#: the covariance block of a state whose covariance is unknown
+_UNKNOWN = np.full((3, 3), np.nan)
+
+
 @dataclass
 class Flight:
     """The observations of one trajectory id so far."""
 
     t: List[float] = field(default_factory=list)            #: [s], increasing
     p: List[np.ndarray] = field(default_factory=list)       #: (3,) each [m]
+    #: (3, 3) position covariance of each state [m^2], None where unknown
+    cov: List[Optional[np.ndarray]] = field(default_factory=list)
     done: bool = False                                      #: no more predictions
     min_z: float = float('inf')                             #: lowest z so far [m]
     min_x: float = float('inf')                             #: nearest to the robot [m]
@@ -59,8 +65,10 @@ class FlightBook:
         """The flight of ``traj_id``, or None."""
         return self.flights.get(traj_id)
 
-    def add(self, traj_id: int, t: float, p: np.ndarray) -> Flight:
-        """Add a state (time [s], position (3,) [m]) to its flight, created if new.
+    def add(self, traj_id: int, t: float, p: np.ndarray,
+            covariance: Optional[np.ndarray] = None) -> Flight:
+        """Add a state (time [s], position (3,) [m], its position covariance (3, 3) [m^2]
+        or None if unknown) to its flight, created if new.
 
         A new flight drops the oldest beyond ``max_flights``. A state not newer than the
         flight's last one raises ValueError (and changes nothing).
@@ -75,13 +83,17 @@ class FlightBook:
                              'the last one')
         f.t.append(t)
         f.p.append(p)
+        f.cov.append(None if covariance is None else np.asarray(covariance, dtype=float))
         f.min_z = min(f.min_z, p[2])
         f.min_x = min(f.min_x, p[0])
         return f
 
     def window(self, traj_id: int, strike_x: float, observations: int,
-               max_observations: int) -> Optional[Tuple[np.ndarray, np.ndarray]]:
-        """What to predict from now: the last ``max_observations`` (t (K,), p (K, 3)).
+               max_observations: int, with_covariances: bool = False
+               ) -> Optional[Tuple[np.ndarray, ...]]:
+        """What to predict from now: the last ``max_observations`` (t (K,), p (K, 3)), and
+        with ``with_covariances`` their covariances (K, 3, 3) [m^2] as a third item, an
+        all-NaN block where unknown (what ``Predictor.predict_with_covariance`` takes).
 
         None while the flight has fewer than ``observations`` states, and once it is over:
         it has been below ``BOUNCE_Z_PASSED`` (it bounced) and its latest state lies
@@ -97,7 +109,10 @@ class FlightBook:
             f.done = True                 # past the strike plane, or struck, after the bounce
             return None
         k = max_observations
-        return np.asarray(f.t[-k:]), np.asarray(f.p[-k:])
+        if not with_covariances:
+            return np.asarray(f.t[-k:]), np.asarray(f.p[-k:])
+        cov = np.array([_UNKNOWN if c is None else c for c in f.cov[-k:]])
+        return np.asarray(f.t[-k:]), np.asarray(f.p[-k:]), cov
 
     def restart(self) -> None:
         """Predict every kept flight again (e.g. with a new predictor)."""

@@ -6,6 +6,15 @@ state, until the ball is past the strike plane; publishes `prediction_topic`
 (pp_msgs/PredictedTrajectory, stamped like the latest state used, with the strike-plane
 crossing).
 
+Each state's `position_covariance` goes with it to the predictor
+(`Predictor.predict_with_covariance`: `physics/ekf` uses it as the measurement noise, the
+others ignore it); all zeros means unknown (the predictor's default noise). A malformed
+covariance (not finite, not symmetric, not positive semi-definite) is counted and warned
+about (throttled, naming the problem); the state is kept with an unknown covariance. A
+prediction without a strike that says why (`Prediction.reason`, e.g. a network's inputs
+outside its training range) is still published (without strike) and warned about, with a
+running count.
+
 `predictor` picks the predictor by name (see pp_predict.registry) and may change at run
 time: the node switches without restarting; an unknown name is refused with the list of
 known ones and the old predictor stays.
@@ -20,7 +29,8 @@ from pp_common.ros_params import descriptor, ValidatedParameters
 from pp_common.ros_qos import STREAM_QOS
 from pp_msgs.msg import BallState, PredictedTrajectory
 from pp_physics.geometry import NET_X
-from pp_predict.adapters import prediction_to_msg, state_from_msg
+from pp_predict.adapters import (prediction_to_msg, state_covariance_from_msg,
+                                 state_from_msg)
 from pp_predict.flights import FlightBook
 from pp_predict.registry import make_predictor, predictor_names
 
@@ -49,6 +59,8 @@ class PredictorNode(Node):
         self.flights = FlightBook()
         self.rejected = 0
         self.failures = 0
+        self.bad_covariances = 0
+        self.declined = 0
         self.pub = self.create_publisher(PredictedTrajectory, g('prediction_topic').value,
                                          STREAM_QOS)
         self.sub = self.create_subscription(BallState, g('state_topic').value, self._on_state,
@@ -81,7 +93,15 @@ class PredictorNode(Node):
                                       throttle_duration_sec=1.0)
             return
         try:
-            self.flights.add(traj_id, t, p)
+            cov = state_covariance_from_msg(msg)
+        except ValueError as exc:
+            cov = None
+            self.bad_covariances += 1
+            self.get_logger().warning(
+                f'ball state of flight {traj_id}: {exc}; default noise used '
+                f'({self.bad_covariances} so far)', throttle_duration_sec=1.0)
+        try:
+            self.flights.add(traj_id, t, p, cov)
         except ValueError as exc:
             self.rejected += 1
             self.get_logger().warning(f'{exc}; ignored', throttle_duration_sec=1.0)
@@ -89,19 +109,27 @@ class PredictorNode(Node):
         g = self.get_parameter
         strike_x = g('strike_x').value
         window = self.flights.window(traj_id, strike_x, g('observations').value,
-                                     g('max_observations').value)
+                                     g('max_observations').value, with_covariances=True)
         if window is None:
             return
-        t_arr, p_arr = window
+        t_arr, p_arr, cov_arr = window
         t0 = time.perf_counter()
         try:
-            pred = self.predictor.predict(t_arr, p_arr, strike_x)
+            pred = self.predictor.predict_with_covariance(t_arr, p_arr, cov_arr, strike_x)
         except ValueError as exc:
             self.failures += 1
             self.get_logger().warning(f'prediction of flight {traj_id} failed: {exc}',
                                       throttle_duration_sec=1.0)
             return
         latency = time.perf_counter() - t0
+        if pred.strike is None and pred.reason:
+            self.declined += 1
+            why = pred.reason
+            if not why.startswith(pred.predictor):
+                why = f'{pred.predictor}: {why}'
+            self.get_logger().warning(
+                f'no strike for flight {traj_id}, published without: {why} '
+                f'({self.declined} so far)', throttle_duration_sec=1.0)
         self.pub.publish(prediction_to_msg(pred, msg.header, traj_id, strike_x, latency))
 
 

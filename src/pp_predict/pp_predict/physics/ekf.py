@@ -4,6 +4,14 @@ The filter (spin prior, full model, spin-aware bounce at e = 0.93, mu = 0.2) run
 the observations, incrementally over a growing flight; its state is rolled out with the
 full model (:mod:`pp_predict.physics.rollout`) and its covariance carried to the strike
 plane.
+
+Measurement noise: :meth:`EkfPredictor.predict` uses the configured default
+(``EkfConfig.noise_along`` / ``noise_across``, anisotropic about the flight direction) for
+every observation; :meth:`EkfPredictor.predict_with_covariance` takes each observation's
+own position covariance where it is known (the node passes the fused states'
+``position_covariance``), floored at ``EkfConfig.min_noise``, and the default where it is
+not. Observations merged for a duplicate stamp get the mean of their known covariances
+(the same frame reported twice: its noise, not less).
 """
 
 from dataclasses import dataclass, field
@@ -13,8 +21,8 @@ import numpy as np
 
 from pp_predict.base import (check_observations, check_strike_x, FlightEvent, Prediction,
                              Predictor)
-from pp_predict.filters import (BallEkf, EkfConfig, physical_rebound, rebound_jacobian,
-                                TableState, transition_matrix)
+from pp_predict.filters import (BallEkf, covariance_problems, EkfConfig, physical_rebound,
+                                rebound_jacobian, TableState, transition_matrix)
 from pp_predict.physics.base import bound_spin
 from pp_predict.physics.rollout import (prediction_from_rollout, Rollout, rollout,
                                         RolloutConfig, standard_step)
@@ -34,8 +42,9 @@ class EkfPredictor(Predictor):
     """``physics/ekf``: 9-state EKF, then the full model with a spin-aware bounce.
 
     Keeps the filter of the current flight between calls: a call with the same
-    observations plus new ones only filters the new ones (the consumed prefix is compared
-    exactly; anything else restarts the filter), so the result equals a fresh call's.
+    observations (and covariances) plus new ones only filters the new ones (the consumed
+    prefix is compared exactly; anything else restarts the filter), so the result equals a
+    fresh call's.
     """
 
     name = 'physics/ekf'
@@ -47,37 +56,62 @@ class EkfPredictor(Predictor):
         self._step = standard_step(config.filter.ball)
         self._t = np.zeros(0)
         self._p = np.zeros((0, 3))
+        self._cov = np.zeros((0, 3, 3))
 
     def reset(self) -> None:
         """Forget the flight."""
         self._filter.reset()
         self._t = np.zeros(0)
         self._p = np.zeros((0, 3))
+        self._cov = np.zeros((0, 3, 3))
 
     def _rebound(self, s: TableState) -> TableState:
         f = self.config.filter
         return physical_rebound(s, f.ball, f.table)
 
-    def filter_state(self, t: np.ndarray, p: np.ndarray) -> BallEkf:
-        """The filter after all of ``t``, ``p`` (reusing the consumed prefix)."""
+    def filter_state(self, t: np.ndarray, p: np.ndarray,
+                     covariances: Optional[np.ndarray] = None) -> BallEkf:
+        """The filter after all of ``t``, ``p`` (reusing the consumed prefix), with the
+        observations' ``covariances`` (see :meth:`predict_with_covariance`)."""
+        t_in = t
         t, p = check_observations(t, p, self.min_observations)
+        cov = observation_covariances(covariances, t_in, len(t))
         n = self._filter.n
         if n and (len(t) < n or not (np.array_equal(t[:n], self._t[:n])
-                                     and np.array_equal(p[:n], self._p[:n]))):
+                                     and np.array_equal(p[:n], self._p[:n])
+                                     and np.array_equal(cov[:n], self._cov[:n],
+                                                        equal_nan=True))):
             self.reset()
             n = 0
+        known = ~np.isnan(cov[n:, 0, 0])
+        noise = cov[n:].copy()
+        if known.any():
+            noise[known] = self._filter.measurement_noise(noise[known])
         for k in range(n, len(t)):
-            self._filter.add(float(t[k]), p[k])
-        self._t, self._p = t.copy(), p.copy()
+            self._filter.add(float(t[k]), p[k], noise[k - n] if known[k - n] else None)
+        self._t, self._p, self._cov = t.copy(), p.copy(), cov
         if not np.all(np.isfinite(self._filter.x)):
             self.reset()
             raise ValueError('observations: the filter diverged on these observations')
         return self._filter
 
     def predict(self, t: np.ndarray, p: np.ndarray, strike_x: float = 0.4) -> Prediction:
-        """Predict from observations ``t`` (K,) [s], ``p`` (K, 3) [m]; see the class doc."""
+        """Predict from observations ``t`` (K,) [s], ``p`` (K, 3) [m] with the configured
+        observation noise; see the class doc."""
+        return self.predict_with_covariance(t, p, None, strike_x)
+
+    def predict_with_covariance(self, t: np.ndarray, p: np.ndarray,
+                                covariances: Optional[np.ndarray],
+                                strike_x: float = 0.4) -> Prediction:
+        """Predict from observations ``t`` (K,) [s], ``p`` (K, 3) [m] and their position
+        ``covariances`` (K, 3, 3) [m^2]: an all-NaN block (or None in a sequence) where
+        unknown, the configured noise used there; None: unknown for all (= :meth:`predict`).
+
+        A known covariance that is not finite, symmetric and positive semi-definite raises
+        ValueError naming its index and the problem.
+        """
         sx = check_strike_x(strike_x)
-        ekf = self.filter_state(t, p)
+        ekf = self.filter_state(t, p, covariances)
         c = self.config
         f = c.filter
         bounce = None
@@ -136,3 +170,44 @@ class EkfPredictor(Predictor):
         if abs(v[0]) > 1e-6:
             j[:, 0] -= v / v[0]          # slide each perturbed point along v to the plane
         return j @ cov[0:3, 0:3] @ j.T
+
+
+def observation_covariances(covariances, t_in, k: int) -> np.ndarray:
+    """(k, 3, 3) [m^2] covariances of the checked observations, NaN blocks where unknown.
+
+    ``covariances``: None, or one (3, 3) block (or None) per input observation ``t_in`` (as
+    given, before duplicate stamps are merged: the k merged observations get the mean of
+    their known blocks). ValueError names the first bad block.
+    """
+    if covariances is None:
+        return np.full((k, 3, 3), np.nan)
+    if not isinstance(covariances, np.ndarray):
+        covariances = [np.full((3, 3), np.nan) if c is None else c for c in covariances]
+    c = np.asarray(covariances, dtype=float)
+    t_in = np.asarray(t_in, dtype=float)
+    if c.shape != (len(t_in), 3, 3):
+        raise ValueError(f'covariances: need one (3, 3) block per observation, '
+                         f'({len(t_in)}, 3, 3), got {c.shape}')
+    nans = np.isnan(c).sum(axis=(1, 2))
+    known = nans == 0
+    partial = (nans > 0) & (nans < 9)
+    if partial.any():
+        raise ValueError(f'covariances: index {int(np.argmax(partial))} is not finite '
+                         '(partly NaN; all NaN means unknown)')
+    if known.any():
+        found = covariance_problems(c[known])
+        if found is not None:
+            i = int(np.flatnonzero(known)[found[0]])
+            raise ValueError(f'covariances: index {i} is {found[1]}')
+    if k == len(t_in):
+        return c
+    # duplicate stamps merged (as pp_predict.observations.clean_observations does)
+    keep = np.ones(len(t_in), dtype=bool)
+    keep[1:] = t_in[1:] != t_in[:-1]
+    starts = np.flatnonzero(keep)
+    sums = np.add.reduceat(np.where(known[:, None, None], c, 0.0), starts, axis=0)
+    counts = np.add.reduceat(known.astype(float), starts)
+    out = np.full((len(starts), 3, 3), np.nan)
+    has = counts > 0
+    out[has] = sums[has] / counts[has, None, None]
+    return out
