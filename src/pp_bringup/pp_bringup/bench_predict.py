@@ -10,7 +10,7 @@ from pp_bringup.paths import repo_root
 from pp_common.config import config_path
 from pp_physics.trajectory_io import ObservedTrajectory, read_trajectories
 from pp_predict.base import check_strike_x
-from pp_predict.evaluate import check_protocol, duplicate_stamps, evaluate
+from pp_predict.evaluate import check_protocol, duplicate_stamps, evaluate, find_reference
 from pp_predict.registry import make_predictor, predictor_names
 
 COLUMNS = [('n', 'n', '{:d}'), ('skipped', 'skipped', '{:d}'),
@@ -26,6 +26,9 @@ COLUMNS = [('n', 'n', '{:d}'), ('skipped', 'skipped', '{:d}'),
 TABLE_NOTE = ('mean and SD over the successful predictions; a failed prediction counts as '
               'an infinite error in median, p95, >0.5 m and success; cov. 95 %: share of '
               'strikes inside the predicted 95 % y-z ellipse (- = no covariance)')
+#: file name tag of the out-of-model test sets under build/data/ (a new version of the
+#: out-of-model truth would take a new tag, so that no stale set is reused)
+OOM_FILE_TAG = 'oom1'
 #: bytes of a trajectory file looked at for a binary (NUL) byte before it is parsed
 SNIFF_BYTES = 4096
 
@@ -192,32 +195,107 @@ def format_table(results: Dict[str, Dict[str, object]], title: str = '',
     return '\n'.join(lines)
 
 
-def dataset(n: int, seed: int, out_dir: Optional[Path] = None) -> Path:
-    """A simulated trajectory CSV (generated once, then reused from build/data/)."""
+def dataset(n: int, seed: int, out_dir: Optional[Path] = None,
+            truth: str = 'in-model') -> Path:
+    """A simulated trajectory CSV (generated once, then reused from build/data/); `truth`
+    'out-of-model': the physics no predictor shares (pp_sim.out_of_model)."""
     from pp_sim.dataset import GeneratorConfig, generate
     out_dir = out_dir or repo_root() / 'build' / 'data'
-    path = Path(out_dir) / f'sim_n{n}_seed{seed}.csv'
+    stem = f'sim_n{n}_seed{seed}' if truth == 'in-model' else f'{OOM_FILE_TAG}_n{n}_seed{seed}'
+    path = Path(out_dir) / f'{stem}.csv'
     if not path.exists():
-        generate(GeneratorConfig(n=n, seed=seed), path)
+        generate(GeneratorConfig(n=n, seed=seed, truth=truth), path)
     return path
 
 
 def bench_predict(n_test: int = 300, test_seed: int = 2001,
                   names: Optional[List[str]] = None,
                   observations: Sequence[int] = (10, 30),
-                  lead_times: Sequence[float] = ()) -> Dict[str, object]:
+                  lead_times: Sequence[float] = (),
+                  out_of_model_seed: Optional[int] = None,
+                  out_dir: Optional[Path] = None) -> Dict[str, object]:
     """Every predictor on the same held-out simulated trajectories (test seeds 2000+;
     the shipped models are trained on seeds 1000+), per observation count and, where
     `lead_times` [s] are given, per lead time (``by_lead_time``, keyed by ms). Figures
-    may be inf or nan: write the result with :func:`write_json` (null for those)."""
-    path = dataset(n_test, test_seed)
+    may be inf or nan: write the result with :func:`write_json` (null for those).
+
+    With `out_of_model_seed` (2101 in `pp bench predict`) the same protocols run on as
+    many out-of-model flights of that seed too (``out_of_model``: the same shape, and
+    ``ratio_mean_error``: out-of-model over in-model mean error per protocol and
+    predictor)."""
     names = names or predictor_names()
+    res = _bench_set(n_test, test_seed, names, observations, lead_times, 'in-model', out_dir)
+    if out_of_model_seed is not None:
+        oom = _bench_set(n_test, out_of_model_seed, names, observations, lead_times,
+                         'out-of-model', out_dir)
+        oom['ratio_mean_error'] = {
+            group: {k: {name: _ratio(oom[group][k][name], table[name]) for name in table}
+                    for k, table in res[group].items()}
+            for group in ('by_observations', 'by_lead_time') if group in res}
+        res['out_of_model'] = oom
+    return res
+
+
+def _bench_set(n_test, seed, names, observations, lead_times, truth, out_dir):
+    path = dataset(n_test, seed, out_dir, truth)
     trajectories = read_trajectory_file(path)
-    res = {'test_file': str(path), 'n_test': n_test, 'test_seed': test_seed,
+    res = {'test_file': str(path), 'n_test': n_test, 'test_seed': seed, 'truth': truth,
            'by_observations': {str(k): eval_file(path, names, k, trajectories=trajectories)
                                for k in observations}}
     if lead_times:
         res['by_lead_time'] = {f'{s * 1e3:g}': eval_file(path, names, lead_time=s,
                                                          trajectories=trajectories)
                                for s in lead_times}
+    res['reference_check'] = reference_check(path, trajectories)
     return res
+
+
+def reference_check(path, trajectories: Sequence[ObservedTrajectory],
+                    strike_x: float = 0.4) -> Dict[str, object]:
+    """How far the reference the protocol reads from the observations (outliers, gaps and
+    noise included) lies from the true strike crossing of the data set's meta [mm]."""
+    from pp_sim.dataset import load_meta
+    truth = {t['traj_id']: t['strike'] for t in load_meta(path)['trajectories']}
+    d = []
+    for tr in trajectories:
+        ref, true = find_reference(tr, strike_x), truth.get(tr.traj_id)
+        if ref is not None and true is not None:
+            d.append(math.hypot(ref.strike_point[1] - true['point'][1],
+                                ref.strike_point[2] - true['point'][2]) * 1e3)
+    if not d:
+        return {'n': 0}
+    d.sort()
+    return {'n': len(d), 'mean_mm': sum(d) / len(d), 'p95_mm': d[int(0.95 * (len(d) - 1))],
+            'max_mm': d[-1]}
+
+
+def _ratio(out: Dict[str, object], inside: Dict[str, object]) -> float:
+    a, b = out.get('mean_error_mm', math.nan), inside.get('mean_error_mm', math.nan)
+    return a / b if math.isfinite(a) and math.isfinite(b) and b > 0 else math.nan
+
+
+#: the figures of each set in the side-by-side table: (key, header, format)
+COMPARE_COLUMNS = [('n', 'n', '{:d}'), ('failed_predictions', 'failed', '{:d}'),
+                   ('mean_error_mm', 'mean [mm]', '{:.1f}'),
+                   ('p95_error_mm', 'p95 [mm]', '{:.1f}'),
+                   ('success_rate', 'success', '{:.1%}'),
+                   ('covariance_coverage_95', 'cov. 95 %', '{:.1%}')]
+
+
+def format_comparison(res: Dict[str, object], group: str, key: str) -> str:
+    """Markdown table of one protocol, in-model and out-of-model side by side, with the
+    ratio of the mean errors."""
+    inside, oom = res[group][key], res['out_of_model'][group][key]
+    ratio = res['out_of_model']['ratio_mean_error'][group][key]
+    what = f'{key} observations' if group == 'by_observations' else f'lead time {key} ms'
+    lines = [f'{what}: in model (seed {res["test_seed"]}) | out of model (seed '
+             f'{res["out_of_model"]["test_seed"]}), {res["n_test"]} simulated flights each:',
+             '', '| predictor | ' + ' | '.join(f'in {h}' for _, h, _ in COMPARE_COLUMNS)
+             + ' | ' + ' | '.join(f'out {h}' for _, h, _ in COMPARE_COLUMNS)
+             + ' | out/in mean |',
+             '|---' * (2 * len(COMPARE_COLUMNS) + 2) + '|']
+    for name in inside:
+        cells = [_cell(r.get(k), fmt) for r in (inside[name], oom[name])
+                 for k, _, fmt in COMPARE_COLUMNS]
+        lines.append(f'| {name} | ' + ' | '.join(cells) + f' | {_cell(ratio[name], "{:.2f}")} |')
+    return '\n'.join(lines)

@@ -6,7 +6,8 @@ Commands:
   demo                  run the simulated table-tennis graph and report each ball
   bench sim             speed of the simulated world
   bench vision          detector speed and accuracy, triangulation error
-  bench predict         every predictor on held-out simulated trajectories
+  bench predict         every predictor on held-out simulated trajectories, in and out
+                        of model
   bench racket          every racket planner on paper 004's landing protocol
   bench e2e             the closed loop through DDS: latency from exposure to strike goal
   train dual-ann        train the dual network predictor (writes config/models/)
@@ -40,11 +41,19 @@ def cmd_sim_generate(args):
     from pp_sim.dataset import GeneratorConfig, ObservationConfig, generate
     from pp_sim.launcher import LauncherConfig
 
-    obs = ObservationConfig(fps=args.fps, noise_along=args.noise_along / 1000.0,
+    if args.fps is not None and not args.fps > 0.0:
+        raise ValueError(f'--fps must be > 0 Hz, got {args.fps}')
+    oom = None                  # out-of-model: its fixed settings, 178 Hz unless --fps
+    if args.truth == 'out-of-model' and args.fps is not None:
+        from pp_sim.out_of_model import ObservationEffects, OutOfModelConfig
+        oom = OutOfModelConfig(observation=ObservationEffects(fps=args.fps))
+    fps = args.fps if args.fps is not None else ObservationConfig.fps
+    obs = ObservationConfig(fps=fps, noise_along=args.noise_along / 1000.0,
                             noise_across=args.noise_across / 1000.0)
     cfg = GeneratorConfig(n=args.n, seed=args.seed, strike_x=args.strike_x, observation=obs,
                           launcher=LauncherConfig(bounces=args.bounces,
-                                                  randomize=not args.nominal))
+                                                  randomize=not args.nominal),
+                          truth=args.truth, out_of_model=oom)
 
     def progress(i, n):
         if i == n or i % max(1, n // 20) == 0:
@@ -113,9 +122,10 @@ def cmd_bench(args):
         results.update(res)
         print(format_e2e(res))
     if args.what == 'predict':
-        from pp_bringup.bench_predict import bench_predict, format_table
+        from pp_bringup.bench_predict import bench_predict, format_comparison, format_table
         res = bench_predict(n_test=args.n, names=args.predictor or None,
-                            lead_times=(0.15, 0.2))
+                            lead_times=(0.15, 0.2),
+                            out_of_model_seed=None if args.no_out_of_model else 2101)
         results['predict'] = res
         for k, table in res['by_observations'].items():
             print(format_table(table, f'{res["n_test"]} held-out simulated trajectories '
@@ -125,6 +135,11 @@ def cmd_bench(args):
             print(format_table(table, f'{res["n_test"]} held-out simulated trajectories '
                                       f'(seed {res["test_seed"]}), lead time {k} ms:'))
             print()
+        if 'out_of_model' in res:
+            for group in ('by_observations', 'by_lead_time'):
+                for k in res.get(group, {}):
+                    print(format_comparison(res, group, k))
+                    print()
     if args.json:
         from pp_bringup.bench_predict import write_json
         write_json(args.json, results)           # inf and nan as null: strict JSON
@@ -278,6 +293,8 @@ def build_parser():
     bench.add_argument('--frames', type=int, default=300, help='frames per measurement')
     bench.add_argument('--n', type=int, default=300, help='test trajectories (predict)')
     bench.add_argument('--predictor', action='append', help='only these (repeatable)')
+    bench.add_argument('--no-out-of-model', action='store_true',
+                       help='predict: skip the out-of-model set (seed 2101)')
     bench.add_argument('--planner', action='append', help='only these planners (racket)')
     bench.add_argument('--layout', default='grid9', choices=['grid9', 'grid6'],
                        help="targets (racket): paper 004's 3x3 grid or its 6-target layout")
@@ -340,7 +357,12 @@ def build_parser():
     gen.add_argument('--n', type=int, required=True, help='number of trajectories')
     gen.add_argument('--seed', type=int, required=True, help='random seed')
     gen.add_argument('--out', required=True, help='output CSV (traj_id,t,x,y,z)')
-    gen.add_argument('--fps', type=float, default=169.0, help='observation rate [Hz]')
+    gen.add_argument('--truth', default='in-model', choices=('in-model', 'out-of-model'),
+                     help="the flight physics: the predictors' own (default) or laws no "
+                          'predictor shares, with 178 Hz, jitter, dropped frames and '
+                          'outliers (docs/SIM.md)')
+    gen.add_argument('--fps', type=float, default=None,
+                     help='observation rate [Hz] (default 169; out-of-model 178)')
     gen.add_argument('--noise-along', type=float, default=3.0,
                      help='RMS noise along the flight [mm]')
     gen.add_argument('--noise-across', type=float, default=1.0,

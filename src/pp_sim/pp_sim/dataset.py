@@ -13,13 +13,17 @@ Writes, deterministically from the seed:
 * ``FILE`` with ``.meta.json``: the generator's settings and, per trajectory, the preset,
   its randomized coefficients, the initial state, the bounces (time, point), the terminal
   event, and the true crossing of the strike plane after the bounce (time, point, velocity).
+
+``GeneratorConfig.truth = 'out-of-model'`` flies the launcher's serves with physics no
+predictor shares instead (:mod:`pp_sim.out_of_model`), same layout, ``"truth":
+"out-of-model"`` in the meta; the default ``'in-model'`` is this module's flight as always.
 """
 
 import json
 import logging
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Union
+from typing import Any, Dict, List, Optional, Union
 
 import numpy as np
 
@@ -29,6 +33,9 @@ from pp_physics.trajectory_io import ObservedTrajectory, write_trajectories
 from pp_sim.launcher import Launcher, LauncherConfig, Serve
 
 _LOG = logging.getLogger(__name__)
+
+#: the truth configurations of `pp sim generate --truth`
+TRUTHS = ('in-model', 'out-of-model')
 
 
 @dataclass(frozen=True)
@@ -52,6 +59,14 @@ class GeneratorConfig:
     truth_rate: float = 1000.0      #: dense truth sampling [Hz]
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     launcher: LauncherConfig = field(default_factory=LauncherConfig)
+    truth: str = 'in-model'         #: one of TRUTHS
+    #: settings of the out-of-model truth (pp_sim.out_of_model.OutOfModelConfig; None:
+    #: its fixed defaults)
+    out_of_model: Optional[Any] = None
+
+    def __post_init__(self):
+        if self.truth not in TRUTHS:
+            raise ValueError(f'truth: unknown {self.truth!r}; known: {", ".join(TRUTHS)}')
 
 
 def sample_truth(traj: Trajectory, times: np.ndarray):
@@ -121,6 +136,9 @@ def trajectory_meta(tid: int, serve: Serve, strike_x: float) -> Dict[str, object
 
 def generate(cfg: GeneratorConfig, out: Union[str, Path], progress=None) -> Dict[str, object]:
     """Generate `cfg.n` trajectories into `out` (+ .truth.npz, .meta.json); returns the meta."""
+    if cfg.truth == 'out-of-model':
+        from pp_sim.out_of_model import generate_out_of_model
+        return generate_out_of_model(cfg, out, progress)
     out = Path(out)
     launcher = Launcher(cfg.launcher, seed=cfg.seed)
     obs_rng = np.random.default_rng([cfg.seed, 1])
