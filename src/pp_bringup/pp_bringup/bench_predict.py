@@ -28,7 +28,10 @@ TABLE_NOTE = ('mean and SD over the successful predictions; a failed prediction 
               'strikes inside the predicted 95 % y-z ellipse (- = no covariance)')
 #: file name tag of the out-of-model test sets under build/data/ (a new version of the
 #: out-of-model truth would take a new tag, so that no stale set is reused)
-OOM_FILE_TAG = 'oom1'
+OOM_FILE_TAG = 'oom2'      # oom2: the same laws, serves of the calibrated launcher
+#: tag of the in-model sets (sim2: the simulator calibrated on real flights; a change of the
+#: simulator's defaults needs a new tag, so a cached set is never stale)
+SIM_FILE_TAG = 'sim2'
 #: bytes of a trajectory file looked at for a binary (NUL) byte before it is parsed
 SNIFF_BYTES = 4096
 
@@ -201,7 +204,8 @@ def dataset(n: int, seed: int, out_dir: Optional[Path] = None,
     'out-of-model': the physics no predictor shares (pp_sim.out_of_model)."""
     from pp_sim.dataset import GeneratorConfig, generate
     out_dir = out_dir or repo_root() / 'build' / 'data'
-    stem = f'sim_n{n}_seed{seed}' if truth == 'in-model' else f'{OOM_FILE_TAG}_n{n}_seed{seed}'
+    tag = SIM_FILE_TAG if truth == 'in-model' else OOM_FILE_TAG
+    stem = f'{tag}_n{n}_seed{seed}'
     path = Path(out_dir) / f'{stem}.csv'
     if not path.exists():
         generate(GeneratorConfig(n=n, seed=seed, truth=truth), path)

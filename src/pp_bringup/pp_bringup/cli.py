@@ -363,10 +363,10 @@ def build_parser():
                           'outliers (docs/SIM.md)')
     gen.add_argument('--fps', type=float, default=None,
                      help='observation rate [Hz] (default 169; out-of-model 178)')
-    gen.add_argument('--noise-along', type=float, default=3.0,
-                     help='RMS noise along the flight [mm]')
-    gen.add_argument('--noise-across', type=float, default=1.0,
-                     help='RMS noise across the flight [mm]')
+    gen.add_argument('--noise-along', type=float, default=2.2,
+                     help='RMS noise along the flight [mm] (default: real triangulated data)')
+    gen.add_argument('--noise-across', type=float, default=1.1,
+                     help='RMS noise across the flight [mm] (default: real triangulated data)')
     gen.add_argument('--strike-x', type=float, default=0.4, help='strike plane x [m]')
     gen.add_argument('--bounces', type=int, default=1, choices=(1, 2),
                      help='bounces on the robot half')

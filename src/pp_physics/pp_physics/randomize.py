@@ -2,10 +2,14 @@
 
 :func:`sample_ball` draws one coefficient set from independent uniform distributions:
 
-* C_D = nominal x (1 + U(-drag_rel, +drag_rel))        default +-5 %
+* C_D = U(drag_range)                                   default 0.29 .. 0.55
+  (or, with ``drag_range=None``, nominal x (1 + U(-drag_rel, +drag_rel)))
 * C_M = nominal x (1 + U(-magnus_rel, +magnus_rel))    default +-20 %
-* e   = U(restitution_range)                           default 0.90 .. 0.96
-* mu  = U(friction_range)                              default 0.10 .. 0.30
+* e   = U(restitution_range)                           default 0.89 .. 0.99
+* mu  = U(friction_range)                              default 0.15 .. 0.35
+
+The C_D, e and mu ranges are calibrated on real recorded flights (``pp sim calibrate-real``
+on the real development set; fits and residuals in docs/SIM.md).
 
 A range given as None keeps the nominal value. Reproducible for a seeded generator. These
 defaults are the ones every simulated data set is drawn with (``pp_sim.launcher``).
@@ -30,31 +34,38 @@ import numpy as np
 
 from pp_physics.params import BallParams, RacketParams, TableParams
 
-#: Default range of the table restitution e: centred on the vertical restitution measured at
-#: the bounce in recorded human play (median 0.93-0.94; ``pp sim stats`` compares the
-#: simulated serves with it), hence above TableParams' nominal 0.90, which sits between the
-#: papers' fits (paper 000: 0.92, paper 002: 0.88). The physics predictors' filters take its
-#: standard deviation, 0.06 / sqrt(12) = 0.017, as the spread of e at a bounce.
-RESTITUTION_RANGE = (0.90, 0.96)
-#: Default range of the table friction mu: wide on purpose (table surfaces, dust, ball wear).
-FRICTION_RANGE = (0.10, 0.30)
+#: Default range of the drag coefficient C_D: the 5-95 % range of the per-flight drag fitted
+#: on 68 real launcher flights (``pp sim calibrate-real``: 0.30 .. 0.53, median 0.33; flights
+#: with spin at 0.50-0.54, without at 0.30-0.40), widened a little. The library's nominal
+#: 0.48 (the predictors' model) lies inside; the real flights without spin lie far below it.
+DRAG_RANGE = (0.29, 0.55)
+#: Default range of the table restitution e: the vertical restitution of the same real
+#: bounces (medians 0.91 without spin, 0.97-0.99 with it) and of recorded human play (median
+#: 0.93-0.94; ``pp sim stats``). The physics predictors' filters take its standard deviation,
+#: 0.10 / sqrt(12) = 0.029, as the spread of e at a bounce.
+RESTITUTION_RANGE = (0.89, 0.99)
+#: Default range of the table friction mu: around the least-squares fit of the contact model
+#: to the real bounces (mu = 0.28), wide on purpose (table surfaces, dust, ball wear).
+FRICTION_RANGE = (0.15, 0.35)
 
 
 @dataclass(frozen=True)
 class CoefficientSpread:
     """Spreads of the randomized coefficients (see the module docstring)."""
 
-    drag_rel: float = 0.05                                        #: relative, C_D
+    drag_rel: float = 0.05                       #: relative C_D spread without drag_range
     magnus_rel: float = 0.20                                      #: relative, C_M
     restitution_range: Optional[Tuple[float, float]] = RESTITUTION_RANGE  #: absolute, e
     friction_range: Optional[Tuple[float, float]] = FRICTION_RANGE        #: absolute, mu
+    drag_range: Optional[Tuple[float, float]] = DRAG_RANGE                #: absolute, C_D
 
     def __post_init__(self) -> None:
         for name in ('drag_rel', 'magnus_rel'):
             value = getattr(self, name)
             if not 0.0 <= value < 1.0:
                 raise ValueError(f'CoefficientSpread.{name} must lie in [0, 1), got {value!r}')
-        for name, upper in (('restitution_range', 1.0), ('friction_range', 10.0)):
+        for name, upper in (('restitution_range', 1.0), ('friction_range', 10.0),
+                            ('drag_range', 10.0)):
             rng = getattr(self, name)
             if rng is None:
                 continue
@@ -81,8 +92,11 @@ def sample_ball(rng: np.random.Generator, nominal_ball: BallParams = BallParams(
     """
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f'rng must be a numpy.random.Generator, got {type(rng).__name__}')
-    c_d = nominal_ball.drag_coefficient * (1.0 + rng.uniform(-spread.drag_rel,
-                                                             spread.drag_rel))
+    if spread.drag_range is None:
+        c_d = nominal_ball.drag_coefficient * (1.0 + rng.uniform(-spread.drag_rel,
+                                                                 spread.drag_rel))
+    else:
+        c_d = rng.uniform(spread.drag_range[0], spread.drag_range[1])
     c_m = nominal_ball.magnus_coefficient * (1.0 + rng.uniform(-spread.magnus_rel,
                                                                spread.magnus_rel))
     e = _uniform(rng, spread.restitution_range, nominal_table.restitution)

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from pp_physics.params import BallParams, RacketParams, TableParams
-from pp_physics.randomize import (CoefficientSpread, FRICTION_RANGE, RACKET_RESTITUTION_REL,
-                                  RACKET_SLIP_REL, RacketSpread, RESTITUTION_RANGE,
+from pp_physics.randomize import (CoefficientSpread, DRAG_RANGE, FRICTION_RANGE,
+                                  RACKET_RESTITUTION_REL, RACKET_SLIP_REL, RacketSpread,
+                                  RESTITUTION_RANGE,
                                   sample_ball, sample_racket)
 
 
@@ -17,12 +18,13 @@ def test_draws_stay_in_ranges():
     c_m = np.array([b.magnus_coefficient for b, _ in draws])
     e = np.array([t.restitution for _, t in draws])
     mu = np.array([t.friction for _, t in draws])
-    assert c_d.min() >= 0.95 * ball.drag_coefficient and c_d.max() <= 1.05 * ball.drag_coefficient
+    assert DRAG_RANGE == (0.29, 0.55)
+    assert c_d.min() >= 0.29 and c_d.max() <= 0.55 and c_d.max() - c_d.min() > 0.2
     assert c_m.min() >= 0.80 * ball.magnus_coefficient
     assert c_m.max() <= 1.20 * ball.magnus_coefficient
-    assert RESTITUTION_RANGE == (0.90, 0.96) and FRICTION_RANGE == (0.10, 0.30)
-    assert e.min() >= 0.90 and e.max() <= 0.96
-    assert mu.min() >= 0.10 and mu.max() <= 0.30
+    assert RESTITUTION_RANGE == (0.89, 0.99) and FRICTION_RANGE == (0.15, 0.35)
+    assert e.min() >= 0.89 and e.max() <= 0.99
+    assert mu.min() >= 0.15 and mu.max() <= 0.35
     # The draws fill the ranges (uniform), not just a corner.
     assert c_m.max() - c_m.min() > 0.35 * ball.magnus_coefficient
     assert mu.max() - mu.min() > 0.18
@@ -43,7 +45,7 @@ def test_seeded_reproducible():
 
 def test_none_range_keeps_nominal():
     spread = CoefficientSpread(drag_rel=0.0, magnus_rel=0.0, restitution_range=None,
-                               friction_range=None)
+                               friction_range=None, drag_range=None)
     ball, table = sample_ball(np.random.default_rng(0), BallParams(), TableParams(), spread)
     assert ball == BallParams() and table == TableParams()
 
@@ -53,6 +55,7 @@ def test_none_range_keeps_nominal():
     ({'magnus_rel': 1.5}, 'magnus_rel'),
     ({'restitution_range': (0.95, 0.9)}, 'restitution_range'),
     ({'friction_range': (-0.1, 0.2)}, 'friction_range'),
+    ({'drag_range': (0.5, 0.3)}, 'drag_range'),
 ])
 def test_bad_spread(kwargs, field):
     with pytest.raises(ValueError, match=field):

@@ -43,8 +43,10 @@ class ObservationConfig:
     """How the simulated 3D observations are sampled and perturbed."""
 
     fps: float = 169.0              #: observation rate [Hz] (paper 000's cameras)
-    noise_along: float = 0.003      #: RMS noise along the velocity [m]
-    noise_across: float = 0.001     #: RMS noise across the velocity [m]
+    #: RMS noise along the velocity [m]: the residual of the flight-model fits to real
+    #: triangulated flights (``pp sim calibrate-real``: 2.2 mm along, 1.1 mm across)
+    noise_along: float = 0.0022
+    noise_across: float = 0.0011    #: RMS noise across the velocity [m] (as above)
     end_x: float = -0.2             #: stop observing once the ball is behind this x [m]
     start_x: float = 3.5            #: observe only once the ball is in front of this x [m]
 

@@ -77,9 +77,12 @@ class ReboundLaw:
 
 @dataclass(frozen=True)
 class ObservationEffects:
-    """What the out-of-model cameras do to the observations (noise: ObservationConfig)."""
+    """What the out-of-model cameras do to the observations (its own noise, fixed with the
+    rest: the in-model default noise was later calibrated on real data, this stays)."""
 
     fps: float = 178.0                    #: frame rate of the real sets [Hz]
+    noise_along: float = 0.003            #: RMS noise along the velocity [m]
+    noise_across: float = 0.001           #: RMS noise across the velocity [m]
     stamp_jitter: float = 0.0002          #: RMS stamp error against the exposure [s]
     drop_rate: float = 0.02               #: share of frames lost one at a time
     burst_rate: float = 0.005             #: per frame, the start of a burst of lost frames
@@ -371,7 +374,8 @@ def generate_out_of_model(gen, out, progress=None) -> Dict[str, object]:
         else:
             raise RuntimeError(f'out-of-model: no valid flight in {MAX_DRAWS_PER_FLIGHT} '
                                'serves; check the launcher settings')
-        t, p, counts = observe(traj, cfg.observation, o.noise_along, o.noise_across,
+        t, p, counts = observe(traj, cfg.observation, cfg.observation.noise_along,
+                               cfg.observation.noise_across,
                                o.start_x, o.end_x, obs_rng)
         observed.append(ObservedTrajectory(tid, t, p))
         metas.append(_trajectory_meta(tid, serve, v0, coeffs, traj, gen.strike_x, counts))
@@ -388,7 +392,8 @@ def generate_out_of_model(gen, out, progress=None) -> Dict[str, object]:
     meta = {
         'format': 'pp-sim-dataset/1', 'truth': 'out-of-model',
         'n': gen.n, 'seed': gen.seed, 'strike_x': gen.strike_x, 'truth_rate': gen.truth_rate,
-        'observation': {'noise_along': o.noise_along, 'noise_across': o.noise_across,
+        'observation': {'noise_along': cfg.observation.noise_along,
+                        'noise_across': cfg.observation.noise_across,
                         'start_x': o.start_x, 'end_x': o.end_x},
         'out_of_model': _jsonable(asdict(cfg)),
         'launcher': _jsonable(asdict(gen.launcher)),
