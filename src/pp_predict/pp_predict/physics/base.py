@@ -24,6 +24,7 @@ from pp_predict.bounces import find_live_bounce
 from pp_predict.spin import poly_position_ascending
 from pp_predict.physics.rollout import (prediction_from_rollout, ReboundFn, rollout,
                                         RolloutState, StepFn)
+from pp_predict.physics.uncertainty import StrikeUncertainty, window_features
 
 
 def _flight_segment(t: np.ndarray, p: np.ndarray, min_post: int, table: TableParams
@@ -142,6 +143,11 @@ def state_tuple(position: np.ndarray, velocity: np.ndarray, spin: np.ndarray
     return tuple(position.tolist()) + tuple(velocity.tolist()) + tuple(spin.tolist())
 
 
+def bounce_lead(pred: Prediction) -> float:
+    """[s] from a prediction's last observation to its bounce (``inf`` without one)."""
+    return math.inf if pred.bounce is None else float(pred.bounce.t) - pred.t_ref
+
+
 class FitRolloutPredictor(Predictor):
     """Fit the observations, estimate a start state, roll it out (see the module doc).
 
@@ -149,11 +155,14 @@ class FitRolloutPredictor(Predictor):
     ``window``, ``min_post_bounce``, ``table``, ``ball`` and ``rollout`` fields), ``_step``
     (a :data:`~pp_predict.physics.rollout.StepFn`) and ``_rebound`` (a
     :data:`~pp_predict.physics.rollout.ReboundFn`, or a method), and implement the two
-    hooks :meth:`fit_samples` and :meth:`start_state`.
+    hooks :meth:`fit_samples` and :meth:`start_state`. With an ``uncertainty`` model
+    (:class:`~pp_predict.physics.uncertainty.StrikeUncertainty`, set by the registry from
+    the shipped model file) a strike comes with its covariance; without one it is None.
     """
 
     _step: StepFn
     _rebound: ReboundFn
+    uncertainty: Optional[StrikeUncertainty] = None
 
     def fit_samples(self) -> int:
         """Fewest samples the fit of :meth:`start_state` needs."""
@@ -168,9 +177,18 @@ class FitRolloutPredictor(Predictor):
         t, p = check_observations(t, p, self.min_observations)
         sx = check_strike_x(strike_x)
         c = self.config
-        ts, ps, bounce, bounced = fit_window(t, p, c.window, c.min_post_bounce, c.table,
-                                             self.fit_samples())
+        ts, ps, bounce, bounced = self.window(t, p)
         t0, state = self.start_state(ts, ps)
         ro = rollout(state, t0, float(t[-1]), sx, self._step, self._rebound, c.table,
                      c.ball.radius, c.rollout, bounced)
-        return prediction_from_rollout(self.name, t[-1], len(ts), ro, bounce)
+        pred = prediction_from_rollout(self.name, t[-1], len(ts), ro, bounce)
+        if self.uncertainty is not None and pred.strike is not None:
+            pred.strike_covariance = self.uncertainty.covariance(
+                window_features(ts, ps, bounced), pred.strike.t, bounce_lead(pred))
+        return pred
+
+    def window(self, t: np.ndarray, p: np.ndarray
+               ) -> Tuple[np.ndarray, np.ndarray, Optional[FlightEvent], bool]:
+        """The fit window of checked observations (:func:`fit_window` with the config)."""
+        c = self.config
+        return fit_window(t, p, c.window, c.min_post_bounce, c.table, self.fit_samples())
