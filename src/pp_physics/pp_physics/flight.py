@@ -14,7 +14,7 @@ their own acceleration.
 """
 
 import math
-from typing import Any, Callable, Tuple
+from typing import Any, Callable, Optional, Tuple
 
 import numpy as np
 
@@ -150,14 +150,16 @@ def _acc_f(vx: float, vy: float, vz: float,
             -g - s * vz + km * (wx * vy - wy * vx))
 
 
-def rk4_step_tuple(state: Tuple[float, ...], dt: float, ball: BallParams) -> Tuple[float, ...]:
+def rk4_step_tuple(state: Tuple[float, ...], dt: float, ball: BallParams,
+                   k_d: Optional[float] = None) -> Tuple[float, ...]:
     """:func:`rk4_step` for one ball on a flat 9-tuple (px, py, pz, vx, vy, vz, wx, wy, wz).
 
     About ten times faster than the numpy version for a single ball; used by
-    :func:`pp_physics.simulate.simulate`.
+    :func:`pp_physics.simulate.simulate`. ``k_d`` [1/m] overrides the ball's drag constant
+    (a filter that estimates it).
     """
     px, py, pz, vx, vy, vz, wx, wy, wz = state
-    kd, km, g = ball.k_d, ball.k_m, ball.gravity
+    kd, km, g = (ball.k_d if k_d is None else k_d), ball.k_m, ball.gravity
     dh = math.exp(-ball.spin_decay * 0.5 * dt)
     hx, hy, hz = wx * dh, wy * dh, wz * dh
     ex, ey, ez = hx * dh, hy * dh, hz * dh

@@ -3,7 +3,7 @@
 A BallState's ``position_covariance`` (row-major 3 x 3, [m^2]) is read by
 :func:`state_covariance_from_msg`: all zeros is the sentinel for unknown (None); a field
 that is not finite, not symmetric or not positive semi-definite
-(:func:`pp_predict.filters.covariance_problem`) is malformed and raises ValueError naming
+(:func:`pp_predict.measurement.covariance_problem`) is malformed and raises ValueError naming
 the problem. The predictor node keeps such a state, predicts from it with the default
 observation noise (as for an unknown covariance), counts it and logs a throttled warning.
 """
@@ -16,7 +16,7 @@ from geometry_msgs.msg import Point, Vector3
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallState, PredictedTrajectory
 from pp_predict.base import Prediction
-from pp_predict.filters import covariance_problem
+from pp_predict.measurement import covariance_problem
 
 
 def state_from_msg(msg: BallState):

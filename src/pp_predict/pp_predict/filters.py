@@ -1,10 +1,13 @@
 """The extended Kalman filter of `physics/ekf`, and the small numerics the predictors share.
 
-State ``x = (p, v, w)`` (9,): ball centre [m], velocity [m/s] and spin [rad/s] in the
-``table`` frame, with the flight model of :mod:`pp_physics.flight`
-(``dv/dt = g - k_d |v| v + k_m (w x v)``, ``dw/dt = 0``) at nominal k_d, k_m. Because only
-k_m w shows in flight, the spin state is the spin that explains the curvature with the
-nominal Magnus constant.
+State ``x = (p, v, w, k_d)`` (10,): ball centre [m], velocity [m/s] and spin [rad/s] in the
+``table`` frame and the drag constant [1/m], with the flight model of :mod:`pp_physics.flight`
+(``dv/dt = g - k_d |v| v + k_m (w x v)``, ``dw/dt = 0``, ``dk_d/dt = 0``) at the nominal
+k_m. Because only k_m w shows in flight, the spin state is the spin that explains the
+curvature with the nominal Magnus constant. The drag starts at the ball's (the prior mean)
+with the prior sd ``drag_sd`` (in units of C_D; 0 keeps it fixed): real balls differ in drag
+far more than any spin-free model assumes (C_D 0.30-0.53 fitted on real flights, see
+docs/SIM.md), and 30 observations resolve it.
 
 * **Start** from the first two observations: p = z2, v = the chord velocity moved to t2 by
   half a step of the model acceleration, with the covariance this implies (exact for the
@@ -36,6 +39,7 @@ import numpy as np
 from pp_physics.contacts import table_rebound
 from pp_physics.flight import rk4_step_tuple
 from pp_physics.params import BallParams, TableParams
+from pp_predict.measurement import floor_covariance
 
 #: (px, py, pz, vx, vy, vz, wx, wy, wz) [m, m/s, rad/s] with the spin in the ``table`` frame:
 #: the EKF's state and what :func:`pp_physics.flight.rk4_step_tuple` integrates (paper 002's
@@ -100,12 +104,13 @@ def physical_rebound(state: TableState, ball: BallParams, table: TableParams) ->
 _I3 = np.eye(3)
 
 
-def flight_jacobian_blocks(v: np.ndarray, w: np.ndarray, ball: BallParams
-                           ) -> Tuple[np.ndarray, np.ndarray]:
-    """(da/dv, da/dw) of a = g - k_d |v| v + k_m (w x v), each (3, 3)."""
+def flight_jacobian_blocks(v: np.ndarray, w: np.ndarray, ball: BallParams,
+                           k_d: Optional[float] = None) -> Tuple[np.ndarray, np.ndarray]:
+    """(da/dv, da/dw) of a = g - k_d |v| v + k_m (w x v), each (3, 3); ``k_d`` [1/m]
+    overrides the ball's."""
     vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
     wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
-    kd, km = ball.k_d, ball.k_m
+    kd, km = (ball.k_d if k_d is None else k_d), ball.k_m
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
     a = kd * speed
     b = kd / speed if speed > 0.0 else 0.0
@@ -119,25 +124,31 @@ def flight_jacobian_blocks(v: np.ndarray, w: np.ndarray, ball: BallParams
     return av, aw
 
 
-_I9 = np.eye(9)
-_Q_PP, _Q_PV, _Q_VV, _Q_WW = (np.zeros((9, 9)) for _ in range(4))
+#: the filter's state: p, v, w (as TableState) and the drag constant k_d [1/m]
+STATE_SIZE = 10
+_I9 = np.eye(STATE_SIZE)
+_Q_PP, _Q_PV, _Q_VV, _Q_WW = (np.zeros((STATE_SIZE, STATE_SIZE)) for _ in range(4))
 _Q_PP[0:3, 0:3] = _I3
 _Q_PV[0:3, 3:6] = _Q_PV[3:6, 0:3] = _I3
 _Q_VV[3:6, 3:6] = _I3
 _Q_WW[6:9, 6:9] = _I3
 
 
-def transition_matrix(v: np.ndarray, w: np.ndarray, h: float, ball: BallParams
-                      ) -> np.ndarray:
-    """F = I + A h + A^2 h^2 / 2 (+ A^3 h^3 / 6 for h > 15 ms) of the 9-state model over h.
+def transition_matrix(v: np.ndarray, w: np.ndarray, h: float, ball: BallParams,
+                      k_d: Optional[float] = None) -> np.ndarray:
+    """F = I + A h + A^2 h^2 / 2 (+ A^3 h^3 / 6 for h > 15 ms) of the 10-state model
+    (p, v, w, k_d) over h.
 
-    A is the Jacobian of (v, g - k_d |v| v + k_m (w x v), -spin_decay w) at (v, w).
+    A is the Jacobian of (v, g - k_d |v| v + k_m (w x v), 0, 0) at (v, w, k_d); ``k_d``
+    [1/m] overrides the ball's.
     """
-    av, aw = flight_jacobian_blocks(v, w, ball)
-    a = np.zeros((9, 9))
+    av, aw = flight_jacobian_blocks(v, w, ball, k_d)
+    a = np.zeros((STATE_SIZE, STATE_SIZE))
     a[0:3, 3:6] = _I3
     a[3:6, 3:6] = av
     a[3:6, 6:9] = aw
+    speed = math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2)
+    a[3:6, 9] = -speed * np.asarray(v[0:3], dtype=float)
     if ball.spin_decay > 0.0:
         a[6:9, 6:9] = -ball.spin_decay * _I3
     a2 = a @ a
@@ -150,7 +161,10 @@ def transition_matrix(v: np.ndarray, w: np.ndarray, h: float, ball: BallParams
 def rebound_jacobian(state: TableState, ball: BallParams, table: TableParams,
                      restitution_sd: float, friction_sd: float
                      ) -> Tuple[TableState, np.ndarray, np.ndarray]:
-    """(state after, G (9, 9), Q (9, 9)): rebound, its Jacobian, the noise from e and mu.
+    """(state after, G, Q (10, 10)): rebound, its Jacobian, the noise from e and mu.
+
+    ``state`` is a TableState (9) or the filter's state (10, with k_d, which the bounce
+    keeps); the state after has the same length.
 
     Finite differences of :func:`pp_physics.contacts.table_rebound` (one batched call for
     the velocity and spin columns); Q = J_e J_e^T sd_e^2 + J_mu J_mu^T sd_mu^2.
@@ -165,10 +179,10 @@ def rebound_jacobian(state: TableState, ball: BallParams, table: TableParams,
     wb[4:7] += np.diag(steps[3:6])
     v_out, w_out = table_rebound(vb, wb, ball, table)
     base = np.concatenate([v_out[0], w_out[0]])
-    g = np.eye(9)
+    g = np.eye(STATE_SIZE)
     g[3:9, 3:9] = (np.concatenate([v_out[1:], w_out[1:]], axis=1) - base).T / steps
-    after = tuple(state[0:3]) + tuple(base.tolist())
-    q = np.zeros((9, 9))
+    after = tuple(state[0:3]) + tuple(base.tolist()) + tuple(state[9:])
+    q = np.zeros((STATE_SIZE, STATE_SIZE))
     for name, sd, upper in (('restitution', restitution_sd, 1.0),
                             ('friction', friction_sd, 10.0)):
         if sd <= 0.0:
@@ -176,112 +190,64 @@ def rebound_jacobian(state: TableState, ball: BallParams, table: TableParams,
         value = getattr(table, name)
         step = 1e-3 if value + 1e-3 <= upper else -1e-3
         vp, wp = table_rebound(v0, w0, ball, replace(table, **{name: value + step}))
-        j = np.zeros(9)
+        j = np.zeros(STATE_SIZE)
         j[3:9] = (np.concatenate([vp, wp]) - base) / step
         q += np.outer(j, j) * (sd * sd)
     return after, g, q
-
-
-#: relative tolerance of :func:`covariance_problem` (of the largest entry's magnitude)
-COVARIANCE_TOLERANCE = 1e-6
-
-
-def covariance_problems(cov: np.ndarray, tolerance: float = COVARIANCE_TOLERANCE
-                        ) -> Optional[Tuple[int, str]]:
-    """The first of a stack (M, 3, 3) of position covariances [m^2] that cannot be a
-    measurement noise, as (index, short phrase naming the problem), or None if all can.
-
-    Each must be finite, symmetric and positive semi-definite (every principal minor >= 0),
-    within ``tolerance`` relative to the block's largest entry (to its power for the
-    minors). Vectorized: cheap enough for every call of a predictor.
-    """
-    c = np.asarray(cov, dtype=float)
-    if c.ndim != 3 or c.shape[1:] != (3, 3):
-        return 0, f'not 3 x 3 (shape {c.shape})'
-    finite = np.isfinite(c).all(axis=(1, 2))
-    c = np.where(finite[:, None, None], c, 0.0)
-    s = np.abs(c).max(axis=(1, 2))
-    tol = tolerance * s
-    asym = np.abs(c - np.transpose(c, (0, 2, 1))).max(axis=(1, 2))
-    symmetric = asym <= tol
-    m = 0.5 * (c + np.transpose(c, (0, 2, 1)))
-    a, b, d = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
-    xy, xz, yz = m[:, 0, 1], m[:, 0, 2], m[:, 1, 2]
-    minors2 = np.stack([a * b - xy * xy, a * d - xz * xz, b * d - yz * yz], axis=1)
-    det = a * minors2[:, 2] - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)
-    psd = ((np.stack([a, b, d], axis=1) >= -tol[:, None]).all(axis=1)
-           & (minors2 >= -(tol * s)[:, None]).all(axis=1) & (det >= -tol * s * s))
-    ok = finite & symmetric & psd
-    if ok.all():
-        return None
-    i = int(np.argmin(ok))
-    if not finite[i]:
-        return i, 'not finite'
-    if not symmetric[i]:
-        return i, f'not symmetric (largest |c_ij - c_ji| = {asym[i]:.3g} m^2)'
-    low = float(np.linalg.eigvalsh(m[i])[0])
-    return i, f'not positive semi-definite (smallest eigenvalue {low:.3g} m^2)'
-
-
-def covariance_problem(cov: np.ndarray, tolerance: float = COVARIANCE_TOLERANCE
-                       ) -> Optional[str]:
-    """What is wrong with one (3, 3) position covariance [m^2] as a measurement noise (a
-    short phrase), or None: see :func:`covariance_problems`."""
-    c = np.asarray(cov, dtype=float)
-    if c.shape != (3, 3):
-        return f'not 3 x 3 (shape {c.shape})'
-    found = covariance_problems(c[None], tolerance)
-    return None if found is None else found[1]
-
-
-def floor_covariance(cov: np.ndarray, min_sd: float) -> np.ndarray:
-    """``cov`` (3, 3) or a stack (..., 3, 3) [m^2] with each block's eigenvalues raised to
-    at least ``min_sd^2`` (one batched eigen-decomposition).
-
-    A block with no eigenvalue below the floor keeps its values exactly.
-    """
-    c = np.asarray(cov, dtype=float)
-    floor = min_sd * min_sd
-    vals, vecs = np.linalg.eigh(0.5 * (c + np.swapaxes(c, -1, -2)))
-    low = vals[..., 0] < floor
-    if not np.any(low):
-        return c
-    out = np.array(c)
-    v = vecs[low]
-    out[low] = (v * np.maximum(vals[low], floor)[..., None, :]) @ np.swapaxes(v, -1, -2)
-    return out
 
 
 @dataclass(frozen=True)
 class EkfConfig:
     """Noise, prior and contact settings of :class:`BallEkf` (SI units)."""
 
-    noise_along: float = 0.003          #: observation noise along the flight [m] RMS
-    noise_across: float = 0.001         #: observation noise across the flight [m] RMS
+    #: observation noise along the flight [m] RMS: the residual of the flight-model fits to
+    #: the real development flights (``pp sim calibrate-real``; the simulator's default too)
+    noise_along: float = 0.0022
+    noise_across: float = 0.0011        #: observation noise across the flight [m] RMS (idem)
     accel_noise: float = 0.002          #: white-acceleration density q_a [m^2/s^3]
     spin_noise: float = 0.0             #: spin random-walk density [rad^2/s^3]
     topspin_mean: float = 30.0          #: prior mean along the topspin axis z x d [rad/s]
     topspin_sd: float = 220.0           #: prior sd along the topspin axis [rad/s]
     sidespin_sd: float = 120.0          #: prior sd about z [rad/s]
     along_sd: float = 60.0              #: prior sd about the flight direction d [rad/s]
-    restitution_sd: float = 0.017       #: spread of e added at a bounce in the filter [-]
-    friction_sd: float = 0.058          #: spread of mu added at a bounce in the filter [-]
+    #: spread of e added at a bounce in the filter [-]: the sd of the calibrated simulator's
+    #: U(0.89, 0.99) (the real bounces: 0.91 without spin, 0.97-0.99 with it)
+    restitution_sd: float = 0.029
+    friction_sd: float = 0.058          #: spread of mu added at a bounce [-]: U(0.15, 0.35)
     #: least observation noise [m] RMS in any direction for a covariance that comes with an
     #: observation (not applied to noise_along / noise_across)
     min_noise: float = 0.0005
-    ball: BallParams = field(default_factory=BallParams)
-    #: contact model: nominal friction, restitution at the real-play median 0.93
-    table: TableParams = field(default_factory=lambda: TableParams(restitution=0.93))
+    #: the ball; its drag coefficient is the drag's prior mean: 0.42, the middle of the real
+    #: flights' 0.29-0.55 (and of the calibrated simulator's range)
+    ball: BallParams = field(default_factory=lambda: BallParams(drag_coefficient=0.42))
+    #: contact model: the middle of the calibrated simulator's e and mu ranges
+    table: TableParams = field(default_factory=lambda: TableParams(restitution=0.94,
+                                                                   friction=0.25))
+    #: prior sd of the drag coefficient C_D about ``ball.drag_coefficient`` [-]: the sd of
+    #: U(0.29, 0.55); 0 keeps the drag fixed at the ball's. Chosen on validation seed 1500 and
+    #: the real development set (0.075 and 0.1 score alike; docs/PREDICTORS_PHYSICS.md)
+    drag_sd: float = 0.075
+
+    @property
+    def k_d_per_c_d(self) -> float:
+        """k_d [1/m] per unit of C_D for this ball (rho A / (2 m))."""
+        b = self.ball
+        return b.air_density * b.area / (2.0 * b.mass)
 
     def __post_init__(self) -> None:
         for name in ('noise_along', 'noise_across'):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'EkfConfig.{name} must be > 0, got {getattr(self, name)!r}')
         for name in ('accel_noise', 'spin_noise', 'topspin_sd', 'sidespin_sd', 'along_sd',
-                     'restitution_sd', 'friction_sd', 'min_noise'):
+                     'restitution_sd', 'friction_sd', 'min_noise', 'drag_sd'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'EkfConfig.{name} must be finite and >= 0, got {value!r}')
+
+
+def step_with_drag(state: Tuple[float, ...], h: float, ball: BallParams) -> Tuple[float, ...]:
+    """One RK4 step of the filter's state (p, v, w, k_d): the flight with its own k_d."""
+    return rk4_step_tuple(state[0:9], h, ball, state[9]) + (state[9],)
 
 
 @dataclass
@@ -303,8 +269,8 @@ class BallEkf:
     def reset(self) -> None:
         """Forget the flight."""
         self.t: Optional[float] = None
-        self.x = np.zeros(9)
-        self.P = np.eye(9)
+        self.x = np.zeros(STATE_SIZE)
+        self.P = np.eye(STATE_SIZE)
         self.n = 0
         self.bounces: List[FilterBounce] = []
         self._first: Optional[Tuple[float, np.ndarray, Optional[np.ndarray]]] = None
@@ -379,7 +345,7 @@ class BallEkf:
             r2 = r if r2 is None else r2
         _, aw = flight_jacobian_blocks(chord, w_mean, c.ball)
         half = 0.5 * dt
-        p = np.zeros((9, 9))
+        p = np.zeros((STATE_SIZE, STATE_SIZE))
         p[0:3, 0:3] = r2
         p[0:3, 3:6] = r2 / dt
         p[3:6, 0:3] = r2 / dt
@@ -387,7 +353,13 @@ class BallEkf:
         p[3:6, 6:9] = half * aw @ w_cov
         p[6:9, 3:6] = p[3:6, 6:9].T
         p[6:9, 6:9] = w_cov
-        self.x = np.concatenate([z2, chord + acc, w_mean])
+        # the drag: its prior, and the half-step drag deceleration it puts in the velocity
+        k_d = c.ball.k_d
+        var_kd = (c.drag_sd * c.k_d_per_c_d) ** 2
+        p[9, 9] = var_kd
+        p[3:6, 9] = -half * float(np.linalg.norm(chord)) * chord * var_kd
+        p[9, 3:6] = p[3:6, 9]
+        self.x = np.concatenate([z2, chord + acc, w_mean, [k_d]])
         self.P = p
         self.t = t2
         self.n = 2
@@ -402,7 +374,7 @@ class BallEkf:
                 + (qa * h) * _Q_VV + (qw * h) * _Q_WW)
 
     def _covariance_step(self, x: np.ndarray, h: float) -> None:
-        f = transition_matrix(x[3:6], x[6:9], h, self.config.ball)
+        f = transition_matrix(x[3:6], x[6:9], h, self.config.ball, float(x[9]))
         q = self._process_noise(h)
         self.P = f @ self.P @ f.T if q is None else f @ self.P @ f.T + q
 
@@ -410,11 +382,11 @@ class BallEkf:
         c = self.config
         ball, table = c.ball, c.table
         s0 = tuple(self.x.tolist())
-        s1 = rk4_step_tuple(s0, h, ball)
+        s1 = step_with_drag(s0, h, ball)
         r = ball.radius
         if s0[2] >= r > s1[2]:
             tau = hermite_root(s0[2], s0[5], s1[2], s1[5], h, r)
-            sc = rk4_step_tuple(s0, tau, ball) if tau > 0.0 else s0
+            sc = step_with_drag(s0, tau, ball) if tau > 0.0 else s0
             if sc[5] < 0.0 and on_table(sc[0], sc[1], table):
                 self._covariance_step(self.x, tau)
                 after, g, qb = rebound_jacobian(sc, ball, table, c.restitution_sd,
@@ -425,7 +397,7 @@ class BallEkf:
                 xa = np.array(after)
                 if rest > 0.0:
                     self._covariance_step(xa, rest)
-                    xa = np.array(rk4_step_tuple(after, rest, ball))
+                    xa = np.array(step_with_drag(after, rest, ball))
                 self.x = xa
                 return
         self._covariance_step(self.x, h)

@@ -44,7 +44,15 @@ def serve(w0=(0.0, -60.0, 0.0), ball=BallParams(), table=TableParams(restitution
     return simulate(p0, v0, w0, ball, table, t_max=1.2, dt=0.0005)
 
 
+#: the EKF told the serves' physics (C_D 0.48 as its drag prior, e 0.93, mu 0.2): these
+#: tests check each method on its own model; the shipped defaults (the calibrated
+#: simulator's middle) are scored by the benchmarks
+SERVE_EKF = EkfConfig(ball=BallParams(), table=TableParams(restitution=0.93))
+
+
 def make(name, **options):
+    if name == 'physics/ekf' and not options:
+        options = dict(filter=SERVE_EKF)
     return physics.PHYSICS_PREDICTORS[name](**options)
 
 
@@ -75,7 +83,8 @@ def test_ekf_with_zero_drag_and_magnus_is_exact_on_a_parabola():
     table = TableParams(restitution=0.92, friction=0.0)
     traj = serve(w0=(0.0, 0.0, 0.0), ball=ball, table=table, v0=(-5.0, -0.2, 1.4))
     t, p = observe(traj, ball)
-    pred = physics.make_ekf(filter=EkfConfig(ball=ball, table=table, accel_noise=0.0))
+    pred = physics.make_ekf(filter=EkfConfig(ball=ball, table=table, accel_noise=0.0,
+                                             drag_sd=0.0))
     out = pred.predict(t[:10], p[:10])
     _, strike = true_strike(traj)
     assert np.linalg.norm(out.strike.point - strike.point) < 1e-3
@@ -228,13 +237,13 @@ def test_each_predictor_predicts_bounce_and_strike_of_a_serve(
 
 def test_ekf_predicts_a_noisy_serve_from_30_observations(noisy_serve):
     t, p, bounce, strike = noisy_serve          # 1 mm noise
-    out = physics.make_ekf().predict(t[:30], p[:30])
+    out = make('physics/ekf').predict(t[:30], p[:30])
     _check_prediction(out, 'physics/ekf', t[29], bounce, strike, 0.02)
 
 
 def test_ekf_strike_covariance_is_a_plane_covariance(noisy_serve):
     t, p, _, _ = noisy_serve
-    out = physics.make_ekf().predict(t[:10], p[:10])
+    out = make('physics/ekf').predict(t[:10], p[:10])
     cov = out.strike_covariance
     assert cov.shape == (3, 3) and np.allclose(cov, cov.T)
     assert np.all(np.linalg.eigvalsh(cov) > -1e-12)

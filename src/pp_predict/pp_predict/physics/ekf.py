@@ -1,9 +1,9 @@
-"""``physics/ekf``: the project's predictor, the 9-state EKF of :mod:`pp_predict.filters`.
+"""``physics/ekf``: the project's predictor, the EKF of :mod:`pp_predict.filters`.
 
-The filter (spin prior, full model, spin-aware bounce at e = 0.93, mu = 0.2) runs through
-the observations, incrementally over a growing flight; its state is rolled out with the
-full model (:mod:`pp_predict.physics.rollout`) and its covariance carried to the strike
-plane.
+The filter (spin prior, drag estimated from its prior, full model, spin-aware bounce) runs
+through the observations, incrementally over a growing flight; its state is rolled out with
+the full model at the estimated drag (:mod:`pp_predict.physics.rollout`) and its covariance
+carried to the strike plane.
 
 Measurement noise: :meth:`EkfPredictor.predict` uses the configured default
 (``EkfConfig.noise_along`` / ``noise_across``, anisotropic about the flight direction) for
@@ -15,17 +15,32 @@ not. Observations merged for a duplicate stamp get the mean of their known covar
 """
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Tuple
+from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
+from pp_physics.flight import rk4_step_tuple
+from pp_physics.params import BallParams
 from pp_predict.base import (check_observations, check_strike_x, FlightEvent, Prediction,
                              Predictor)
-from pp_predict.filters import (BallEkf, covariance_problems, EkfConfig, physical_rebound,
-                                rebound_jacobian, TableState, transition_matrix)
+from pp_predict.filters import (BallEkf, EkfConfig, physical_rebound, rebound_jacobian,
+                                TableState, transition_matrix)
+from pp_predict.measurement import covariance_problems
 from pp_predict.physics.base import bound_spin
 from pp_predict.physics.rollout import (prediction_from_rollout, Rollout, rollout,
                                         RolloutConfig, standard_step)
+
+
+#: physical limits of the estimated drag coefficient C_D (a smooth 40 mm ball: 0.3-0.6 over
+#: the Reynolds numbers and spin ratios of play; real flights fitted at 0.29-0.54)
+DRAG_LIMITS = (0.2, 0.7)
+
+
+def drag_step(ball: BallParams, k_d: float) -> Callable[[TableState, float], TableState]:
+    """The rollout step of :func:`standard_step` with the drag constant ``k_d`` [1/m]."""
+    def step(s: TableState, h: float) -> TableState:
+        return rk4_step_tuple(s, h, ball, k_d)
+    return step
 
 
 @dataclass(frozen=True)
@@ -39,7 +54,7 @@ class EkfPredictorConfig:
 
 
 class EkfPredictor(Predictor):
-    """``physics/ekf``: 9-state EKF, then the full model with a spin-aware bounce.
+    """``physics/ekf``: the EKF, then the full model with a spin-aware bounce.
 
     Keeps the filter of the current flight between calls: a call with the same
     observations (and covariances) plus new ones only filters the new ones (the consumed
@@ -121,8 +136,12 @@ class EkfPredictor(Predictor):
                 break
         x = ekf.x.copy()
         x[6:9] = bound_spin(x[6:9])         # the filter's spin within physical limits
-        state = tuple(x.tolist())
-        ro = rollout(state, ekf.t, ekf.t, sx, self._step, self._rebound, f.table,
+        if f.drag_sd > 0.0:                 # the estimated drag within physical limits
+            x[9] = min(max(x[9], DRAG_LIMITS[0] * f.k_d_per_c_d),
+                       DRAG_LIMITS[1] * f.k_d_per_c_d)
+        state = tuple(x[0:9].tolist())
+        step = self._step if f.drag_sd == 0.0 else drag_step(f.ball, float(x[9]))
+        ro = rollout(state, ekf.t, ekf.t, sx, step, self._rebound, f.table,
                      f.ball.radius, c.rollout, bounce is not None)
         pred = prediction_from_rollout(self.name, ekf.t, ekf.n, ro, bounce)
         if c.covariance and ro.strike is not None:
@@ -149,10 +168,12 @@ class EkfPredictor(Predictor):
                 knots.append((ct, before, after))
         knots.sort(key=lambda x: x[0])
         t_prev, s_prev = ekf.t, tuple(ekf.x.tolist())
+        k_d = float(ekf.x[9])
         for tk, sk, after in knots:
             h = tk - t_prev
             if h > 0.0:
-                fm = transition_matrix(np.array(s_prev[3:6]), np.array(s_prev[6:9]), h, ball)
+                fm = transition_matrix(np.array(s_prev[3:6]), np.array(s_prev[6:9]), h, ball,
+                                       k_d)
                 cov = fm @ cov @ fm.T
             if after is not None:
                 _, g, qb = rebound_jacobian(sk, ball, f.table, f.restitution_sd,
@@ -163,7 +184,7 @@ class EkfPredictor(Predictor):
                 t_prev, s_prev = tk, sk
         h = t_s - t_prev
         if h > 0.0:
-            fm = transition_matrix(np.array(s_prev[3:6]), np.array(s_prev[6:9]), h, ball)
+            fm = transition_matrix(np.array(s_prev[3:6]), np.array(s_prev[6:9]), h, ball, k_d)
             cov = fm @ cov @ fm.T
         v = ro.strike.velocity
         j = np.eye(3)
