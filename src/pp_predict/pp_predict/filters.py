@@ -204,7 +204,11 @@ class EkfConfig:
     #: the real development flights (``pp sim calibrate-real``; the simulator's default too)
     noise_along: float = 0.0022
     noise_across: float = 0.0011        #: observation noise across the flight [m] RMS (idem)
-    accel_noise: float = 0.002          #: white-acceleration density q_a [m^2/s^3]
+    #: white-acceleration density q_a [m^2/s^3]: the model error of the flight (real balls
+    #: and the out-of-model truth are not the filter's model); 0.01 chosen on the real
+    #: development set with validation seed 1500 (0.002 before: real 40.7 -> 39.1 mm at 30
+    #: observations, 95 % coverage 83-97 % -> 96-99 %; validation 16.1 -> 16.4 mm)
+    accel_noise: float = 0.01
     spin_noise: float = 0.0             #: spin random-walk density [rad^2/s^3]
     topspin_mean: float = 30.0          #: prior mean along the topspin axis z x d [rad/s]
     topspin_sd: float = 220.0           #: prior sd along the topspin axis [rad/s]
