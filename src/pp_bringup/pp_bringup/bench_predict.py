@@ -21,11 +21,14 @@ COLUMNS = [('n', 'n', '{:d}'), ('skipped', 'skipped', '{:d}'),
            ('covariance_coverage_95', 'cov. 95 %', '{:.1%}'),
            ('bounce_error_mm', 'bounce [mm]', '{:.1f}'),
            ('p50_latency_ms', 'p50 [ms]', '{:.3f}'), ('p99_latency_ms', 'p99 [ms]', '{:.3f}'),
+           ('p99_step_latency_ms', 'step p99 [ms]', '{:.3f}'),
            ('training_time_s', 'training [s]', '{}')]
 #: the figures' definitions, under every table
 TABLE_NOTE = ('mean and SD over the successful predictions; a failed prediction counts as '
               'an infinite error in median, p95, >0.5 m and success; cov. 95 %: share of '
-              'strikes inside the predicted 95 % y-z ellipse (- = no covariance)')
+              'strikes inside the predicted 95 % y-z ellipse (- = no covariance); p50/p99: '
+              "a fresh call on the flight's observations; step p99: the call at one new "
+              "observation after a call on all but it (the predictor node's cost per state)")
 #: file name tag of the out-of-model test sets under build/data/ (a new version of the
 #: out-of-model truth would take a new tag, so that no stale set is reused)
 OOM_FILE_TAG = 'oom2'      # oom2: the same laws, serves of the calibrated launcher
@@ -116,7 +119,8 @@ def eval_file(path, names: Sequence[str], observations: Optional[int] = None,
         trajectories = read_trajectory_file(path)
     out = {}
     for name in names:
-        res = evaluate(make_predictor(name), trajectories, observations, strike_x, lead_time)
+        res = evaluate(make_predictor(name), trajectories, observations, strike_x, lead_time,
+                       step_latency=True)
         res['training_time_s'] = training_time(name)
         out[name] = res
     return out

@@ -21,7 +21,10 @@ mean and SD are over the successful predictions only. Skipped flights (no refere
 few observations) are counted and not scored. The strike-point covariance, where a
 predictor gives one, is scored by the share of predictions whose reference lies inside
 its 95 % y-z ellipse (:func:`covariance_coverage`). Bounce-point error (x, y) against the
-trajectory's bounce sample and the prediction latency are reported too. Stamps are passed
+trajectory's bounce sample and the prediction latency are reported too: of a fresh call
+on the flight's observations (``p50/p99_latency_ms``) and of a call at one new observation
+after a call on all but it (``p50/p99_step_latency_ms``: what the predictor node pays per
+state, where a filter reuses what it consumed). Stamps are passed
 to the predictors as recorded: duplicate stamps are the predictors' to handle (a
 predictor that raises on them fails those flights), and :func:`duplicate_stamps` lets a
 caller report them.
@@ -224,10 +227,28 @@ def _predict(predictor: Predictor, t_in, p_in, strike_x: float
     return pred, latency, '', ''
 
 
+def _step_latency(predictor: Predictor, t_in, p_in, strike_x: float) -> Optional[float]:
+    """Latency [s] of the call at one new observation after a call on all but it (what the
+    predictor node pays per state: a filter reuses what it consumed), or None if either
+    call fails."""
+    predictor.reset()
+    try:
+        predictor.predict(t_in[:-1], p_in[:-1], strike_x)
+        t0 = time.perf_counter()
+        predictor.predict(t_in, p_in, strike_x)
+    except Exception:           # the fresh call's failure is what is counted
+        return None
+    return time.perf_counter() - t0
+
+
 def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
              observations: Optional[int] = None, strike_x: float = 0.4,
-             lead_time: Optional[float] = None) -> Dict[str, object]:
+             lead_time: Optional[float] = None, step_latency: bool = False
+             ) -> Dict[str, object]:
     """Score `predictor` on `trajectories` with one protocol above; returns the figures.
+
+    ``step_latency``: also time the call at the last observation after one on all but it
+    (two more calls per flight; the figures are NaN without).
 
     Figures are floats in mm, ms and shares; an infinite figure is ``math.inf``, an
     undefined one ``math.nan`` (``covariance_coverage_95``: None without any covariance).
@@ -237,6 +258,7 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
     errors: List[float] = []
     bounce_errors: List[float] = []
     latencies: List[float] = []
+    step_latencies: List[float] = []
     time_errors: List[float] = []
     used: List[int] = []
     inside: List[Optional[bool]] = []
@@ -256,6 +278,10 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
         pred, latency, failure, message = _predict(predictor, traj.t[:k], traj.p[:k],
                                                    strike_x)
         latencies.append(latency)
+        if step_latency and k - 1 >= min_obs:
+            step = _step_latency(predictor, traj.t[:k], traj.p[:k], strike_x)
+            if step is not None:
+                step_latencies.append(step)
         if failure:
             # counted as a failure at the worst error, never silently dropped
             failures[failure] += 1
@@ -273,6 +299,7 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
     e = np.asarray(errors)
     finite = e[np.isfinite(e)]
     lat = np.asarray(latencies) * 1e3
+    step_lat = np.asarray(step_latencies) * 1e3
     n = len(e)
     known = [v for v in inside if v is not None]
     return {
@@ -297,6 +324,10 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
         if time_errors else math.nan,
         'p50_latency_ms': float(np.percentile(lat, 50)) if len(lat) else math.nan,
         'p99_latency_ms': float(np.percentile(lat, 99)) if len(lat) else math.nan,
+        'p50_step_latency_ms': float(np.percentile(step_lat, 50)) if len(step_lat)
+        else math.nan,
+        'p99_step_latency_ms': float(np.percentile(step_lat, 99)) if len(step_lat)
+        else math.nan,
         'protocol': 'lead_time' if lead_time is not None else 'observations',
         'observations': observations,
         'lead_time_s': lead_time,

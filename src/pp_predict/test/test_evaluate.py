@@ -209,3 +209,14 @@ def test_duplicate_stamps_are_found_and_passed_on():
     rec = Recorder()
     evaluate(rec, [traj], 60, STRIKE_X)
     assert rec.calls == [(60, pytest.approx(59 * DT))]
+
+
+def test_step_latency_times_the_call_at_one_new_observation():
+    traj = flight()
+    rec = Recorder()
+    res = evaluate(rec, [traj], observations=30, strike_x=STRIKE_X, step_latency=True)
+    # the fresh call on 30, then the node-like pair: 29 (untimed), 30 (timed)
+    assert [n for n, _ in rec.calls] == [30, 29, 30]
+    assert 0.0 < res['p50_step_latency_ms'] <= res['p99_step_latency_ms'] < 1e3
+    plain = evaluate(Recorder(), [traj], observations=30, strike_x=STRIKE_X)
+    assert math.isnan(plain['p99_step_latency_ms'])
