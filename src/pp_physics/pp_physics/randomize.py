@@ -45,7 +45,7 @@ DRAG_RANGE = (0.29, 0.55)
 #: 0.10 / sqrt(12) = 0.029, as the spread of e at a bounce.
 RESTITUTION_RANGE = (0.89, 0.99)
 #: Default range of the table friction mu: around the least-squares fit of the contact model
-#: to the real bounces (mu = 0.28), wide on purpose (table surfaces, dust, ball wear).
+#: to the real bounces (mu = 0.27), wide on purpose (table surfaces, dust, ball wear).
 FRICTION_RANGE = (0.15, 0.35)
 
 
