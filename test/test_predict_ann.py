@@ -147,12 +147,16 @@ def test_train_and_save(train_csv, tmp_path):
     seen = []
     meta = train_and_save(train_csv, tmp_path / 'cli.npz', seed=5,
                           config=dataclasses.replace(TINY, kind='single'),
-                          progress=seen.append)
+                          progress=seen.append, validation_csv=train_csv)
     assert meta['config']['seed'] == 5 and meta['kind'] == 'single'
+    ev = meta['evaluation']          # the validation hook: figures and the file they are on
+    assert ev['observations'] == 10 and ev['n'] + ev['skipped'] == 40
+    assert ev['validation_data']['generator']['seed'] == 1003 and ev['mean_error_mm'] > 0
     assert meta['data']['file'] == 'train.csv' and meta['data']['generator']['seed'] == 1003
     assert seen and seen[-1].net == 'net'
     model = load_model(tmp_path / 'cli.npz')
     assert model.kind == 'single' and model.metadata['data']['trajectories'] == 40
+    assert model.metadata['evaluation']['n'] == ev['n']
 
 
 @pytest.mark.parametrize('name', sorted(ANN_PREDICTORS))

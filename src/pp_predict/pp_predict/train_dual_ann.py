@@ -205,9 +205,12 @@ def print_progress(p: TrainProgress) -> None:
 
 def train_and_save(train_csv: Union[str, Path], out_path: Union[str, Path],
                    seed: Optional[int] = None, config: Optional[TrainConfig] = None,
-                   progress: Optional[ProgressFn] = None) -> Dict[str, object]:
+                   progress: Optional[ProgressFn] = None,
+                   validation_csv: Optional[Union[str, Path]] = None) -> Dict[str, object]:
     """Train on the trajectory file `train_csv`, write the model to `out_path` (.npz, with
-    .json metadata beside) and return the metadata. `seed` overrides `config.seed`."""
+    .json metadata beside) and return the metadata. `seed` overrides `config.seed`. With
+    `validation_csv` (flights of another seed, the set every choice is made on) the model's
+    figures there are recorded as ``metadata['evaluation']`` (:func:`validation_figures`)."""
     cfg = config or TrainConfig()
     if seed is not None:
         cfg = dataclasses.replace(cfg, seed=int(seed))
@@ -219,8 +222,25 @@ def train_and_save(train_csv: Union[str, Path], out_path: Union[str, Path],
     model, meta = train(data, cfg, progress)
     meta['data'] = data_description(train_csv, len(trajectories))
     model.metadata = meta
+    if validation_csv is not None:
+        meta['evaluation'] = validation_figures(model, validation_csv, Path(out_path).stem)
     save_model(model, out_path)
     return meta
+
+
+def validation_figures(model: AnnModel, validation_csv: Union[str, Path],
+                       name: Optional[str] = None) -> Dict[str, object]:
+    """`pp_predict.evaluate.evaluate` of `model` on the flights of `validation_csv` from
+    the model's own number of observations, with the file's description
+    (``validation_data``: name, sha256, generator settings)."""
+    from pp_predict.dual_ann import AnnPredictor
+    from pp_predict.evaluate import evaluate
+    validation_csv = Path(validation_csv)
+    flights = read_trajectories(validation_csv)
+    figures = evaluate(AnnPredictor(model, name=name), flights,
+                       observations=model.observations, strike_x=model.strike_x)
+    figures['validation_data'] = data_description(validation_csv, len(flights))
+    return figures
 
 
 def data_description(path: Union[str, Path], n: int) -> Dict[str, object]:
