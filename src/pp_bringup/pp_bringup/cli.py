@@ -16,6 +16,8 @@ Commands:
   eval-predict FILE     score predictors on a trajectory CSV
   sim generate          write a simulated trajectory data set
   sim stats             launcher calibration against figures from real play
+  sim calibrate-real FILE
+                        fit drag, lift, rebound and noise to real recorded flights
   bag info|export|compare|play|reindex
                         rosbag2 (MCAP) sessions: inspect, export to CSV, compare, replay
 """
@@ -83,6 +85,35 @@ def cmd_sim_stats(args):
     if args.json:
         with open(args.json, 'w') as f:
             json.dump({'n': args.n, 'seed': args.seed, 'rows': rows}, f, indent=1)
+    return 0
+
+
+def cmd_sim_calibrate_real(args):
+    import math
+    from pathlib import Path
+
+    from pp_sim.real_calibration import FitConfig
+    from pp_sim.real_calibration_report import (calibrate_file, format_report, rebound_model,
+                                                write_json)
+    if not math.isfinite(args.strike_x):
+        raise ValueError(f'--strike-x {args.strike_x}: must be a finite number [m]')
+    cfg = FitConfig(strike_x=args.strike_x)
+    for option, path in (('--json', args.json), ('--rebound-out', args.rebound_out)):
+        if path is not None and not Path(path).resolve().parent.is_dir():
+            raise ValueError(f'{option} {path}: the directory does not exist')
+    doc = calibrate_file(args.file, cfg)
+    print(format_report(doc))
+    if args.json:
+        write_json(args.json, doc)
+    if not doc['used']:
+        print(f'pp sim calibrate-real: {args.file}: no flight could be fitted', file=sys.stderr)
+        return 1
+    if args.rebound_out:
+        if 'linear_rebound' not in doc:
+            print(f'pp sim calibrate-real: {args.file}: {doc["used"]} flights fitted, too few '
+                  'for the linear rebound (8); --rebound-out not written', file=sys.stderr)
+            return 1
+        write_json(args.rebound_out, rebound_model(doc))
     return 0
 
 
@@ -176,6 +207,11 @@ def _one_line_errors(parser):
     return parser
 
 
+#: the networks' validation flights (n, seed): every choice between configurations is made on
+#: them (docs/PREDICTORS_ANN.md); the test seeds (2000+) never are
+ANN_VALIDATION = (300, 1500)
+
+
 def cmd_train(args):
     import dataclasses
     from pp_bringup.bench_predict import dataset
@@ -183,6 +219,8 @@ def cmd_train(args):
 
     if args.seed < 1000 or args.seed >= 2000:
         raise SystemExit('pp train: training seeds are 1000-1999 (test sets use 2000+)')
+    if args.seed == ANN_VALIDATION[1]:
+        raise SystemExit(f'pp train: --seed {args.seed} is the validation seed; use another')
     data = dataset(args.n, args.seed)
     print(f'training data: {data} ({args.n} simulated trajectories, seed {args.seed})')
     name = args.name or args.what.replace('-', '_')
@@ -200,8 +238,14 @@ def cmd_train(args):
                                    ('max_iterations', args.max_iterations)) if v is not None}
     cfg = dataclasses.replace(cfg, **overrides)
     out = config_path(f'models/{name}.npz')
-    meta = train_and_save(data, out, seed=args.train_seed, config=cfg, progress=print_progress)
+    validation = dataset(*ANN_VALIDATION)
+    meta = train_and_save(data, out, seed=args.train_seed, config=cfg, progress=print_progress,
+                          validation_csv=validation)
     print(f'wrote {out} (+ .json); training time {meta.get("training_time_s", 0):.1f} s')
+    ev = meta['evaluation']
+    print(f'validation ({validation.name}, K = {ev["observations"]}): mean '
+          f'{ev["mean_error_mm"]:.1f} mm, median {ev["median_error_mm"]:.1f} mm, success '
+          f'{ev["success_rate"]:.1%}, {ev["failed_predictions"]} failed of {ev["n"]}')
     return 0
 
 
@@ -377,6 +421,15 @@ def build_parser():
     stats.add_argument('--seed', type=int, default=7, help='random seed')
     stats.add_argument('--bounces', type=int, default=1, choices=(1, 2))
     stats.add_argument('--json', metavar='PATH', help='write the figures as JSON')
+    cal = _one_line_errors(simsub.add_parser(
+        'calibrate-real', help='fit drag, lift, rebound and noise to real recorded flights'))
+    cal.add_argument('file', help='trajectory CSV of real flights with one bounce (groups '
+                                  'from <stem>_index.csv beside it: traj_id,source_file)')
+    cal.add_argument('--strike-x', type=float, default=0.2,
+                     help='strike plane x [m] of the rebound check (default 0.2)')
+    cal.add_argument('--json', metavar='PATH', help='write the figures as JSON')
+    cal.add_argument('--rebound-out', metavar='PATH',
+                     help='write the linear rebound model fitted on all flights as JSON')
     return parser
 
 
@@ -433,6 +486,8 @@ def _main(argv=None):
         return cmd_sim_generate(args)
     if args.command == 'sim' and args.sim_command == 'stats':
         return cmd_sim_stats(args)
+    if args.command == 'sim' and args.sim_command == 'calibrate-real':
+        return cmd_sim_calibrate_real(args)
     parser.error(f'unknown command {args.command}')
     return 2
 
