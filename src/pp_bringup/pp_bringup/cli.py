@@ -11,6 +11,7 @@ Commands:
   bench racket          every racket planner on paper 004's landing protocol
   bench e2e             the closed loop through DDS: latency from exposure to strike goal
   train dual-ann        train the dual network predictor (writes config/models/)
+  train uncertainty     fit the strike covariance of papers 000/002/003 on validation flights
   train cascade         train the racket planner's cascade network (also cascade-free,
                         cascade-spin, lwr, lwr-free)
   eval-predict FILE     score predictors on a trajectory CSV
@@ -262,6 +263,17 @@ RACKET_MODELS = {
 RACKET_SEEDS = (3000, 3001, 3002)
 
 
+def cmd_train_uncertainty(args):
+    """`pp train uncertainty`: the strike covariance of papers 000/002/003 fitted on the
+    validation flights (seed 1500, generated once), written to config/models/."""
+    from pp_bringup.bench_predict import dataset
+    from pp_predict.physics import uncertainty_fit
+    data = dataset(*ANN_VALIDATION)
+    print(f'validation flights: {data} ({ANN_VALIDATION[0]} simulated, seed '
+          f'{ANN_VALIDATION[1]})', flush=True)
+    return uncertainty_fit.main(['--data', str(data)])
+
+
 def cmd_train_racket(args):
     from pp_bringup.paths import repo_root
     from pp_sim.strike_dataset import generate
@@ -360,7 +372,8 @@ def build_parser():
 
     tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
                                       'simulated data')
-    tr.add_argument('what', choices=['dual-ann', 'single-ann'] + list(RACKET_MODELS))
+    tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty']
+                    + list(RACKET_MODELS))
     tr.add_argument('--n-per-cell', type=int, default=100,
                     help='strike samples per landing cell of the 3x3 grid (racket planners)')
     tr.add_argument('--n', type=int, default=4000, help='training trajectories')
@@ -481,6 +494,8 @@ def _main(argv=None):
     if args.command == 'train':
         if args.what in RACKET_MODELS:
             return cmd_train_racket(args)
+        if args.what == 'uncertainty':
+            return cmd_train_uncertainty(args)
         return cmd_train(args)
     if args.command == 'sim' and args.sim_command == 'generate':
         return cmd_sim_generate(args)
