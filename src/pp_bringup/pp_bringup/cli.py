@@ -15,6 +15,8 @@ Commands:
   train cascade         train the racket planner's cascade network (also cascade-free,
                         cascade-spin, lwr, lwr-free)
   eval-predict FILE     score predictors on a trajectory CSV
+  detect --images DIR   run the ball detector on images or a video (--labels: score it)
+  calibrate ball        learn a ball's colour and size from labelled images
   sim generate          write a simulated trajectory data set
   sim stats             launcher calibration against figures from real play
   sim calibrate-real FILE
@@ -407,6 +409,11 @@ def build_parser():
     from pp_bringup.launch_cli import add_launch_parser
     add_bag_parser(sub)
     add_launch_parser(sub)
+    from pp_bringup.detect_cli import add_calibrate_ball_parser, add_detect_parser
+    add_detect_parser(sub)
+    calibrate = sub.add_parser('calibrate', help='calibration tools')
+    calsub = calibrate.add_subparsers(dest='calibrate_command', metavar='WHAT', required=True)
+    add_calibrate_ball_parser(calsub)
 
     sim = sub.add_parser('sim', help='simulator tools')
     simsub = sim.add_subparsers(dest='sim_command', metavar='SIM_COMMAND', required=True)
@@ -503,6 +510,12 @@ def _main(argv=None):
         return cmd_sim_stats(args)
     if args.command == 'sim' and args.sim_command == 'calibrate-real':
         return cmd_sim_calibrate_real(args)
+    if args.command == 'detect':
+        from pp_bringup.detect_cli import cmd_detect
+        return cmd_detect(args)
+    if args.command == 'calibrate':
+        from pp_bringup.detect_cli import cmd_calibrate_ball
+        return cmd_calibrate_ball(args)
     parser.error(f'unknown command {args.command}')
     return 2
 

@@ -1,0 +1,165 @@
+"""Ball calibration: learn one camera's :class:`BallAppearance` from a few labelled images,
+and the config file that holds it.
+
+Pure core (numpy, OpenCV and PyYAML, no rclpy). ``pp calibrate ball`` runs
+:func:`calibrate` and :func:`save_config`; ``pp detect --config FILE`` runs
+:func:`load_config`.
+
+**Method.** In each labelled image a permissive search (:class:`pp_vision.candidates.
+BallSearch` with the base appearance's colour spread four times wider, any radius from
+``0.3`` to ``3`` times the base range and a low contrast floor) lists the candidates; the
+best-scoring one whose centre lies inside the label box is that image's ball (an image
+where none does is reported and skipped). From these samples:
+
+* the colour Gaussian (Lab of the core): the posterior mean of a normal-inverse-Wishart
+  prior centred on the base appearance's colour and covariance worth
+  :data:`PRIOR_WEIGHT` samples (mean ``(k0 m0 + n x)/(k0 + n)``, covariance
+  ``(k0 S0 + scatter + k0 n/(k0 + n) (x - m0)(x - m0)^T) / (k0 + n)``), so five samples
+  move the colour model towards this camera's ball without collapsing its spread;
+* the radius range: the log-radii's mean ``m`` and spread ``s`` (at least
+  :data:`MIN_LOG_RADIUS_SPREAD`, the spread of a ball at one distance under varying blur),
+  ``exp(m -+ 2.5 s)``: a camera sees the ball nearer and farther than in five frames;
+
+The ball colour of the unmixing (``ball_bgr``) stays the base's: it only sets the
+direction towards a bright ball; the colour Gaussian judges the colour.
+
+**Config file** (YAML; JSON is YAML too, so a JSON file reads as well)::
+
+    ball:                       # a BallAppearance; keys left out keep the named preset's
+      name: calibrated
+      ball_bgr: [224.0, 229.0, 233.0]
+      lab_mean: [222.0, 128.0, 141.0]
+      lab_cov: [...]            # 9 values, row-major
+      min_radius: 6.5
+      max_radius: 15.0
+      ...
+    calibration:                # what it was made from (informative, not read back)
+      images: [...]
+      samples: 5
+
+A file with only ``ball: {name: orange}`` is the orange preset.
+"""
+
+from dataclasses import dataclass, replace
+import math
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import yaml
+
+from pp_vision.candidates import BallSearch, Candidate
+from pp_vision.presets import appearance_from_dict, appearance_to_dict, BallAppearance
+
+#: Samples' worth of the base appearance's colour covariance in the calibrated one.
+PRIOR_WEIGHT = 8.0
+#: Least spread of the log-radius [-]: about +-15 % of radius from blur and distance.
+MIN_LOG_RADIUS_SPREAD = 0.15
+#: Half-width of the radius range in log-radius spreads.
+RADIUS_SPREADS = 2.5
+
+#: One labelled image: the BGR frame and its label box (u, v, width, height) [px].
+Labelled = Tuple[np.ndarray, Tuple[float, float, float, float]]
+
+
+@dataclass
+class CalibrationResult:
+    """The calibrated appearance and what it came from."""
+
+    appearance: BallAppearance
+    samples: List[Candidate]
+    used: List[int]                 # indices of the images that gave a sample
+    skipped: List[int]              # indices of the images where no candidate was in the box
+
+
+def permissive(base: BallAppearance) -> BallAppearance:
+    """The wide search that finds the ball candidates of the labelled images."""
+    cov = tuple(16.0 * float(x) for x in base.lab_cov)
+    return replace(base, lab_cov=cov, min_radius=max(0.3 * base.min_radius,
+                                                     1.2 * base.coarse_factor),
+                   max_radius=3.0 * base.max_radius, min_contrast=0.5 * base.min_contrast,
+                   max_streak_ratio=2.0 * base.max_streak_ratio, min_score=0.0)
+
+
+def in_box(u: float, v: float, box: Sequence[float]) -> bool:
+    """(u, v) inside the label box (centre u, v, width, height)."""
+    bu, bv, bw, bh = box
+    return abs(u - bu) <= 0.5 * bw and abs(v - bv) <= 0.5 * bh
+
+
+def ball_sample(search: BallSearch, image: np.ndarray,
+                box: Sequence[float]) -> Optional[Candidate]:
+    """The best-scoring candidate of ``image`` inside ``box``, or None."""
+    search.detect(image)
+    for cand in search.candidates:
+        if cand.score > 0.0 and in_box(cand.u, cand.v, box):
+            return cand
+    return None
+
+
+def calibrate(images: Sequence[Labelled], base: BallAppearance) -> CalibrationResult:
+    """Learn the ball's colour and radius range from labelled images (module docstring).
+
+    ValueError when fewer than two images give a sample.
+    """
+    search = BallSearch(permissive(base))
+    samples, used, skipped = [], [], []
+    for k, (img, box) in enumerate(images):
+        cand = ball_sample(search, img, box)
+        if cand is None:
+            skipped.append(k)
+        else:
+            samples.append(cand)
+            used.append(k)
+    if len(samples) < 2:
+        raise ValueError(f'calibration: the ball was found inside the label box in '
+                         f'{len(samples)} of {len(images)} images; need at least 2')
+    lab = np.array([c.lab for c in samples])
+    n = len(samples)
+    xbar = lab.mean(axis=0)
+    mu0 = np.asarray(base.lab_mean, np.float64)
+    k0 = PRIOR_WEIGHT
+    mean = (k0 * mu0 + n * xbar) / (k0 + n)
+    scatter = (lab - xbar).T @ (lab - xbar) + k0 * n / (k0 + n) * np.outer(xbar - mu0,
+                                                                           xbar - mu0)
+    prior = np.asarray(base.lab_cov, np.float64).reshape(3, 3)
+    cov = (k0 * prior + scatter) / (k0 + n)
+    cov = 0.5 * (cov + cov.T)
+    logr = np.log([c.radius for c in samples])
+    spread = max(float(logr.std(ddof=1)), MIN_LOG_RADIUS_SPREAD)
+    lo = math.exp(float(logr.mean()) - RADIUS_SPREADS * spread)
+    hi = math.exp(float(logr.mean()) + RADIUS_SPREADS * spread)
+    lo = max(lo, 1.2 * base.coarse_factor)
+    app = replace(base, name='calibrated', lab_mean=tuple(float(round(x, 2)) for x in mean),
+                  lab_cov=tuple(float(round(x, 3)) for x in cov.ravel()),
+                  min_radius=round(lo, 2), max_radius=round(max(hi, lo + 1.0), 2))
+    return CalibrationResult(app, samples, used, skipped)
+
+
+def save_config(path: Union[str, Path], app: BallAppearance,
+                info: Optional[Dict[str, Any]] = None) -> None:
+    """Write the config file (module docstring) with ``app`` and the ``calibration`` info."""
+    doc: Dict[str, Any] = {'ball': appearance_to_dict(app)}
+    if info:
+        doc['calibration'] = info
+    text = ('# ball appearance for pp detect --config (pp_vision.ball_calibration)\n'
+            + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+    Path(path).write_text(text)
+
+
+def load_config(path: Union[str, Path]) -> BallAppearance:
+    """The :class:`BallAppearance` of a config file; ValueError names the file and key."""
+    p = Path(path)
+    try:
+        doc = yaml.safe_load(p.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f'{p}: no such config file') from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f'{p}: not a readable YAML/JSON file ({first})') from exc
+    if not isinstance(doc, dict) or 'ball' not in doc:
+        raise ValueError(f'{p}: expected a mapping with a "ball" key')
+    try:
+        return appearance_from_dict(doc['ball'], 'ball')
+    except ValueError as exc:
+        raise ValueError(f'{p}: {exc}') from exc

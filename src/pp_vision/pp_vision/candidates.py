@@ -1,0 +1,229 @@
+"""Single-frame ball search for cluttered real frames: candidates and their score.
+
+Pure core (numpy and OpenCV, no rclpy). Colour alone cannot tell a white ball from a white
+wall, a shirt or a sticker, so :class:`BallSearch` looks for *small things brighter than
+their surroundings in the ball's colour* and scores each by what a ball is:
+
+* **Local background**: the frame is area-averaged by ``coarse_factor`` and opened
+  (grey-level erosion then dilation, per channel) with a square larger than the ball. The
+  opening removes every bright structure narrower than the square (the ball, its blur
+  streak, a thin line) and keeps what is wider (a wall, a shirt, the table): it is the
+  background the ball was seen against.
+* **Coverage** (the unmixing of :mod:`pp_vision.colour`, against that local background): a
+  pixel ``p`` over background ``b`` is ``b + a (c - b)`` for ball colour ``c``, so
+  ``a = (p - b).(c - b) / |c - b|^2``. A motion-blurred ball's coverage is the share of the
+  exposure it covered the pixel. Pixels that differ from their background by less than
+  ``pixel_gate`` (noise, compression) or mostly in another colour direction get none.
+* **Candidates**: the connected parts of coverage >= :data:`CORE_COVERAGE` no larger than
+  a blurred ball, each measured on its coverage (grown by a pixel for the soft edge).
+* **Score** in [0, 1], the product of soft terms:
+
+  - *colour*: the chi-square (3 degrees of freedom) tail probability of the Mahalanobis
+    distance of the core's mean Lab colour from the appearance's colour Gaussian;
+  - *size*: the radius across the streak (stadium fit of the weighted second moments,
+    :func:`pp_vision.fits.streak_fit`) inside ``[min_radius, max_radius]``;
+  - *roundness under blur*: the streak no longer than ``max_streak_ratio`` radii, and the
+    coverage filling the fitted stadium (``min_fill``-``max_fill``): lines, corners and
+    ragged texture fail one or the other;
+  - *local contrast*: the RMS colour difference of the blob from its background against
+    ``min_contrast``;
+  - *isolation*: little coverage in a ring around the blob (``max_ring_weight``): the ball
+    is a blob, not a bright patch of a larger textured area.
+
+The best candidate is the detection (``found`` when it scores ``min_score``); its centre is
+the coverage-weighted centroid (the streak's middle, the mid-exposure centre). One frame,
+no history: each call is independent, unless a fixed camera's background is given
+(:meth:`BallSearch.set_background`, the median of frames of the stream): then a *motion*
+term also asks that the candidate differ from it (static look-alikes drop out).
+"""
+
+from dataclasses import dataclass
+import math
+from typing import List, Optional, Sequence, Tuple
+
+import cv2
+import numpy as np
+
+from pp_vision.detector import Detection
+from pp_vision.fits import soft, streak_fit
+from pp_vision.images import check_image
+from pp_vision.presets import BallAppearance
+
+_K3 = np.ones((3, 3), np.uint8)
+#: Side of the opening's square over the largest measured radius: 3.4 measured diameters
+#: (the soft, blurred edge of a ball reaches well beyond its measured radius; chosen on the
+#: even frames of the real development set, docs/VISION.md).
+OPENING_PER_RADIUS = 6.8
+#: Coverage of a candidate's core: a higher level than the blob's half-coverage keeps a
+#: faint bridge (a table line or edge the ball touches, an arm) out of the ball's component
+#: (chosen on the even frames of the real development set: 0.5 -> 0.7, docs/VISION.md).
+CORE_COVERAGE = 0.7
+
+
+@dataclass
+class Candidate:
+    """A candidate of one frame, with its score terms (radii and lengths in full pixels)."""
+
+    u: float
+    v: float
+    radius: float
+    length: float
+    fill: float
+    contrast: float
+    ring: float
+    lab: Tuple[float, float, float]
+    bgr: Tuple[float, float, float]     # mean colour of the core [BGR, DN]
+    terms: Tuple[float, float, float, float, float]    # colour, size, shape, contrast, ring
+    score: float
+
+
+def chi2_3_tail(d2: float) -> float:
+    """P(X > d2) for X chi-square with 3 degrees of freedom."""
+    d2 = max(float(d2), 0.0)
+    x = math.sqrt(d2)
+    return math.erfc(x / math.sqrt(2.0)) + math.sqrt(2.0 / math.pi) * x * math.exp(-0.5 * d2)
+
+
+class BallSearch:
+    """Full single-frame search for the ball of ``appearance`` (module docstring)."""
+
+    def __init__(self, appearance: BallAppearance) -> None:
+        """Prepare constants from ``appearance``."""
+        self.appearance = a = appearance
+        self._f = int(a.coarse_factor)
+        self._c = np.asarray(a.ball_bgr, np.float32)
+        self._mu = np.asarray(a.lab_mean, np.float64)
+        self._icov = np.linalg.inv(np.asarray(a.lab_cov, np.float64).reshape(3, 3))
+        # the opening's square: wider than a ball across its streak, in coarse pixels
+        side = int(math.ceil(OPENING_PER_RADIUS * a.max_radius / self._f)) + 3
+        self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (side | 1, side | 1))
+        # largest box of a candidate in coarse pixels (a streak spans 2 r + ratio r)
+        self._max_side = (2.0 * 1.6 + a.max_streak_ratio) * a.max_radius / self._f + 2.0
+        self.candidates: List[Candidate] = []
+        self._static: Optional[np.ndarray] = None
+
+    def shrink(self, img: np.ndarray) -> np.ndarray:
+        """The frame area-averaged by ``coarse_factor`` (the search's resolution)."""
+        f = self._f
+        H, W = img.shape[:2]
+        hs, ws = H // f, W // f
+        small = img[:hs * f, :ws * f]
+        if f > 1:
+            small = cv2.resize(small, (ws, hs), interpolation=cv2.INTER_AREA)
+        return small
+
+    def set_background(self, frames: Optional[Sequence[np.ndarray]]) -> None:
+        """A fixed camera's scene without the ball: the per-pixel median of ``frames``.
+
+        With it, each candidate also needs *motion*: its core must differ from that
+        background by at least half its contrast against the local background (the
+        ball, which moves, does; a static look-alike does not). ``None`` forgets it.
+        """
+        if frames is None:
+            self._static = None
+            return
+        if len(frames) < 3:
+            raise ValueError(f'background: need at least 3 frames, got {len(frames)}')
+        small = [self.shrink(check_image(f)) for f in frames]
+        if any(s.shape != small[0].shape or s.ndim != 3 for s in small):
+            raise ValueError('background: frames differ in size or are not colour')
+        self._static = np.median(np.stack(small), axis=0).astype(np.float32)
+
+    def detect(self, image: np.ndarray) -> Detection:
+        """Search one BGR frame; the candidates stay in :attr:`candidates`, best first."""
+        img = check_image(image)
+        if img.ndim != 3:
+            raise ValueError('image: the cluttered-frame search needs a colour (BGR) image')
+        self.candidates = self.search(img)
+        if not self.candidates:
+            return Detection()
+        best = self.candidates[0]
+        if best.score < self.appearance.min_score:
+            return Detection()
+        return Detection(found=True, u=best.u, v=best.v, radius=best.radius,
+                         score=best.score)
+
+    def coverage(self, img: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(small frame, coverage, squared difference from the local background), coarse."""
+        small = self.shrink(img)
+        bg = cv2.morphologyEx(small, cv2.MORPH_OPEN, self._kernel).astype(np.float32)
+        d = small.astype(np.float32) - bg
+        cb = self._c - bg
+        dd = (d * d).sum(axis=2)
+        # |c - b|^2 floored: over a background of the ball's colour the coverage is unknown
+        nn = np.maximum((cb * cb).sum(axis=2), 900.0)
+        a = (d * cb).sum(axis=2) / nn
+        along = a * a * (cb * cb).sum(axis=2)
+        ok = (dd > 3.0 * self.appearance.pixel_gate ** 2) & (dd - along < 0.25 * dd)
+        w = np.where(ok, np.clip(a, 0.0, 1.0), 0.0).astype(np.float32)
+        return small, w, dd
+
+    def search(self, img: np.ndarray) -> List[Candidate]:
+        """Every candidate of a BGR frame, scored, best first."""
+        small, w, dd = self.coverage(img)
+        static = self._static
+        if static is not None and static.shape != small.shape:
+            static = None           # another camera or size: no background
+        core = (w >= CORE_COVERAGE).view(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
+        out = []
+        hs, ws = w.shape
+        for j in range(1, n):
+            x, y, bw, bh, area = (int(s) for s in stats[j])
+            if area < 3 or bw > self._max_side or bh > self._max_side:
+                continue
+            x0, y0 = max(x - 4, 0), max(y - 4, 0)
+            x1, y1 = min(x + bw + 4, ws), min(y + bh + 4, hs)
+            cand = self._measure(small[y0:y1, x0:x1], w[y0:y1, x0:x1], dd[y0:y1, x0:x1],
+                                 labels[y0:y1, x0:x1] == j, x0, y0,
+                                 None if static is None else static[y0:y1, x0:x1])
+            if cand is not None:
+                out.append(cand)
+        out.sort(key=lambda cd: -cd.score)
+        return out
+
+    def _measure(self, small: np.ndarray, w: np.ndarray, dd: np.ndarray, mask: np.ndarray,
+                 x0: int, y0: int, static: Optional[np.ndarray] = None
+                 ) -> Optional[Candidate]:
+        """Measure and score one component (``mask``) of a coarse window at (x0, y0)."""
+        a = self.appearance
+        f = self._f
+        blob = cv2.dilate(mask.view(np.uint8), _K3).astype(bool)
+        sub = np.where(blob, w, 0.0).astype(np.float32)
+        m = cv2.moments(sub)
+        m00 = m['m00']
+        if m00 <= 1.0:
+            return None
+        a20, a02, a11 = m['mu20'] / m00, m['mu02'] / m00, m['mu11'] / m00
+        mean = 0.5 * (a20 + a02)
+        dev = math.sqrt(0.25 * (a20 - a02) ** 2 + a11 * a11)
+        r, ln = streak_fit(m00, max(mean - dev, 1e-6), mean + dev)
+        fill = m00 / (math.pi * r * r + 2.0 * r * ln)
+        contrast = math.sqrt(float(dd[blob].mean()) / 3.0)
+        rest = ~blob
+        ring = float(w[rest].mean()) if rest.any() else 0.0
+        core = sub >= CORE_COVERAGE
+        bgr = small[core].astype(np.float64).mean(axis=0)
+        lab = cv2.cvtColor(np.uint8(np.clip(bgr + 0.5, 0, 255)).reshape(1, 1, 3),
+                           cv2.COLOR_BGR2LAB).reshape(3).astype(np.float64)
+        dx = lab - self._mu
+        colour = chi2_3_tail(float(dx @ self._icov @ dx))
+        r_full, ln_full = r * f, ln * f
+        span = a.max_radius - a.min_radius
+        size = soft(r_full, a.min_radius, a.max_radius, a.radius_margin * span)
+        shape = soft(ln / r, 0.0, a.max_streak_ratio, 1.0)
+        shape *= soft(fill, a.min_fill, a.max_fill, 0.1)
+        con = min(1.0, contrast / a.min_contrast) ** 2
+        iso = soft(ring, 0.0, a.max_ring_weight, a.max_ring_weight)
+        score = colour * size * shape * con * iso
+        if static is not None:
+            change = small[core].astype(np.float32) - static[core]
+            moved = math.sqrt(float((change * change).mean()) / 3.0)
+            score *= min(1.0, moved / (0.5 * contrast)) ** 2
+        # centre of a coarse pixel (i, j) is full pixel f i + (f - 1) / 2
+        u = (x0 + m['m10'] / m00) * f + 0.5 * (f - 1)
+        v = (y0 + m['m01'] / m00) * f + 0.5 * (f - 1)
+        return Candidate(u, v, r_full, ln_full, fill, contrast, ring,
+                         (float(lab[0]), float(lab[1]), float(lab[2])),
+                         (float(bgr[0]), float(bgr[1]), float(bgr[2])),
+                         (colour, size, shape, con, iso), score)
