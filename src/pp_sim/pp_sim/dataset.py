@@ -153,16 +153,10 @@ def generate(cfg: GeneratorConfig, out: Union[str, Path], progress=None) -> Dict
         t, p = observe(traj, cfg.observation, obs_rng)
         observed.append(ObservedTrajectory(tid, t, p))
         metas.append(trajectory_meta(tid, serve, cfg.strike_x))
-        tt = np.arange(0.0, traj.t[-1], 1.0 / cfg.truth_rate)
-        tp, tv, tw = sample_truth(traj, tt)
-        for k, a in zip(('traj_id', 't', 'p', 'v', 'w'),
-                        (np.full(len(tt), tid), tt, tp, tv, tw)):
-            dense[k].append(a)
+        add_dense_truth(dense, tid, traj, cfg.truth_rate)
         if progress is not None:
             progress(tid + 1, cfg.n)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_trajectories(out, observed)
-    np.savez_compressed(truth_path(out), **{k: np.concatenate(v) for k, v in dense.items()})
+    write_observations_and_truth(out, observed, dense)
     meta = {
         'format': 'pp-sim-dataset/1',
         'n': cfg.n, 'seed': cfg.seed, 'strike_x': cfg.strike_x, 'truth_rate': cfg.truth_rate,
@@ -172,6 +166,24 @@ def generate(cfg: GeneratorConfig, out: Union[str, Path], progress=None) -> Dict
     }
     meta_path(out).write_text(json.dumps(meta, indent=1))
     return meta
+
+
+def add_dense_truth(dense: Dict[str, List[np.ndarray]], tid: int, traj: Trajectory,
+                    rate: float) -> None:
+    """Append flight ``tid``'s truth sampled at ``rate`` [Hz] to the arrays of
+    ``truth.npz`` (``traj_id``, ``t``, ``p``, ``v``, ``w``)."""
+    tt = np.arange(0.0, traj.t[-1], 1.0 / rate)
+    tp, tv, tw = sample_truth(traj, tt)
+    for k, a in zip(('traj_id', 't', 'p', 'v', 'w'), (np.full(len(tt), tid), tt, tp, tv, tw)):
+        dense.setdefault(k, []).append(a)
+
+
+def write_observations_and_truth(out: Path, observed: List[ObservedTrajectory],
+                                 dense: Dict[str, List[np.ndarray]]) -> None:
+    """The data set's CSV and its ``truth.npz`` beside it (the folder made if needed)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_trajectories(out, observed)
+    np.savez_compressed(truth_path(out), **{k: np.concatenate(v) for k, v in dense.items()})
 
 
 def truth_path(out: Union[str, Path]) -> Path:

@@ -33,8 +33,9 @@ from pp_physics.geometry import side_of
 from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import (EVENT_BOUNCE, EVENT_END, EVENT_FLOOR, EVENT_NET, Event,
                                  MIN_BOUNCE_SPEED, Trajectory)
-from pp_physics.trajectory_io import ObservedTrajectory, write_trajectories
-from pp_sim.dataset import _jsonable, meta_path, sample_truth, strike_crossing, truth_path
+from pp_physics.trajectory_io import ObservedTrajectory
+from pp_sim.dataset import (_jsonable, add_dense_truth, meta_path, sample_truth,
+                            strike_crossing, write_observations_and_truth)
 from pp_sim.launcher import ballistic_velocity, Launcher, Serve
 
 State = Tuple[float, ...]   # (px, py, pz, vx, vy, vz, wx, wy, wz)
@@ -379,16 +380,10 @@ def generate_out_of_model(gen, out, progress=None) -> Dict[str, object]:
                                o.start_x, o.end_x, obs_rng)
         observed.append(ObservedTrajectory(tid, t, p))
         metas.append(_trajectory_meta(tid, serve, v0, coeffs, traj, gen.strike_x, counts))
-        tt = np.arange(0.0, traj.t[-1], 1.0 / gen.truth_rate)
-        tp, tv, tw = sample_truth(traj, tt)
-        for key, arr in zip(('traj_id', 't', 'p', 'v', 'w'),
-                            (np.full(len(tt), tid), tt, tp, tv, tw)):
-            dense[key].append(arr)
+        add_dense_truth(dense, tid, traj, gen.truth_rate)
         if progress is not None:
             progress(tid + 1, gen.n)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_trajectories(out, observed)
-    np.savez_compressed(truth_path(out), **{k: np.concatenate(v) for k, v in dense.items()})
+    write_observations_and_truth(out, observed, dense)
     meta = {
         'format': 'pp-sim-dataset/1', 'truth': 'out-of-model',
         'n': gen.n, 'seed': gen.seed, 'strike_x': gen.strike_x, 'truth_rate': gen.truth_rate,
