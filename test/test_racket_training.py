@@ -13,12 +13,13 @@ from pp_physics.params import RacketParams
 from pp_racket.base import PlannerConfig
 from pp_racket.strike_data import cell_of, FIELDS, load, replay, speed_setting
 from pp_sim.launcher import LauncherConfig
-from pp_sim.strike_dataset import generate, StrikeDataConfig
+from pp_sim.strike_dataset import generate, PRE_CALIBRATION_SPREAD, StrikeDataConfig
 
 #: slower serves than the launcher's default, so that the cells next to the net (reached
 #: by drives of slow balls only) fill fast enough for a test
 FAST = StrikeDataConfig(candidates=64, launcher=LauncherConfig(
-    preset_weights=(0.25, 0.25, 0.25, 0.25), dt=0.001, speed_median=5.0))
+    preset_weights=(0.25, 0.25, 0.25, 0.25), dt=0.001, speed_median=5.0,
+    spread=PRE_CALIBRATION_SPREAD))
 
 
 @pytest.fixture(scope='module')

@@ -46,6 +46,7 @@ from pp_racket.base import NoSolution, PlannerConfig, StrikeRequest
 from pp_racket.registry import make_planner
 from pp_sim.dataset import ObservationConfig, observe, strike_crossing
 from pp_sim.launcher import Launcher, LauncherConfig, Serve
+from pp_sim.strike_dataset import PRE_CALIBRATION_SPREAD
 from pp_sim.referee import judge_strike, OUTCOME_RETURNED, StrikeCommand
 
 STRIKE_X = 0.4                      #: [m] paper 004's hit plane (X = 400 mm)
@@ -96,7 +97,8 @@ def incoming_balls(n_per_class: int, seed: int) -> List[IncomingBall]:
     """`n_per_class` balls of each spin class that cross the hit plane after their bounce."""
     out = []
     for k, cls in enumerate(SPIN_CLASSES):
-        launcher = Launcher(LauncherConfig(presets=(cls,), preset_weights=(1.0,)),
+        launcher = Launcher(LauncherConfig(presets=(cls,), preset_weights=(1.0,),
+                                           spread=PRE_CALIBRATION_SPREAD),
                             seed=seed * 10 + k)
         got = 0
         while got < n_per_class:

@@ -1,5 +1,6 @@
-"""`pp sim calibrate-real`: the fit to real flights as a command (tables, strict JSON,
-one-line errors). The fit itself is tested on synthetic flights in src/pp_sim/test."""
+"""`pp sim ...` on the command line: calibrate-real (tables, strict JSON, one-line errors;
+the fit itself is tested on synthetic flights in src/pp_sim/test) and generate's argument
+checks."""
 
 import json
 import os
@@ -48,3 +49,17 @@ def test_calibrate_real_refuses_bad_input_in_one_line(tmp_path):
         assert res.returncode == code, (args, res.stderr)
         assert 'Traceback' not in res.stderr
         assert len(res.stderr.strip().splitlines()) == 1 and named in res.stderr
+
+
+def test_generate_refuses_bad_arguments_in_one_line(tmp_path):
+    out = str(tmp_path / 'x.csv')
+    for args, named in ((['--n', '0', '--seed', '1'], '--n'),
+                        (['--n', '2', '--seed', '1', '--noise-along', '-1'], '--noise-along'),
+                        (['--n', '2', '--seed', '1', '--fps', '0'], '--fps')):
+        res = subprocess.run([sys.executable, '-m', 'pp_bringup.cli', 'sim', 'generate', *args,
+                              '--out', out], capture_output=True, text=True, timeout=120,
+                             env=dict(os.environ))
+        assert res.returncode == 2, (args, res.stderr)
+        assert 'Traceback' not in res.stderr and named in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / 'x.csv').exists()
