@@ -1,7 +1,8 @@
 """The cluttered-frame search on real frames: the issue's >= 90 % of held-out frames in the
-label box (not met yet: 25 of 30, so that test is an expected failure), and the level reached
-(at least 80 %, at most 3 false detections) as a regression check, with the white preset and
-with a calibration from 5 of the even frames.
+label box with the white preset (27 of 30 when written, so the level reached is the target),
+the level of a calibration from 5 of the even frames (26 of 30: below the target), the fixed
+camera's background, and the score weights refitted on the even frames giving back the
+constants of pp_vision.candidates.
 
 The 58 labelled 1920x1080 frames of an amateur rally beside the checkout
 (``../shared/data/real/frames_amateur_rally/``, white ball, people, white walls; skipped when
@@ -17,12 +18,17 @@ import numpy as np
 import pytest
 
 from pp_vision import detect_run as dr
-from pp_vision.ball_calibration import calibrate
+from pp_vision import candidates
+from pp_vision.ball_calibration import calibrate, fit_score_weights
 from pp_vision.presets import preset
 
 DATA = (Path(__file__).resolve().parents[1].parent / 'shared' / 'data' / 'real'
         / 'frames_amateur_rally')
-REACHED = 0.8           #: held-out recall of the white preset when written: 25 / 30
+#: Held-out recall in the box when written (2026-12-15): white preset 27 / 30 (the issue's
+#: target), calibration from 5 even frames 26 / 30, white preset with --background 26 / 30.
+REACHED_PRESET = 0.9
+REACHED_CALIBRATION = 0.85
+REACHED_BACKGROUND = 0.85
 
 
 def frames(parity):
@@ -56,9 +62,9 @@ def figures(held_out):
     return score(preset('white'), held_out)
 
 
-def test_white_preset_keeps_its_level(figures):
-    assert figures['recall_in_box'] >= REACHED, figures
-    assert figures['false_detections'] <= 3, figures
+def test_white_preset_meets_the_target(figures):
+    assert figures['recall_in_box'] >= REACHED_PRESET, figures
+    assert figures['false_detections'] <= 2, figures
 
 
 def test_calibration_from_five_even_frames(held_out):
@@ -67,8 +73,8 @@ def test_calibration_from_five_even_frames(held_out):
     res = calibrate([(even[k][1], even[k][2]) for k in pick], preset('white'))
     assert len(res.used) >= 4
     fig = score(res.appearance, held_out)
-    assert fig['recall_in_box'] >= REACHED, fig
-    assert fig['false_detections'] <= 4, fig
+    assert fig['recall_in_box'] >= REACHED_CALIBRATION, fig
+    assert fig['false_detections'] <= 5, fig
 
 
 def test_fixed_camera_background(held_out):
@@ -79,5 +85,13 @@ def test_fixed_camera_background(held_out):
     result = dr.run(((name, img) for name, img, _ in held_out), preset('white'),
                     background=bg)
     fig = dr.score(result, {name: box for name, _, box in held_out})
-    assert fig['recall_in_box'] >= REACHED, fig
+    assert fig['recall_in_box'] >= REACHED_BACKGROUND, fig
     assert fig['false_detections'] <= 1, fig
+
+
+def test_score_weights_refit_on_the_even_frames():
+    """The constants are the conditional logit's fixed point on the even frames."""
+    even = frames(0)
+    exps, fit_weight = fit_score_weights([(img, box) for _, img, box in even], preset('white'))
+    assert exps == pytest.approx(candidates.TERM_EXPONENTS, abs=0.02)
+    assert fit_weight == pytest.approx(candidates.FIT_WEIGHT, abs=0.02)

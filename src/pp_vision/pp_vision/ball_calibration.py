@@ -38,6 +38,14 @@ direction towards a bright ball; the colour Gaussian judges the colour.
       samples: 5
 
 A file with only ``ball: {name: orange}`` is the orange preset.
+
+**Score weights** (:func:`fit_score_weights`, offline, not part of ``pp calibrate ball``):
+the exponents of the search's score terms and the weight of its full-resolution fit
+(:data:`pp_vision.candidates.TERM_EXPONENTS`, :data:`~pp_vision.candidates.FIT_WEIGHT`) are
+a conditional logit: over the best candidates of each labelled image, ``P(candidate j is
+the ball) = exp(s_j) / sum_k exp(s_k)`` with ``s = sum_i w_i log(term_i) + w_fit R^2``,
+maximised with a ridge penalty, then scaled so that the colour's exponent is 1. Fitted on
+the even frames of the real development set (docs/VISION.md); five images are too few.
 """
 
 from dataclasses import dataclass, replace
@@ -48,7 +56,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import yaml
 
-from pp_vision.candidates import BallSearch, Candidate
+from pp_vision.candidates import BallSearch, Candidate, FIT_CANDIDATES
 from pp_vision.presets import appearance_from_dict, appearance_to_dict, BallAppearance
 
 #: Samples' worth of the base appearance's colour covariance in the calibrated one.
@@ -57,6 +65,9 @@ PRIOR_WEIGHT = 8.0
 MIN_LOG_RADIUS_SPREAD = 0.15
 #: Half-width of the radius range in log-radius spreads.
 RADIUS_SPREADS = 2.5
+
+#: Ridge penalty of :func:`fit_score_weights` (on the unscaled logit weights).
+SCORE_RIDGE = 1.0
 
 #: One labelled image: the BGR frame and its label box (u, v, width, height) [px].
 Labelled = Tuple[np.ndarray, Tuple[float, float, float, float]]
@@ -163,3 +174,49 @@ def load_config(path: Union[str, Path]) -> BallAppearance:
         return appearance_from_dict(doc['ball'], 'ball')
     except ValueError as exc:
         raise ValueError(f'{p}: {exc}') from exc
+
+
+def _logit_features(cand: Candidate) -> List[float]:
+    """log of the five score terms (floored at 1e-3) and the fit's R^2."""
+    return [math.log(x + 1e-3) for x in cand.terms] + [cand.fit]
+
+
+def fit_score_weights(images: Sequence[Labelled], base: BallAppearance,
+                      ridge: float = SCORE_RIDGE, iterations: int = 30
+                      ) -> Tuple[Tuple[float, ...], float]:
+    """Score exponents and fit weight from labelled images (module docstring).
+
+    Each image's best ``2 * FIT_CANDIDATES`` candidates (all of the best
+    ``FIT_CANDIDATES`` fitted: ``min_score`` 0) are one choice set; an image with none of
+    them inside its box is left out. Newton steps on the ridge-penalised conditional
+    log-likelihood. Returns (the five exponents over the colour's, the fit weight over the
+    colour's). ValueError when fewer than two images have the ball among the candidates.
+    """
+    search = BallSearch(replace(base, min_score=0.0))
+    sets = []
+    for img, box in images:
+        search.detect(img)
+        cands = search.candidates[:2 * FIT_CANDIDATES]
+        y = np.array([in_box(c.u, c.v, box) for c in cands])
+        if y.any():
+            sets.append((np.array([_logit_features(c) for c in cands]), int(y.argmax())))
+    if len(sets) < 2:
+        raise ValueError(f'score weights: the ball is among the candidates of {len(sets)} '
+                         f'of {len(images)} images; need at least 2')
+    w = np.zeros(6)
+    for _ in range(iterations):
+        grad, hess = ridge * w, ridge * np.eye(6)
+        for x, j in sets:
+            s = x @ w
+            p = np.exp(s - s.max())
+            p /= p.sum()
+            mean = p @ x
+            grad -= x[j] - mean
+            hess += (x * p[:, None]).T @ x - np.outer(mean, mean)
+        step = np.linalg.solve(hess, grad)
+        w -= step
+        if float(np.abs(step).max()) < 1e-8:
+            break
+    if w[0] <= 0.0:
+        raise ValueError('score weights: the colour term does not separate the ball')
+    return tuple(float(x) for x in w[:5] / w[0]), float(w[5] / w[0])

@@ -16,10 +16,14 @@ their surroundings in the ball's colour* and scores each by what a ball is:
   ``pixel_gate`` (noise, compression) or mostly in another colour direction get none.
 * **Candidates**: the connected parts of coverage >= :data:`CORE_COVERAGE` no larger than
   a blurred ball, each measured on its coverage (grown by a pixel for the soft edge).
-* **Score** in [0, 1], the product of soft terms:
+* **Score** in [0, 1], a weighted product of soft terms
+  (``prod(term ** e)``, exponents :data:`TERM_EXPONENTS`) and the full-resolution fit:
 
   - *colour*: the chi-square (3 degrees of freedom) tail probability of the Mahalanobis
-    distance of the core's mean Lab colour from the appearance's colour Gaussian;
+    distance of the core's Lab colour from the appearance's colour Gaussian: the core's
+    brightness L as seen (a lit ball or a shaded one), its chroma a, b from the ball's
+    own colour unmixed from the local background (:func:`unmixed_colour`: what a red
+    racket or a dark floor behind a partly covered core mixes in is taken out);
   - *size*: the radius across the streak (stadium fit of the weighted second moments,
     :func:`pp_vision.fits.streak_fit`) inside ``[min_radius, max_radius]``;
   - *roundness under blur*: the streak no longer than ``max_streak_ratio`` radii, and the
@@ -28,13 +32,25 @@ their surroundings in the ball's colour* and scores each by what a ball is:
   - *local contrast*: the RMS colour difference of the blob from its background against
     ``min_contrast``;
   - *isolation*: little coverage in a ring around the blob (``max_ring_weight``): the ball
-    is a blob, not a bright patch of a larger textured area.
+    is a blob, not a bright patch of a larger textured area;
+  - *fit* (the best :data:`FIT_CANDIDATES` by the terms above, scoring ``min_score`` at
+    least): ``exp(FIT_WEIGHT (R^2 - 1))`` of a blurred ball (a disc swept along a streak,
+    :func:`pp_vision.fits.streak_lm_fit`) fitted to the candidate's coverage at full
+    resolution (:meth:`BallSearch.full_coverage`); the coarse 4x search cannot tell a
+    ball from a bright patch cut by an edge, a corner or a cluster of its size, the fit
+    can. The others score as a failed fit (``R^2 = -1``): the fit only lowers a score, so
+    they could not have become the detection.
+
+  The exponents and the fit weight are a conditional logit (which candidate of a frame is
+  the ball) fitted on labelled frames
+  (:func:`pp_vision.ball_calibration.fit_score_weights`), scaled to the colour's exponent.
 
 The best candidate is the detection (``found`` when it scores ``min_score``); its centre is
-the coverage-weighted centroid (the streak's middle, the mid-exposure centre). One frame,
-no history: each call is independent, unless a fixed camera's background is given
-(:meth:`BallSearch.set_background`, the median of frames of the stream): then a *motion*
-term also asks that the candidate differ from it (static look-alikes drop out).
+the coverage-weighted centroid (the streak's middle, the mid-exposure centre), at full
+resolution for the fitted candidates. One frame, no history: each call is independent,
+unless a fixed camera's background is given (:meth:`BallSearch.set_background`, the median
+of frames of the stream): then a *motion* term also asks that the candidate differ from it
+(static look-alikes drop out).
 """
 
 from dataclasses import dataclass
@@ -45,11 +61,12 @@ import cv2
 import numpy as np
 
 from pp_vision.detector import Detection
-from pp_vision.fits import soft, streak_fit
+from pp_vision.fits import soft, streak_fit, streak_lm_fit
 from pp_vision.images import check_image
 from pp_vision.presets import BallAppearance
 
 _K3 = np.ones((3, 3), np.uint8)
+_GROW = np.ones((5, 5), np.uint8)      # the fitted component grown by 2 px (soft edge)
 #: Side of the opening's square over the largest measured radius: 3.4 measured diameters
 #: (the soft, blurred edge of a ball reaches well beyond its measured radius; chosen on the
 #: even frames of the real development set, docs/VISION.md).
@@ -58,6 +75,19 @@ OPENING_PER_RADIUS = 6.8
 #: faint bridge (a table line or edge the ball touches, an arm) out of the ball's component
 #: (chosen on the even frames of the real development set: 0.5 -> 0.7, docs/VISION.md).
 CORE_COVERAGE = 0.7
+#: The best few candidates (by the coarse score) re-measured at full resolution.
+FIT_CANDIDATES = 5
+#: Exponents of the score terms (colour, size, shape, contrast, ring) and the weight of the
+#: full-resolution fit's R^2, ``score = prod(term ** e) * exp(FIT_WEIGHT * (R^2 - 1))``: a
+#: conditional logit (which candidate of a frame is the ball) fitted on the even frames of
+#: the real development set, scaled to the colour's exponent
+#: (:func:`pp_vision.ball_calibration.fit_score_weights`, docs/VISION.md).
+TERM_EXPONENTS = (1.0, 0.54, 0.19, 0.04, 1.21)
+FIT_WEIGHT = 0.88
+#: Coverage level of the fitted component at full resolution: the ball's outline is its
+#: half-coverage contour; a lower level joins it to a light textured floor around it
+#: (0.3 -> 0.5 chosen on the even frames, docs/VISION.md).
+FIT_LEVEL = 0.5
 
 
 @dataclass
@@ -75,6 +105,7 @@ class Candidate:
     bgr: Tuple[float, float, float]     # mean colour of the core [BGR, DN]
     terms: Tuple[float, float, float, float, float]    # colour, size, shape, contrast, ring
     score: float
+    fit: float = -1.0       # R^2 of the full-resolution blurred-ball fit (-1: not fitted)
 
 
 def chi2_3_tail(d2: float) -> float:
@@ -82,6 +113,19 @@ def chi2_3_tail(d2: float) -> float:
     d2 = max(float(d2), 0.0)
     x = math.sqrt(d2)
     return math.erfc(x / math.sqrt(2.0)) + math.sqrt(2.0 / math.pi) * x * math.exp(-0.5 * d2)
+
+
+def unmixed_colour(pixels: np.ndarray, bg: np.ndarray, cover: np.ndarray) -> np.ndarray:
+    """The ball's own colour [BGR] from pixels ``b + a (c - b)`` of coverage ``a``.
+
+    Each pixel gives ``b + (p - b) / a``; weighted by ``a``, their mean is
+    ``(sum a b + sum (p - b)) / sum a``, clipped to 0-255. The part of the background that
+    a partly covered or shaded core mixes in (a red racket, a dark floor) is taken out.
+    """
+    b = bg.astype(np.float64)
+    a = cover.astype(np.float64)
+    est = (a @ b + pixels.sum(axis=0) - b.sum(axis=0)) / max(float(a.sum()), 1e-9)
+    return np.clip(est, 0.0, 255.0)
 
 
 class BallSearch:
@@ -145,6 +189,12 @@ class BallSearch:
 
     def coverage(self, img: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(small frame, coverage, squared difference from the local background), coarse."""
+        small, _, w, dd = self._coverage(img)
+        return small, w, dd
+
+    def _coverage(self, img: np.ndarray
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(small frame, local background, coverage, squared difference), coarse."""
         small = self.shrink(img)
         bg = cv2.morphologyEx(small, cv2.MORPH_OPEN, self._kernel).astype(np.float32)
         d = small.astype(np.float32) - bg
@@ -156,11 +206,11 @@ class BallSearch:
         along = a * a * (cb * cb).sum(axis=2)
         ok = (dd > 3.0 * self.appearance.pixel_gate ** 2) & (dd - along < 0.25 * dd)
         w = np.where(ok, np.clip(a, 0.0, 1.0), 0.0).astype(np.float32)
-        return small, w, dd
+        return small, bg, w, dd
 
     def search(self, img: np.ndarray) -> List[Candidate]:
         """Every candidate of a BGR frame, scored, best first."""
-        small, w, dd = self.coverage(img)
+        small, bg, w, dd = self._coverage(img)
         static = self._static
         if static is not None and static.shape != small.shape:
             static = None           # another camera or size: no background
@@ -174,16 +224,79 @@ class BallSearch:
                 continue
             x0, y0 = max(x - 4, 0), max(y - 4, 0)
             x1, y1 = min(x + bw + 4, ws), min(y + bh + 4, hs)
-            cand = self._measure(small[y0:y1, x0:x1], w[y0:y1, x0:x1], dd[y0:y1, x0:x1],
-                                 labels[y0:y1, x0:x1] == j, x0, y0,
+            cand = self._measure(small[y0:y1, x0:x1], bg[y0:y1, x0:x1], w[y0:y1, x0:x1],
+                                 dd[y0:y1, x0:x1], labels[y0:y1, x0:x1] == j, x0, y0,
                                  None if static is None else static[y0:y1, x0:x1])
             if cand is not None:
                 out.append(cand)
         out.sort(key=lambda cd: -cd.score)
+        # the fit only lowers a score: one already below min_score cannot become the
+        # detection and is scored as a failed fit without fitting it
+        floor = self.appearance.min_score
+        for k, cand in enumerate(out):
+            if k < FIT_CANDIDATES and cand.score >= floor:
+                self._refine(img, bg, cand)
+            cand.score *= math.exp(FIT_WEIGHT * (cand.fit - 1.0))
+        out.sort(key=lambda cd: -cd.score)
         return out
 
-    def _measure(self, small: np.ndarray, w: np.ndarray, dd: np.ndarray, mask: np.ndarray,
-                 x0: int, y0: int, static: Optional[np.ndarray] = None
+    def full_coverage(self, img: np.ndarray, bg: np.ndarray, u: float, v: float,
+                      half: float) -> Tuple[np.ndarray, int, int]:
+        """Coverage at full resolution in a window of ``half`` px around (u, v).
+
+        The coarse local background ``bg`` is interpolated to the full pixels; the same
+        unmixing and gates as :meth:`coverage`. Returns (coverage, x0, y0), the window's
+        top-left pixel.
+        """
+        f = self._f
+        H, W = img.shape[:2]
+        x0, y0 = max(int(u - half), 0), max(int(v - half), 0)
+        x1, y1 = min(int(u + half) + 1, W), min(int(v + half) + 1, H)
+        p = img[y0:y1, x0:x1].astype(np.float32)
+        # coarse pixel i is centred on full pixel f i + (f - 1) / 2
+        mx, my = np.meshgrid((np.arange(x0, x1, dtype=np.float32) - 0.5 * (f - 1)) / f,
+                             (np.arange(y0, y1, dtype=np.float32) - 0.5 * (f - 1)) / f)
+        b = cv2.remap(bg, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        d = p - b
+        cb = self._c - b
+        dd = (d * d).sum(axis=2)
+        cc = (cb * cb).sum(axis=2)
+        a = (d * cb).sum(axis=2) / np.maximum(cc, 900.0)
+        ok = (dd > 3.0 * self.appearance.pixel_gate ** 2) & (dd - a * a * cc < 0.25 * dd)
+        return np.where(ok, np.clip(a, 0.0, 1.0), 0.0).astype(np.float32), x0, y0
+
+    def _refine(self, img: np.ndarray, bg: np.ndarray, cand: Candidate) -> None:
+        """Fit a blurred ball to the candidate at full resolution: ``cand.fit`` (R^2) and
+        its centre (the full-resolution coverage centroid).
+
+        The component of full-resolution coverage >= :data:`FIT_LEVEL` nearest the
+        candidate's centre (grown by 2 px for the soft edge; other things in the window
+        are left out) is fitted by :func:`pp_vision.fits.streak_lm_fit` (a disc swept
+        along a streak); ``R^2 = 1 - residual / variance`` of the coverage over the window,
+        -1 at worst. A ball fits well; a bright patch cut by a straight edge, a corner, a
+        ragged texture or a cluster fits badly.
+        """
+        w, x0, y0 = self.full_coverage(img, bg, cand.u, cand.v,
+                                       cand.radius + 0.5 * cand.length + 5.0)
+        n, labels = cv2.connectedComponents((w >= FIT_LEVEL).view(np.uint8), connectivity=8)
+        if n < 2:
+            return
+        ys, xs = np.nonzero(labels)
+        k = int(np.argmin((xs + x0 - cand.u) ** 2 + (ys + y0 - cand.v) ** 2))
+        keep = cv2.dilate((labels == labels[ys[k], xs[k]]).view(np.uint8),
+                          _GROW).astype(bool)
+        wk = np.where(keep, w, 0.0).astype(np.float32)
+        m = cv2.moments(wk)
+        var = float(wk.var())
+        if m['m00'] < 1.0 or var <= 0.0:
+            return
+        cu, cv = m['m10'] / m['m00'], m['m01'] / m['m00']
+        rms = streak_lm_fit(wk, 0, 0, cu, cv, cand.radius, 1.0)[4]
+        cand.fit = max(1.0 - rms * rms / var, -1.0)
+        cand.u, cand.v = cu + x0, cv + y0
+
+    def _measure(self, small: np.ndarray, bg: np.ndarray, w: np.ndarray, dd: np.ndarray,
+                 mask: np.ndarray, x0: int, y0: int, static: Optional[np.ndarray] = None
                  ) -> Optional[Candidate]:
         """Measure and score one component (``mask``) of a coarse window at (x0, y0)."""
         a = self.appearance
@@ -203,9 +316,13 @@ class BallSearch:
         rest = ~blob
         ring = float(w[rest].mean()) if rest.any() else 0.0
         core = sub >= CORE_COVERAGE
-        bgr = small[core].astype(np.float64).mean(axis=0)
-        lab = cv2.cvtColor(np.uint8(np.clip(bgr + 0.5, 0, 255)).reshape(1, 1, 3),
-                           cv2.COLOR_BGR2LAB).reshape(3).astype(np.float64)
+        pix = small[core].astype(np.float64)
+        bgr = pix.mean(axis=0)
+        own = unmixed_colour(pix, bg[core], sub[core])
+        lab = cv2.cvtColor(np.uint8(np.clip(np.stack([bgr, own]) + 0.5, 0, 255)).reshape(
+            1, 2, 3), cv2.COLOR_BGR2LAB).reshape(2, 3).astype(np.float64)
+        # brightness of the core as seen (lit or shaded), chroma of the ball's own colour
+        lab = np.array([lab[0, 0], lab[1, 1], lab[1, 2]])
         dx = lab - self._mu
         colour = chi2_3_tail(float(dx @ self._icov @ dx))
         r_full, ln_full = r * f, ln * f
@@ -215,7 +332,8 @@ class BallSearch:
         shape *= soft(fill, a.min_fill, a.max_fill, 0.1)
         con = min(1.0, contrast / a.min_contrast) ** 2
         iso = soft(ring, 0.0, a.max_ring_weight, a.max_ring_weight)
-        score = colour * size * shape * con * iso
+        terms = (colour, size, shape, con, iso)
+        score = math.prod(t ** e for t, e in zip(terms, TERM_EXPONENTS))
         if static is not None:
             change = small[core].astype(np.float32) - static[core]
             moved = math.sqrt(float((change * change).mean()) / 3.0)
@@ -226,4 +344,4 @@ class BallSearch:
         return Candidate(u, v, r_full, ln_full, fill, contrast, ring,
                          (float(lab[0]), float(lab[1]), float(lab[2])),
                          (float(bgr[0]), float(bgr[1]), float(bgr[2])),
-                         (colour, size, shape, con, iso), score)
+                         terms, score)

@@ -33,9 +33,10 @@ class BallAppearance:
     ball_bgr: Tuple[float, float, float] = _field(
         (225.0, 232.0, 238.0), 'the lit ball colour [BGR, DN] the unmixing mixes towards')
     lab_mean: Tuple[float, float, float] = _field(
-        (222.0, 129.0, 138.0), 'mean colour of the blob core, OpenCV 8-bit Lab')
+        (221.9, 128.4, 138.1), 'mean colour of the blob core (L as seen, a and b unmixed '
+        'from the local background), OpenCV 8-bit Lab')
     lab_cov: Tuple[float, ...] = _field(
-        (52.0, 0.0, 0.0, 0.0, 46.0, 0.0, 0.0, 0.0, 353.0),
+        (52.0, 0.0, 0.0, 0.0, 18.0, 0.0, 0.0, 0.0, 351.0),
         'covariance of the core colour (row-major 3x3, Lab DN^2)')
     min_radius: float = _field(7.0, 'smallest ball radius the search accepts [px]')
     max_radius: float = _field(13.0, 'largest ball radius the search accepts [px]')
@@ -103,10 +104,10 @@ def _positive_definite(cov: Tuple[float, ...]) -> bool:
 
 #: The presets. White: a lit white (slightly warm) ball, the common colour: the colour is
 #: the mean and twice the spread of the ball cores of the even frames of the real
-#: development set, the radius range 7-13 px suits a 1920x1080 camera a few metres from
-#: the table (docs/VISION.md, "Real frames"); calibrate for another camera. Orange: paper
-#: 000's orange ball (DetectorConfig's ``ball_bgr``, Lab about (163, 175, 200) lit, darker
-#: when shaded), the same ranges.
+#: development set (L as seen, a and b unmixed from the background), the radius range
+#: 7-13 px suits a 1920x1080 camera a few metres from the table (docs/VISION.md, "Real
+#: frames"); calibrate for another camera. Orange: paper 000's orange ball (DetectorConfig's
+#: ``ball_bgr``, Lab about (163, 175, 200) lit, darker when shaded), the same ranges.
 PRESETS: Dict[str, BallAppearance] = {
     'white': BallAppearance(),
     'orange': BallAppearance(

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pp_vision.ball_calibration import calibrate, load_config, save_config
+from pp_vision.ball_calibration import (calibrate, fit_score_weights, load_config,
+                                        save_config)
 from pp_vision.candidates import BallSearch
 from pp_vision.presets import preset
 
@@ -95,3 +96,14 @@ def test_bad_config_files_name_file_and_key(tmp_path, text, match):
 def test_missing_config_file(tmp_path):
     with pytest.raises(FileNotFoundError, match='no such config file'):
         load_config(tmp_path / 'none.yaml')
+
+
+def test_score_weights_from_labelled_images():
+    """The conditional logit runs on labelled images: exponents scaled to the colour's, a
+    finite fit weight; images without the ball among the candidates are refused."""
+    exps, fit_weight = fit_score_weights([labelled(k) for k in range(6)], preset('white'))
+    assert len(exps) == 5 and exps[0] == 1.0
+    assert all(math.isfinite(x) for x in exps) and math.isfinite(fit_weight)
+    far = [(img, (20.0, 460.0, 10.0, 10.0)) for img, _ in (labelled(0), labelled(1))]
+    with pytest.raises(ValueError, match='among the candidates of 0 of 2'):
+        fit_score_weights(far, preset('white'))

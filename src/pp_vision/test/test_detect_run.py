@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from pp_vision import detect_run as dr
-from pp_vision.candidates import BallSearch, chi2_3_tail
+from pp_vision.candidates import BallSearch, chi2_3_tail, unmixed_colour
 from pp_vision.detector import Detection
 from pp_vision.presets import preset
 
@@ -208,3 +208,28 @@ def test_background_needs_three_frames_of_one_size():
     search.set_background([img] * 3)
     search.set_background(None)
     assert search.detect(img).found
+
+
+def test_unmixed_colour_takes_the_background_out():
+    """Core pixels mixing the ball colour with a red racket behind: the ball's own colour."""
+    ball = np.array([238.0, 236.0, 230.0])
+    bg = np.array([[40.0, 30.0, 200.0], [60.0, 50.0, 180.0], [40.0, 30.0, 200.0]])
+    cover = np.array([0.7, 0.85, 1.0])
+    pixels = bg + cover[:, None] * (ball - bg)
+    assert unmixed_colour(pixels, bg, cover) == pytest.approx(ball, abs=1e-6)
+    assert pixels.mean(axis=0)[0] < ball[0] - 20.0         # the plain mean is mixed with red
+
+
+def test_full_resolution_fit_tells_a_ball_from_a_triangle():
+    """A white triangle the size of the ball passes the coarse size, shape, contrast and
+    isolation terms; the blurred-ball fit at full resolution scores it lower."""
+    img = scene(3, 400.0, 260.0)
+    cv2.fillPoly(img, [np.array([[300, 400], [330, 400], [300, 370]], np.int32)],
+                 (222, 230, 236), cv2.LINE_AA)
+    search = BallSearch(preset('white'))
+    det = search.detect(cv2.GaussianBlur(img, (0, 0), 0.8))
+    assert det.found and math.hypot(det.u - 400.0, det.v - 260.0) < 1.0
+    ball, tri = search.candidates[0], search.candidates[1]
+    assert math.hypot(tri.u - 310.0, tri.v - 390.0) < 5.0
+    assert min(tri.terms[1:]) == 1.0                    # coarse terms: ball-like
+    assert ball.fit > 0.9 and tri.fit < 0.8
