@@ -13,8 +13,15 @@ blur, shading and sensor noise as the renderer makes them. Compared, in one run:
 * ``ours``: the same detector tracking along the frame sequences (one detector per camera).
 
 Timings are single-threaded (``cv2.setNumThreads(1)``) and cover the detector call only.
+
+``scene='hard'`` renders the harder scene instead (:func:`pp_sim.render.hard_scene`: white
+and orange static objects, lamp reflections on the table, moving people with rackets,
+exposure drift and steps, sensor noise, JPEG compression) with a white or an orange ball,
+and runs the detector with that ball's preset (:func:`pp_vision.presets.detector_config`);
+the naive pipeline, which already fails on the default cluttered scene, is left out there.
 """
 
+from dataclasses import replace
 import math
 import time
 from typing import Dict, List, Optional, Tuple
@@ -25,10 +32,11 @@ import numpy as np
 from pp_common.config import config_path
 from pp_sim.dataset import sample_truth
 from pp_sim.launcher import Launcher
-from pp_sim.render import RenderConfig, Renderer
+from pp_sim.render import hard_scene, RenderConfig, Renderer
 from pp_vision.detector import BallDetector, Detection
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.naive import detect_naive
+from pp_vision.presets import detector_config as preset_detector_config
 from pp_vision.rig import load_rig
 
 RIG_FILE = 'rigs/paper000.yaml'
@@ -36,6 +44,37 @@ NAIVE_ROI = 200                     #: paper 000's ROI side [px]
 EXPOSURE_SAMPLES = 5                #: truth positions per exposure (the renderer resamples)
 END_X = -0.5                        #: a flight is followed until the ball is behind this x [m]
 GAP_FRAMES = 6                      #: empty frames (no ball) before each flight
+#: Harder scene: frames without the ball each camera's detector sees before the first
+#: flight, not scored (a fixed camera runs long before play; the rolling refresh of the
+#: background goes over the whole image once in 64 frames).
+WARMUP_FRAMES = 64
+SCENES = ('default', 'hard')        #: the rendered scenes
+BALLS = ('orange', 'white')         #: ball colours of the harder scene
+#: Detector options for a fixed camera in a scene that changes (exposure, people), on top of
+#: the ball's preset: the exposure gain against the background, a rolling refresh of 16 rows
+#: per search frame (the whole background every 64 of them), tracks that move
+#: less than 6 px over 4 frames (1.5 px a frame; a ball in flight moves more) dropped as
+#: static, search candidates inside an area of the ball's colour over 3 times their size
+#: dropped, unmixing weight only for a ball shading of at least 0.3.
+HARD_SCENE_DETECTOR = dict(bg_gain_compensation=True, bg_roll_rows=16, static_track_frames=4,
+                           static_track_px=6.0, max_context_ratio=3.0, min_shading=0.3)
+
+
+def scene_settings(scene: str = 'default', ball: str = 'orange', scale: float = 1.0,
+                   clutter: bool = True) -> Tuple[RenderConfig, DetectorConfig]:
+    """Render and detector settings of a scene: the default one (orange ball, the default
+    detector) or ``hard`` with a ``white`` or ``orange`` ball and that ball's preset."""
+    if scene not in SCENES:
+        raise ValueError(f'scene: expected one of {", ".join(SCENES)}, got {scene!r}')
+    if scene == 'default':
+        det = DetectorConfig()
+        render = RenderConfig(scale=scale, clutter=clutter)
+    else:
+        if ball not in BALLS:
+            raise ValueError(f'ball: expected one of {", ".join(BALLS)}, got {ball!r}')
+        det = replace(preset_detector_config(ball), **HARD_SCENE_DETECTOR)
+        render = hard_scene(ball, scale=scale, clutter=clutter)
+    return render, (det.scaled(scale) if scale != 1.0 else det)
 
 
 def _flight_frames(serve, fps: float, exposure: float,
@@ -102,7 +141,8 @@ class _NaiveTracker:
         return det
 
 
-def bench_detector_speed(frames: int = 400, seed: int = 0) -> Dict[str, object]:
+def bench_detector_speed(frames: int = 400, seed: int = 0, scene: str = 'default',
+                         ball: str = 'orange') -> Dict[str, object]:
     """Detector latency on rendered 1280x1024 frames of real flights, one thread.
 
     Frames are consecutive frames of launcher flights in which the ball is visible, cycling
@@ -113,21 +153,24 @@ def bench_detector_speed(frames: int = 400, seed: int = 0) -> Dict[str, object]:
 
     Returns:
         ``{'frames', 'seed', 'resolution', 'methods': {name: {frames, fps, mean_ms, p50_ms,
-        p99_ms}}, 'tracked_share'}``; ``ours tracking`` also reports ``ours tracked frames``
-        (latency of the frames the ROI tracker found the ball in).
+        p99_ms}}, 'tracked_share', 'scene', 'ball'}``; ``ours tracking`` also reports ``ours
+        tracked frames`` (latency of the frames the ROI tracker found the ball in). On the
+        ``hard`` scene the naive methods are left out.
     """
     cv2.setNumThreads(1)
     rig = load_rig(str(config_path(RIG_FILE)))
-    config = DetectorConfig()
+    render_cfg, config = scene_settings(scene, ball)
     rng = np.random.default_rng(seed)
     launcher = Launcher(seed=seed)
-    renderers = {n: Renderer(cam, RenderConfig(), seed=seed + i)
+    renderers = {n: Renderer(cam, render_cfg, seed=seed + i)
                  for i, (n, cam) in enumerate(rig.cameras.items())}
     trackers = {n: BallDetector(config) for n in rig.names}
     cold = BallDetector(config)
     warm = {n: BallDetector(config) for n in rig.names}
     names = ['naive full frame', 'naive 200x200 ROI', 'ours search cold', 'ours search warm',
              'ours tracking']
+    if scene != 'default':
+        names = names[2:]
     lat: Dict[str, List[float]] = {k: [] for k in names + ['ours tracked frames']}
     done = 0
     k = 0
@@ -181,7 +224,7 @@ def bench_detector_speed(frames: int = 400, seed: int = 0) -> Dict[str, object]:
                 break
     methods = {m: _latency_stats(v) for m, v in lat.items()}
     return {'frames': done, 'seed': seed, 'resolution': f'{width}x{height}',
-            'methods': methods,
+            'methods': methods, 'scene': scene, 'ball': ball if scene != 'default' else 'orange',
             'tracked_share': len(lat['ours tracked frames']) / max(len(lat['ours tracking']), 1)}
 
 
@@ -238,7 +281,8 @@ def _accuracy_stats(rows: List[Tuple[str, bool, float, float, bool]]) -> Dict[st
 
 
 def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale: float = 1.0,
-                            clutter: bool = True) -> Dict[str, object]:
+                            clutter: bool = True, scene: str = 'default',
+                            ball: str = 'orange') -> Dict[str, object]:
     """Recall, false detections and centre error on rendered frame sequences.
 
     Consecutive frames of launcher flights (ball at all speeds, bounce included), each flight
@@ -260,15 +304,14 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale:
     detections are finds on absent frames and finds further off on visible ones (per 1000
     visible or absent frames). Centre errors [px] are of true positives, overall and split
     into balls whose disc lies whole in the image and balls cut by its border.
+    ``scene='hard'``: the harder scene with a ``ball`` of that colour (only ours is run).
     """
     cv2.setNumThreads(1)
     rig = load_rig(str(config_path(RIG_FILE)))
-    config = DetectorConfig().scaled(resolution_scale) if resolution_scale != 1.0 \
-        else DetectorConfig()
+    render_cfg, config = scene_settings(scene, ball, resolution_scale, clutter)
     rng = np.random.default_rng(seed + 1)
     launcher = Launcher(seed=seed)
-    renderers = {n: Renderer(cam, RenderConfig(scale=resolution_scale, clutter=clutter),
-                             seed=seed + i)
+    renderers = {n: Renderer(cam, render_cfg, seed=seed + i)
                  for i, (n, cam) in enumerate(rig.cameras.items())}
     methods = {
         'ours': {n: BallDetector(config) for n in rig.names},
@@ -276,6 +319,12 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale:
         'naive ROI (paper 000)': {n: _NaiveTracker(config) for n in rig.names},
         'naive ROI, seeded': {n: _NaiveTracker(config) for n in rig.names},
     }
+    if scene != 'default':
+        methods = {'ours': methods['ours']}
+        for name, cam in rig.cameras.items():
+            for _ in range(WARMUP_FRAMES):
+                img = renderers[name].render(_no_ball(renderers[name].camera)).image
+                methods['ours'][name].detect(img)
     rows: Dict[str, List] = {m: [] for m in methods}
     tracked = 0
     flights = 0
@@ -302,7 +351,7 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale:
             reach = r + 0.5 * res.blur_px
             whole = bool(cls == 'visible' and reach - 0.5 <= u <= width - 0.5 - reach
                          and reach - 0.5 <= v <= height - 0.5 - reach)
-            if cls == 'visible' and not seeded:
+            if cls == 'visible' and not seeded and 'naive ROI, seeded' in methods:
                 # the paper's tracker given the true ball at the first visible frame
                 methods['naive ROI, seeded'][name].last = (float(u), float(v))
                 seeded = True
@@ -319,7 +368,8 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale:
     any_rows = rows['ours']
     vis_rows = [x for x in any_rows if x[0] == 'visible']
     return {'frames': done, 'flights': flights, 'seed': seed,
-            'resolution_scale': resolution_scale, 'clutter': clutter,
+            'resolution_scale': resolution_scale, 'clutter': clutter, 'scene': scene,
+            'ball': ball if scene != 'default' else 'orange',
             'resolution': f'{renderers[rig.names[0]].camera.width}x'
                           f'{renderers[rig.names[0]].camera.height}',
             'radius_px_range': [float(min(x[3] for x in vis_rows)),
@@ -335,9 +385,10 @@ def _f(x: float, fmt: str) -> str:
 
 def format_detector_tables(speed: Dict[str, object], accuracy: Dict[str, object]) -> str:
     """Markdown tables of :func:`bench_detector_speed` and :func:`bench_detector_accuracy`."""
-    lines = [f'Detector speed, {speed["frames"]} frames at {speed["resolution"]}, one thread '
-             f'(ROI tracker found the ball in {100.0 * speed["tracked_share"]:.1f} % of the '
-             'tracking frames):', '',
+    where = _scene_words(speed)
+    lines = [f'Detector speed, {speed["frames"]} frames at {speed["resolution"]}{where}, one '
+             f'thread (ROI tracker found the ball in {100.0 * speed["tracked_share"]:.1f} % of '
+             'the tracking frames):', '',
              '| method | frames/s | mean [ms] | p50 [ms] | p99 [ms] |', '|---|---|---|---|---|']
     for name, s in speed['methods'].items():
         lines.append(f'| {name} | {_f(s["fps"], ".0f")} | {_f(s["mean_ms"], ".3f")} | '
@@ -345,6 +396,8 @@ def format_detector_tables(speed: Dict[str, object], accuracy: Dict[str, object]
     a = accuracy
     first = next(iter(a['methods'].values()))
     scene = 'cluttered scene' if a.get('clutter', True) else 'scene without clutter'
+    if a.get('scene', 'default') != 'default':
+        scene = _scene_words(a)[2:] + ('' if a.get('clutter', True) else ', without clutter')
     lines += ['', f'Detector accuracy, {a["frames"]} frames at {a["resolution"]}, {scene} '
               f'({a["flights"]} flights over the rig\'s cameras; {first["visible"]} with the '
               f'ball visible, {first["absent"]} without, {first["partial"]} partly outside the '
@@ -359,3 +412,61 @@ def format_detector_tables(speed: Dict[str, object], accuracy: Dict[str, object]
                      f'{_f(s["err_max"], ".2f")} | {_f(s["err_rms_whole"], ".3f")} | '
                      f'{_f(s["err_rms_border"], ".3f")} ({s["border_hits"]}) |')
     return '\n'.join(lines)
+
+
+def _scene_words(res: Dict[str, object]) -> str:
+    """', hard scene, white ball (white preset)' for results of the harder scene, else ''."""
+    if res.get('scene', 'default') == 'default':
+        return ''
+    return f', {res["scene"]} scene, {res["ball"]} ball ({res["ball"]} preset)'
+
+
+def bench_scenes(scene: str = 'default', frames: int = 300, accuracy_frames: int = 5000,
+                 clutter: bool = True, seed: int = 0,
+                 print_fn=print) -> Dict[str, object]:
+    """Speed and accuracy on the ``default`` scene, the ``hard`` one (white and orange ball)
+    or ``both``; prints the tables with ``print_fn`` and returns the figures.
+
+    JSON keys: ``detector_speed`` and ``detector_accuracy`` for the default scene (as
+    before), ``hard_scene: {white|orange: {detector_speed, detector_accuracy}}``.
+    """
+    if scene not in SCENES + ('both',):
+        raise ValueError(f'--scene {scene}: expected default, hard or both')
+    out: Dict[str, object] = {}
+    if scene in ('default', 'both'):
+        speed = bench_detector_speed(frames=frames, seed=seed)
+        acc = bench_detector_accuracy(frames=accuracy_frames, seed=seed, clutter=clutter)
+        print_fn(format_detector_tables(speed, acc))
+        out.update(detector_speed=speed, detector_accuracy=acc)
+    if scene in ('hard', 'both'):
+        hard: Dict[str, object] = {}
+        for ball in BALLS:
+            speed = bench_detector_speed(frames=frames, seed=seed, scene='hard', ball=ball)
+            acc = bench_detector_accuracy(frames=accuracy_frames, seed=seed, clutter=clutter,
+                                          scene='hard', ball=ball)
+            print_fn('')
+            print_fn(format_detector_tables(speed, acc))
+            hard[ball] = {'detector_speed': speed, 'detector_accuracy': acc}
+        out['hard_scene'] = hard
+    return out
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """``python -m pp_bringup.bench_vision [--scene default|hard|both] [--frames N]
+    [--accuracy-frames N] [--json PATH]``: the detector tables alone."""
+    import argparse
+    parser = argparse.ArgumentParser(prog='python -m pp_bringup.bench_vision')
+    parser.add_argument('--scene', default='hard', choices=list(SCENES) + ['both'])
+    parser.add_argument('--frames', type=int, default=300)
+    parser.add_argument('--accuracy-frames', type=int, default=5000)
+    parser.add_argument('--json', metavar='PATH')
+    args = parser.parse_args(argv)
+    res = bench_scenes(args.scene, args.frames, args.accuracy_frames)
+    if args.json:
+        from pp_bringup.bench_predict import write_json
+        write_json(args.json, res)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

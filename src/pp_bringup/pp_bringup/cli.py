@@ -53,17 +53,14 @@ def cmd_bench(args):
     if args.what == 'vision':
         from pp_bringup.bench_triangulation import (bench_triangulation,
                                                     format_triangulation_table)
-        from pp_bringup.bench_vision import (bench_detector_accuracy, bench_detector_speed,
-                                             format_detector_tables)
-        speed = bench_detector_speed(frames=args.frames)
-        accuracy = bench_detector_accuracy(frames=args.accuracy_frames,
-                                           clutter=not args.no_clutter)
-        print(format_detector_tables(speed, accuracy))
+        from pp_bringup.bench_vision import bench_scenes
+        results.update(bench_scenes(args.scene, frames=args.frames,
+                                    accuracy_frames=args.accuracy_frames,
+                                    clutter=not args.no_clutter))
         print()
         tri = bench_triangulation(n_points=args.points)
         print(format_triangulation_table(tri))
-        results.update({'detector_speed': speed, 'detector_accuracy': accuracy,
-                        'triangulation': tri})
+        results['triangulation'] = tri
     if args.what == 'racket':
         from pp_bringup.bench_racket import bench_racket, FEEDS, format_racket_tables
         res = bench_racket(balls_per_target=args.balls_per_target, layout=args.layout,
@@ -260,6 +257,9 @@ def build_parser():
                        help='rendered frames for the detector accuracy (vision)')
     bench.add_argument('--no-clutter', action='store_true',
                        help='detector accuracy on the scene without distractors (vision)')
+    bench.add_argument('--scene', default='default', choices=['default', 'hard', 'both'],
+                       help='vision: the default scene, the harder one (white and orange '
+                            'ball) or both')
     bench.add_argument('--points', type=int, default=20000,
                        help='points for the triangulation error (vision)')
     bench.add_argument('--frames', type=int, default=300, help='frames per measurement')

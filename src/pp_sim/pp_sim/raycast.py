@@ -274,6 +274,25 @@ def _floor_shadowed(p_floor: np.ndarray, objs: List[Primitive], light: np.ndarra
     return blocked
 
 
+#: Blur of the lamps' reflections on the semi-gloss playing surface [m on the ceiling].
+LAMP_REFLECTION_BLUR = 0.35
+
+
+def _lamp_reflection(p: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Brightness [DN] the ceiling lamps add, mirrored, at table-top points ``p`` seen along
+    ``d``: the reflected ray's hit on the ceiling, weighed by a soft lamp footprint (a
+    semi-gloss surface blurs the mirror image), fading with the viewing angle (Fresnel-like).
+    """
+    dr = d * np.array([1.0, 1.0, -1.0])
+    up = np.maximum(dr[:, 2], 1e-6)
+    q = p + ((ROOM_HI[2] - p[:, 2]) / up)[:, None] * dr
+    w = LAMP_REFLECTION_BLUR
+    cx = np.clip((0.3 + w / 2 - np.abs(q[:, 0] % 2.0 - 1.0)) / w, 0.0, 1.0)
+    cy = np.clip((0.15 + w / 2 - np.abs(q[:, 1] % 2.5 - 1.25)) / w, 0.0, 1.0)
+    grazing = 0.35 + 0.65 * (1.0 - up) ** 2
+    return float(LAMP_BGR[0]) * cx * cy * grazing
+
+
 def _composite_net(colour: np.ndarray, o: np.ndarray, d: np.ndarray,
                    t_best: np.ndarray) -> None:
     """Blend the net, a translucent plane, over whatever each ray hit behind it (in place)."""
@@ -291,12 +310,14 @@ def _composite_net(colour: np.ndarray, o: np.ndarray, d: np.ndarray,
 
 
 def render_background(camera: CameraModel, config: Optional[SceneConfig] = None,
-                      seed: int = 0, directions: Optional[np.ndarray] = None) -> np.ndarray:
+                      seed: int = 0, directions: Optional[np.ndarray] = None,
+                      depth: Optional[list] = None) -> np.ndarray:
     """Ray-cast the static scene as seen by ``camera``; (H, W, 3) uint8 BGR, no vignetting.
 
     ``directions`` may pass in :func:`pixel_directions` of ``camera`` if already computed
     (ignored when supersampling). Takes about 1.5 s at 640x512 and 5 s at 1280x1024 on one
-    core; it is meant to be done once per camera.
+    core; it is meant to be done once per camera. A list passed as ``depth`` gets the (H, W)
+    float32 distance [m] from the camera centre to the surface each pixel sees appended.
     """
     cfg = config or SceneConfig()
     ss = max(1, int(cfg.supersample))
@@ -333,6 +354,7 @@ def render_background(camera: CameraModel, config: Optional[SceneConfig] = None,
             normal[m, ax] = -np.sign(d[m, ax])
 
     # The primitives: flat colours, the table top with its lines and darker sides.
+    top_mask = None
     for k, prim in enumerate(objs):
         m = obj_id == k
         if not np.any(m):
@@ -343,6 +365,7 @@ def render_background(camera: CameraModel, config: Optional[SceneConfig] = None,
             on_top = m & (normal[:, 2] > 0.5)
             colour[on_top] = _table_top_colour(cfg, p, on_top, (H, W))
             colour[m & ~on_top] = np.asarray(cfg.table_bgr, float) * 0.75
+            top_mask = on_top
 
     # Lambert shading, floor shadows of the table and the objects.
     ndotl = np.clip(normal @ light, 0.0, 1.0)
@@ -353,12 +376,20 @@ def render_background(camera: CameraModel, config: Optional[SceneConfig] = None,
         shade[fl[_floor_shadowed(p[fl], objs, light)]] *= cfg.shadow
 
     colour *= shade[:, None]
+    if cfg.table_gloss > 0.0 and top_mask is not None:
+        colour[top_mask] += cfg.table_gloss * _lamp_reflection(p[top_mask], d[top_mask])[:, None]
     _composite_net(colour, o, d, t_best)
 
     rng = np.random.default_rng(seed)
     if cfg.texture_noise > 0.0:
         colour += rng.normal(0.0, cfg.texture_noise, size=(n_px, 1))
     img = np.clip(colour, 0, 255).reshape(H, W, 3).astype(np.uint8)
+    if depth is not None:
+        dist = t_best.reshape(H, W).astype(np.float32)
+        if ss > 1:
+            dist = cv2.resize(dist, (camera.width, camera.height),
+                              interpolation=cv2.INTER_NEAREST)
+        depth.append(dist)
     if ss > 1:
         img = cv2.resize(img, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
     if cfg.optics_blur_px > 0.0:

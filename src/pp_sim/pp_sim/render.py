@@ -11,6 +11,12 @@ the sphere at every sub-position of the exposure, so off-axis stretching and len
 come out right; the silhouette is antialiased over one pixel, the surface Lambert-shaded with a
 Blinn-Phong highlight, and the sub-positions averaged (alpha-composited over the background)
 for motion blur.
+
+Options, all off by default (the default scene is unchanged by them), make the harder scene
+(:func:`hard_scene`): white and orange static objects and lamp reflections on the table
+(:mod:`pp_sim.scene`), moving people with swinging arms and rackets drawn on each frame
+(:mod:`pp_sim.distractors`), exposure that drifts and steps over a sequence, and JPEG
+compression of the noisy frame.
 """
 
 from dataclasses import dataclass, field
@@ -22,7 +28,7 @@ from typing import Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
-from pp_sim import raycast, scene
+from pp_sim import distractors, raycast, scene
 from pp_vision.camera import BALL_RADIUS, CameraModel
 
 _LOG = logging.getLogger(__name__)
@@ -31,6 +37,8 @@ _LOG = logging.getLogger(__name__)
 BALL_ORANGE_BGR = (0, 115, 250)
 #: Paper 000 painted its ball blue (section 2.3); use with ``table_bgr=scene.TABLE_GREEN_BGR``.
 BALL_PAPER000_BGR = (205, 110, 25)
+#: White table-tennis ball [BGR] (matte plastic, slightly warm).
+BALL_WHITE_BGR = (228, 234, 238)
 
 BACKGROUND_SCENE = 'scene'
 BACKGROUND_PLAIN = 'plain'
@@ -65,6 +73,15 @@ class RenderConfig:
         net_transmission: share of the ball seen through the net mesh.
         n_noise_frames: precomputed noise frames to draw offsets from.
         supersample: ray-casting samples per pixel along each axis for the background.
+        extra_objects: static primitives added to the scene (:data:`scene.HARD_OBJECTS`).
+        table_gloss: lamp reflections on the playing surface, in [0, 1].
+        people: people drawn on every frame, moving (:mod:`pp_sim.distractors`).
+        jpeg_quality: JPEG-compress each frame at this quality (1-100; 0: no compression).
+        gain_drift: amplitude of a slow sinusoidal drift of the exposure (share, e.g. 0.04).
+        gain_drift_period: period of that drift [s].
+        gain_step: largest exposure step (share): the exposure jumps to a new random level
+            in ``1 +- gain_step`` every ``gain_step_interval`` seconds.
+        gain_step_interval: time between exposure steps [s].
     """
 
     ball_bgr: Tuple[int, int, int] = BALL_ORANGE_BGR
@@ -89,6 +106,14 @@ class RenderConfig:
     net_transmission: float = 0.55
     n_noise_frames: int = 2
     supersample: int = 1
+    extra_objects: Tuple = ()
+    table_gloss: float = 0.0
+    people: Tuple = ()
+    jpeg_quality: int = 0
+    gain_drift: float = 0.0
+    gain_drift_period: float = 4.0
+    gain_step: float = 0.0
+    gain_step_interval: float = 1.5
 
     def __post_init__(self) -> None:
         """Check ranges; ValueError names the field."""
@@ -111,6 +136,12 @@ class RenderConfig:
             'net_transmission': 0.0 <= self.net_transmission <= 1.0,
             'n_noise_frames': int(self.n_noise_frames) >= 1,
             'supersample': int(self.supersample) >= 1,
+            'table_gloss': 0.0 <= self.table_gloss <= 1.0,
+            'jpeg_quality': 0 <= int(self.jpeg_quality) <= 100,
+            'gain_drift': 0.0 <= self.gain_drift < 1.0,
+            'gain_drift_period': self.gain_drift_period > 0.0,
+            'gain_step': 0.0 <= self.gain_step < 1.0,
+            'gain_step_interval': self.gain_step_interval > 0.0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -132,7 +163,8 @@ class RenderResult:
         radius_px: apparent radius of the ball at mid-exposure [px] (NaN behind the camera).
         blur_px: length of the projected centre's path over the exposure [px].
         occluded: the table top or the net tape hides the ball centre at mid-exposure.
-        info: diagnostics (``n_samples``: sub-positions drawn).
+        info: diagnostics (``n_samples``: sub-positions drawn; ``gain``: the exposure
+            factor of the frame; ``t``: its time [s]).
     """
 
     image: np.ndarray
@@ -205,14 +237,20 @@ class Renderer:
         self._rng = np.random.default_rng(self.seed)
         self._dirs = raycast.pixel_directions(cam)
         self.vignette = vignetting_map(W, H, cfg.vignetting)
+        self._depth: Optional[np.ndarray] = None
         if cfg.background == BACKGROUND_PLAIN:
             bg = np.empty((H, W, 3), dtype=np.float32)
             bg[:] = cfg.plain_bgr
         else:
             scfg = scene.SceneConfig(clutter=cfg.clutter, table_bgr=cfg.table_bgr,
-                                     light_dir=cfg.light_dir, supersample=cfg.supersample)
+                                     light_dir=cfg.light_dir, supersample=cfg.supersample,
+                                     extra_objects=tuple(cfg.extra_objects),
+                                     table_gloss=cfg.table_gloss)
             t0 = time.perf_counter()
-            bg = raycast.render_background(cam, scfg, seed=self.seed, directions=self._dirs)
+            depth: list = []
+            bg = raycast.render_background(cam, scfg, seed=self.seed, directions=self._dirs,
+                                           depth=depth if cfg.people else None)
+            self._depth = depth[0] if depth else None
             bg = bg.astype(np.float32)
             _LOG.debug('background of %s at %dx%d in %.2f s', cam.name, W, H,
                        time.perf_counter() - t0)
@@ -231,6 +269,19 @@ class Renderer:
         self._light_cam = cam.R_cam_from_table @ (light / np.linalg.norm(light))
         self._albedo = np.asarray(cfg.ball_bgr, dtype=np.float64)
         self._focal = math.sqrt(cam.fx * cam.fy)
+        self.frame_index = 0
+
+    # ------------------------------------------------------------------ exposure
+    def gain(self, t: float) -> float:
+        """Exposure factor at time ``t`` [s]: the drift times the level of the last step."""
+        cfg = self.config
+        g = 1.0 + cfg.gain_drift * math.sin(2.0 * math.pi * t / cfg.gain_drift_period)
+        if cfg.gain_step > 0.0:
+            k = int(math.floor(t / cfg.gain_step_interval))
+            if k != 0:
+                u = np.random.default_rng([self.seed, k & 0x7FFFFFFF]).uniform(-1.0, 1.0)
+                g *= 1.0 + cfg.gain_step * float(u)
+        return g
 
     # ------------------------------------------------------------------ occlusion
     def _occlusion(self, points: np.ndarray) -> np.ndarray:
@@ -259,13 +310,15 @@ class Renderer:
 
     # ------------------------------------------------------------------ frame
     def render(self, positions_over_exposure: np.ndarray,
-               out: Optional[np.ndarray] = None) -> RenderResult:
+               out: Optional[np.ndarray] = None, t: Optional[float] = None) -> RenderResult:
         """Render one frame.
 
         Args:
             positions_over_exposure: (S, 3) ball centres [m], table frame, evenly spaced in
                 time from the start to the end of the exposure ((3,) or S = 1: static ball).
             out: optional (H, W, 3) uint8 buffer to draw into (else a new array).
+            t: time of the frame [s] for the moving people and the exposure changes;
+                default: the number of frames rendered before over the camera's fps.
 
         Returns:
             The image and the ball's ground truth, see :class:`RenderResult`.
@@ -289,6 +342,10 @@ class Renderer:
             img = out
             np.copyto(img, self.background)
 
+        t_frame = self.frame_index / cam.fps if t is None else float(t)
+        self.frame_index += 1
+        if cfg.people:
+            distractors.draw_people(img, cam, cfg.people, t_frame, self.vignette, self._depth)
         r = cfg.ball_radius
         mid = _interpolate(pts, np.array([0.5]))
         mid_cam = cam.to_camera(mid)[0]
@@ -309,6 +366,9 @@ class Renderer:
                             cfg.max_blur_samples))
         sub = _resample(pts, n)
         self._draw_ball(img, sub, r)
+        gain = self.gain(t_frame)
+        if gain != 1.0:
+            cv2.convertScaleAbs(img, dst=img, alpha=gain)
 
         if self._noise_pos:
             k = int(self._rng.integers(len(self._noise_pos)))
@@ -316,9 +376,15 @@ class Renderer:
             H, W = cam.height, cam.width
             cv2.add(img, self._noise_pos[k][oy:oy + H, ox:ox + W], dst=img)
             cv2.subtract(img, self._noise_neg[k][oy:oy + H, ox:ox + W], dst=img)
+        if cfg.jpeg_quality > 0:
+            ok, buf = cv2.imencode('.jpg', img, [cv2.IMWRITE_JPEG_QUALITY, int(cfg.jpeg_quality)])
+            np.copyto(img, cv2.imdecode(buf, cv2.IMREAD_COLOR))
+        info = {'n_samples': n}
+        if cfg.people or cfg.gain_drift or cfg.gain_step:
+            info.update(gain=gain, t=t_frame)
         return RenderResult(image=img, center_uv=center_uv, visible=visible,
                             radius_px=radius_px, blur_px=blur_px, occluded=occ_mid == 0.0,
-                            info={'n_samples': n})
+                            info=info)
 
     def _draw_ball(self, img: np.ndarray, sub: np.ndarray, r: float) -> None:
         """Composite the ball at sub-positions ``sub`` (n, 3), table frame, into ``img``."""
@@ -381,3 +447,22 @@ class Renderer:
         ball = (a_diff[:, None] * self._albedo[None, :] + 255.0 * a_spec[:, None]) * vig
         res = patch * (1.0 - alpha_px[:, None]) + ball
         img[v0:v1, u0:u1] = np.clip(res + 0.5, 0, 255).astype(np.uint8).reshape(h, w, 3)
+
+
+def hard_scene(ball: str = 'white', **overrides) -> RenderConfig:
+    """The harder scene's render settings, for a ``white`` or an ``orange`` ball.
+
+    The default cluttered scene plus :data:`scene.HARD_OBJECTS` (white and orange static
+    objects), lamp reflections on the table (gloss 0.35), :data:`distractors.HARD_PEOPLE`
+    moving, sensor noise of 3 DN, an exposure drifting by 4 % (4 s period) and stepping by
+    up to 6 % every 1.5 s, and JPEG compression at quality 85; ``overrides`` replace fields.
+    """
+    colours = {'white': BALL_WHITE_BGR, 'orange': BALL_ORANGE_BGR}
+    if ball not in colours:
+        raise ValueError(f'ball: expected white or orange, got {ball!r}')
+    values = dict(ball_bgr=colours[ball], extra_objects=scene.HARD_OBJECTS, table_gloss=0.35,
+                  people=distractors.HARD_PEOPLE, noise_sigma=3.0, gain_drift=0.04,
+                  gain_drift_period=4.0, gain_step=0.06, gain_step_interval=1.5,
+                  jpeg_quality=85)
+    values.update(overrides)
+    return RenderConfig(**values)

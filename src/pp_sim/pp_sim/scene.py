@@ -135,6 +135,10 @@ class SceneConfig:
         texture_noise: static per-pixel texture variation [DN].
         objects: primitives to use instead of :data:`CLUTTER_OBJECTS` (``clutter`` is then
             ignored); the table and the room are always there.
+        extra_objects: primitives added to the scene whatever ``clutter`` and ``objects``
+            say (the harder scene's white and orange things, :data:`HARD_OBJECTS`).
+        table_gloss: strength of the ceiling lamps' mirror reflections on the playing
+            surface, in [0, 1] (0: a matte table, the default scene).
     """
 
     clutter: bool = True
@@ -148,6 +152,8 @@ class SceneConfig:
     supersample: int = 1
     texture_noise: float = 3.0
     objects: Optional[Sequence[Primitive]] = None
+    extra_objects: Sequence[Primitive] = ()
+    table_gloss: float = 0.0
 
 
 # ---------------------------------------------------------------------- the default scene
@@ -225,6 +231,29 @@ CLUTTER_OBJECTS: Tuple[Primitive, ...] = (
     Sphere((4.6, -1.3, _F + 1.62), 0.11, SKIN_DARK, 'coach_head'),
 )
 
+#: Static things of the harder scene that look like a white or an orange ball from afar:
+#: spare balls on the floor and in a basket, white towels, shoes, bottles and a sticker on
+#: the barrier, an orange cone and an orange ball bucket.
+HARD_OBJECTS: Tuple[Primitive, ...] = (
+    Sphere((-0.9, 0.9, _F + 0.02), 0.02, WHITE, 'spare_white_ball'),
+    Sphere((3.6, -1.0, _F + 0.02), 0.02, WHITE, 'spare_white_ball'),
+    Sphere((1.9, -2.0, _F + 0.02), 0.02, WHITE, 'spare_white_ball'),
+    Sphere((0.6, 2.1, _F + 0.02), 0.02, ORANGE, 'spare_orange_ball'),
+    Sphere((3.8, 1.2, _F + 0.02), 0.02, ORANGE, 'spare_orange_ball'),
+    Sphere((-1.25, 1.1, _F + 0.32), 0.02, ORANGE, 'crate_ball'),
+    Sphere((-1.05, 1.3, _F + 0.32), 0.02, WHITE, 'crate_ball'),
+    Sphere((-1.15, 1.2, _F + 0.32), 0.02, ORANGE, 'crate_ball'),
+    Box((2.9, 1.9, _F), (3.3, 2.2, _F + 0.03), WHITE, 'white_towel'),
+    Box((-0.3, -2.1, _F), (-0.02, -1.95, _F + 0.08), WHITE, 'white_shoe'),
+    Box((0.02, -2.12, _F), (0.3, -1.97, _F + 0.08), WHITE, 'white_shoe'),
+    Capsule((1.2, -2.0, _F + 0.04), (1.2, -2.0, _F + 0.24), 0.035, WHITE, 'white_bottle'),
+    Capsule((2.7, 2.3, _F + 0.03), (2.7, 2.3, _F + 0.18), 0.03, ORANGE, 'orange_bottle'),
+    Box((5.28, -0.6, _F + 0.35), (5.3, -0.5, _F + 0.45), WHITE, 'sticker'),
+    Box((5.28, 0.8, _F + 0.3), (5.3, 0.86, _F + 0.36), ORANGE, 'sticker'),
+    Capsule((4.3, 0.5, _F + 0.01), (4.3, 0.5, _F + 0.3), 0.06, ORANGE, 'cone'),
+    Box((-1.9, -0.9, _F), (-1.6, -0.6, _F + 0.35), WHITE, 'ball_bucket'),
+)
+
 #: Corners of the room shell [m]: every ray that hits no primitive leaves through its floor,
 #: walls or ceiling.
 ROOM_LO = np.array([-5.0, -5.5, FLOOR_Z])
@@ -232,9 +261,11 @@ ROOM_HI = np.array([8.0, 5.5, FLOOR_Z + 4.0])
 
 
 def scene_primitives(config: Optional[SceneConfig] = None) -> List[Primitive]:
-    """All opaque primitives of the scene: table, barriers and the clutter or ``objects``."""
+    """All opaque primitives: table, barriers, the clutter or ``objects``, ``extra_objects``."""
     cfg = config or SceneConfig()
     objs: List[Primitive] = list(TABLE_OBJECTS) + list(ROOM_OBJECTS)
     if cfg.objects is not None:
-        return objs + list(cfg.objects)
-    return objs + (list(CLUTTER_OBJECTS) if cfg.clutter else [])
+        objs += list(cfg.objects)
+    elif cfg.clutter:
+        objs += list(CLUTTER_OBJECTS)
+    return objs + list(cfg.extra_objects)

@@ -6,6 +6,14 @@ be, filled in around the ball as it moves away and refreshed there every
 ``bg_refresh_interval`` frames. It gates the coarse full-frame search (only what changed
 against the background is searched, so static look-alikes such as orange boxes or a cable
 drop out) and gives the background unmixing weight of :mod:`pp_vision.colour` its ``b``.
+
+Two options follow a scene that does not stay put (both off by default): the *exposure
+gain* of each frame against the background (auto-exposure, drifting lamps) is estimated
+from a fixed sparse grid of pixels (:meth:`BackgroundModel.estimate_gain`, the median
+ratio) and the background compared at that gain; and a *rolling refresh* copies a band of
+rows of each frame into the background, in turn, outside the ball (people who moved, things
+they uncovered). Pixels copied in are divided by the frame's gain, so the background stays
+at one exposure.
 """
 
 from typing import Sequence
@@ -25,6 +33,11 @@ class BackgroundModel:
         state: HxW uint8, 1 where ``image`` is known.
     """
 
+    #: Pixels of the sparse grid the exposure gain is estimated on (about).
+    GAIN_SAMPLES = 300
+    #: Darkest background samples (summed channels [DN]) used for the gain.
+    GAIN_MIN_LEVEL = 90.0
+
     def __init__(self, image: np.ndarray, exclude: Sequence[Box]) -> None:
         """Take ``image`` as the background, except in the boxes ``exclude`` (plus 4 px).
 
@@ -36,21 +49,80 @@ class BackgroundModel:
         self.state = np.ones((H, W), np.uint8)
         for bx0, by0, bx1, by1 in exclude:
             self.state[max(by0 - 4, 0):by1 + 4, max(bx0 - 4, 0):bx1 + 4] = 0
+        step = max(int(np.sqrt(H * W / self.GAIN_SAMPLES)), 1)
+        self._grid = (slice(step // 2, H, step), slice(step // 2, W, step))
+        self._roll = 0
+
+    def estimate_gain(self, image: np.ndarray) -> float:
+        """Exposure of ``image`` over the background's: the median brightness ratio on the
+        sparse grid (known, not too dark background pixels); 1 when too few qualify."""
+        g = self._grid
+        cur = image[g].sum(axis=2, dtype=np.float32)
+        ref = self.image[g].sum(axis=2, dtype=np.float32)
+        ok = (ref > self.GAIN_MIN_LEVEL) & (self.state[g] > 0)
+        if np.count_nonzero(ok) < 16:
+            return 1.0
+        ratio = cur[ok] / ref[ok]
+        k = ratio.size // 2
+        return float(np.partition(ratio, k)[k])           # the median, cheaper
+
+    def roll(self, image: np.ndarray, rows: int, gain: float, keep: Sequence[Box]) -> None:
+        """Copy the next band of ``rows`` rows of ``image`` (at ``gain``) into the background,
+        except in the boxes ``keep`` (plus 4 px: the ball, where it is or may be)."""
+        H, W = image.shape[:2]
+        y0 = self._roll
+        y1 = min(y0 + rows, H)
+        self._roll = 0 if y1 >= H else y1
+        saved = []
+        for bx0, by0, bx1, by1 in keep:
+            ya, yb = max(by0 - 4, y0), min(by1 + 4, y1)
+            if ya < yb:
+                xs = slice(max(bx0 - 4, 0), bx1 + 4)
+                saved.append((ya, yb, xs, self.image[ya:yb, xs].copy(),
+                              self.state[ya:yb, xs].copy()))
+        if gain != 1.0:
+            cv2.convertScaleAbs(image[y0:y1], dst=self.image[y0:y1], alpha=1.0 / gain)
+        else:
+            self.image[y0:y1] = image[y0:y1]
+        self.state[y0:y1] = 1
+        for ya, yb, xs, img, st in saved:
+            self.image[ya:yb, xs] = img
+            self.state[ya:yb, xs] = st
+
+    def absorb(self, image: np.ndarray, box: Box, gain: float = 1.0) -> None:
+        """Take the box ``box`` (plus 4 px) of ``image`` into the background (a static thing
+        that was taken for the ball)."""
+        H, W = image.shape[:2]
+        x0, y0 = max(box[0] - 4, 0), max(box[1] - 4, 0)
+        x1, y1 = min(box[2] + 4, W), min(box[3] + 4, H)
+        patch = image[y0:y1, x0:x1]
+        self.image[y0:y1, x0:x1] = patch if gain == 1.0 else cv2.convertScaleAbs(
+            patch, alpha=1.0 / gain)
+        self.state[y0:y1, x0:x1] = 1
+
+    def patch(self, x0: int, y0: int, x1: int, y1: int, gain: float = 1.0) -> np.ndarray:
+        """The background of the window [x0, x1) x [y0, y1) at exposure ``gain``."""
+        bg = self.image[y0:y1, x0:x1]
+        return bg if gain == 1.0 else cv2.convertScaleAbs(bg, alpha=gain)
 
     def known(self, x0: int, y0: int, x1: int, y1: int) -> bool:
         """Whether the background of the whole window [x0, x1) x [y0, y1) is known."""
         return bool(self.state[y0:y1, x0:x1].min() > 0)
 
-    def changed(self, small: np.ndarray, factor: int, gate: float) -> np.ndarray:
+    def changed(self, small: np.ndarray, factor: int, gate: float,
+                gain: float = 1.0) -> np.ndarray:
         """Mask (uint8, 255 = changed or unknown) of a frame subsampled by ``factor``.
 
         A sample has changed when its summed absolute difference from the background,
-        subsampled the same way (nearest pixel), exceeds ``gate`` [DN].
+        subsampled the same way (nearest pixel) and taken at exposure ``gain``, exceeds
+        ``gate`` [DN].
         """
         hs, ws = small.shape[:2]
         f = factor
         bg_small = cv2.resize(self.image[:hs * f, :ws * f], (ws, hs),
                               interpolation=cv2.INTER_NEAREST)
+        if gain != 1.0:
+            bg_small = cv2.convertScaleAbs(bg_small, alpha=gain)
         st_small = cv2.resize(self.state[:hs * f, :ws * f], (ws, hs),
                               interpolation=cv2.INTER_NEAREST)
         diff = cv2.transform(cv2.absdiff(small, bg_small), SUM_CHANNELS)
@@ -58,7 +130,7 @@ class BackgroundModel:
         changed[st_small == 0] = 255
         return changed
 
-    def update(self, image: np.ndarray, blob: Blob, refresh: bool) -> None:
+    def update(self, image: np.ndarray, blob: Blob, refresh: bool, gain: float = 1.0) -> None:
         """Fill the background in around the ball ``blob`` of ``image``, outside its footprint.
 
         Unknown pixels near the ball are filled every frame; with ``refresh`` (every
@@ -81,5 +153,8 @@ class BackgroundModel:
              max(bx0 - x0 - 3, 0):max(bx1 - x0 + 3, 0)] = False
         if not refresh:
             free &= state == 0
-        np.copyto(self.image[y0:y1, x0:x1], image[y0:y1, x0:x1], where=free[:, :, None])
+        src = image[y0:y1, x0:x1]
+        if gain != 1.0:
+            src = cv2.convertScaleAbs(src, alpha=1.0 / gain)
+        np.copyto(self.image[y0:y1, x0:x1], src, where=free[:, :, None])
         state[free] = 1

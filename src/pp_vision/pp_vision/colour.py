@@ -10,9 +10,11 @@ from one of two models:
   whatever the ball's shading. The specular highlight adds white, which lowers ``a``, and
   raises the ball-colour amount ``a L``, so the weight is
   ``clip(max(a, a L) / alpha_saturation)``; pixels that do not differ from the background
-  (``|p - b|^2 < bg_gate``) get none. For a motion-blurred ball ``a`` is the share of the
-  exposure the pixel was covered, so the weighted centroid is the streak's: the
-  mid-exposure centre, with no bias from shading, table lines or edges behind the ball.
+  (``|p - b|^2 < bg_gate``) get none, and with ``min_shading`` nor do pixels whose implied
+  shading ``L`` is below it (a dark thing moving over a lighter background). For a
+  motion-blurred ball ``a`` is the share of the exposure the pixel was covered, so the
+  weighted centroid is the streak's: the mid-exposure centre, with no bias from shading,
+  table lines or edges behind the ball.
 * *colour* (mono images, or where the background is not known yet): a saturation ramp
   inside the HSV box (mono: a brightness ramp above ``mono_threshold``). Biased where the
   ball's edge blends into other colours, so it is the fallback.
@@ -100,6 +102,9 @@ class ColourModel:
             # ball-colour amount a L = ((p - (1 - a) b) . c_hat) / |c|, raised by the highlight
             al = cv2.transform(d, self._c_row_sat)
             al += w * cv2.transform(b, self._c_row_norm)
+            if self.config.min_shading > 0.0:
+                # al / w is the shading of the ball colour: a dark occluder has about none
+                w[al < self.config.min_shading * w] = 0.0
             np.maximum(w, al, out=w)
         np.clip(w, 0.0, 1.0, out=w)
         if self.config.bg_gate > 0.0:

@@ -30,14 +30,19 @@ Pipeline
   expected centre, measured and scored; ``min_score`` decides ``found``.
 * **Background**: the first colour frame, except where the ball is or may be, filled in
   around the ball as it moves away and refreshed there every ``bg_refresh_interval``
-  frames.
+  frames. Options for scenes that change (off by default): each frame's exposure gain
+  against it (``bg_gain_compensation``), a rolling refresh of ``bg_roll_rows`` rows per
+  search frame outside the ball, and static tracks (``static_track_frames`` frames within
+  ``static_track_px``: an orange sticker found on the first frame) taken into the
+  background and dropped.
 
 Pixel convention (as :mod:`pp_vision.camera` and ``pp_sim.render``): the centre of the
 top-left pixel is (0, 0), ``u`` to the right, ``v`` down.
 """
 
+import collections
 from dataclasses import dataclass
-from typing import List, Optional, Tuple
+from typing import Deque, List, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -70,6 +75,11 @@ class Detection:
     tracked: bool = False
 
 
+#: Frames between exposure gain estimates while the ball is tracked (every search frame
+#: estimates it).
+GAIN_EVERY_TRACKED = 4
+
+
 class BallDetector:
     """Stateful per-camera detector; see the module docstring.
 
@@ -91,6 +101,9 @@ class BallDetector:
     def reset(self, keep_background: bool = False) -> None:
         """Forget the track and, unless ``keep_background``, the background model."""
         self._track.reset()
+        self._path: Deque[Tuple[float, float]] = collections.deque(
+            maxlen=max(int(self.config.static_track_frames), 1))
+        self._gain = 1.0
         if keep_background and self._background is not None:
             return
         self._shape: Optional[Tuple[int, ...]] = None
@@ -107,6 +120,12 @@ class BallDetector:
             self.reset()
             self._shape = img.shape
         self._frame += 1
+        c = self.config
+        bg = self._background
+        if bg is not None and c.bg_gain_compensation and (
+                not self._track.active or self._frame % GAIN_EVERY_TRACKED == 0):
+            # while tracking, the window's unmixing can do with a gain a few frames old
+            self._gain = bg.estimate_gain(img)
         blob = None
         tracked = False
         if self._track.active:
@@ -119,15 +138,37 @@ class BallDetector:
             # this frame is the background, except where the ball is or may be
             self._background = BackgroundModel(img, [blob.window] if found
                                                else self._candidates)
+        if self._background is not None and c.bg_roll_rows > 0 and not tracked:
+            # on search frames only (tracking stays cheap); the ball's window is kept out,
+            # unless its background is unknown (a look-alike found on the first frame and
+            # tracked would keep it unknown for ever)
+            keep = [blob.window] if found and self._background.known(*blob.window) else []
+            self._background.roll(img, int(c.bg_roll_rows), self._gain, keep)
+        if found and c.static_track_frames > 0 and self._static(blob):
+            self._background.absorb(img, blob.window, self._gain)
+            self._track.reset()
+            self._path.clear()
+            found = False
         if not found:
             self._track.miss(self.config.max_coast)
+            if not self._track.active:
+                self._path.clear()
             return Detection()
         self._track.hit(self._frame, blob, tracked)
         if self._background is not None:
             every = self.config.bg_refresh_interval
-            self._background.update(img, blob, every > 0 and self._frame % every == 0)
+            self._background.update(img, blob, every > 0 and self._frame % every == 0,
+                                    self._gain)
         return Detection(found=True, u=blob.u, v=blob.v, radius=blob.radius, score=blob.score,
                          tracked=tracked)
+
+    def _static(self, blob: Blob) -> bool:
+        """Whether the track, with ``blob``, has stayed put for ``static_track_frames``."""
+        self._path.append((blob.u, blob.v))
+        if self._background is None or len(self._path) < self._path.maxlen:
+            return False
+        p = np.asarray(self._path)
+        return bool(np.max(np.hypot(*(p - p[-1]).T)) <= self.config.static_track_px)
 
     # ------------------------------------------------------------------ tracking
     def _track_step(self, img: np.ndarray) -> Optional[Blob]:
@@ -150,9 +191,11 @@ class BallDetector:
         hs, ws = H // f, W // f
         small = cv2.resize(img[:hs * f, :ws * f], (ws, hs), interpolation=cv2.INTER_NEAREST)
         mask = self._colour.coarse_mask(small)
+        colour_mask = mask
         if img.ndim == 3 and self._background is not None:
             # only what changed against the background (or where it is unknown)
-            mask = cv2.bitwise_and(mask, self._background.changed(small, f, c.bg_coarse_gate))
+            changed = self._background.changed(small, f, c.bg_coarse_gate, self._gain)
+            mask = cv2.bitwise_and(mask, changed)
         self._candidates = []
         # components by their outer contours (much cheaper than labelling with statistics)
         contours = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0]
@@ -163,7 +206,9 @@ class BallDetector:
         cands = []
         for cnt in contours:
             x, y, w, h = cv2.boundingRect(cnt)
-            if w <= max_side and h <= max_side:
+            if w <= max_side and h <= max_side and not (
+                    c.max_context_ratio > 0.0 and mask is not colour_mask
+                    and self._in_context(colour_mask, x, y, w, h)):
                 cands.append((w * h, x, y, w, h))
         cands.sort(reverse=True)
         # candidates that may be the ball (the background is unknown there if none is found)
@@ -182,6 +227,14 @@ class BallDetector:
                     break           # nothing can score higher
         self._candidates = [box for box in self._candidates if box is not None]
         return best
+
+    def _in_context(self, colour_mask: np.ndarray, x: int, y: int, w: int, h: int) -> bool:
+        """Whether the coarse candidate (x, y, w, h) lies in a larger ball-coloured area: the
+        colour mask within its size (at least a largest ball's diameter) around it."""
+        hs, ws = colour_mask.shape
+        m = max(w, h, int(np.ceil(2.0 * self.config.max_radius / self._coarse)))
+        ring = colour_mask[max(y - m, 0):min(y + h + m, hs), max(x - m, 0):min(x + w + m, ws)]
+        return cv2.countNonZero(ring) > self.config.max_context_ratio * w * h
 
     # ------------------------------------------------------------------ measurement
     def _measure(self, img: np.ndarray, cu: float, cv: float, half: float,
@@ -208,7 +261,7 @@ class BallDetector:
             return self._colour.mono_weights(patch)
         bg = self._background
         if bg is not None and bg.known(x0, y0, x1, y1):
-            return self._colour.unmixing_weights(patch, bg.image[y0:y1, x0:x1])
+            return self._colour.unmixing_weights(patch, bg.patch(x0, y0, x1, y1, self._gain))
         # no background known (here): the colour weight, for the whole window (mixing the two
         # would make the blob's edges inconsistent)
         return self._colour.colour_weights(patch)

@@ -84,6 +84,25 @@ class DetectorConfig:
         'unknown pixels)')
     highlight_correction: bool = _field(
         True, 'also weigh the ball-colour amount (the specular highlight lowers coverage)')
+    min_shading: float = _field(
+        0.0, 'background unmixing: least shading L of the ball colour a covered pixel must '
+        'show (a dark thing moving over a lighter background reads as coverage with L near '
+        '0); 0: off')
+    bg_gain_compensation: bool = _field(
+        False, "estimate each frame's exposure against the background (median ratio on a "
+        'sparse grid) and compare at that exposure (auto-exposure, drifting light)')
+    bg_roll_rows: int = _field(
+        0, 'rows of the background refreshed from each search frame (not tracking ones) in '
+        'turn, outside the ball '
+        '(people who moved, what they uncovered); 0: off')
+    static_track_frames: int = _field(
+        0, 'a track that stays within static_track_px for this many frames is a static '
+        'thing: it is taken into the background and dropped; 0: off')
+    static_track_px: float = _field(1.5, 'largest motion of a static track [px]')
+    max_context_ratio: float = _field(
+        0.0, 'a search candidate lying in a ball-coloured area (the colour mask, not gated '
+        'by the background, within one candidate size around it) more than this many times '
+        'its own area is dropped: part of a static object a moving one uncovered; 0: off')
     # naive pipeline (paper 000)
     blur_ksize: int = _field(5, 'naive pipeline: Gaussian kernel side (odd)')
     morph_ksize: int = _field(3, 'naive pipeline: erosion and dilation square kernel side')
@@ -123,6 +142,11 @@ class DetectorConfig:
             'bg_min_contrast': self.bg_min_contrast > 0.0,
             'alpha_saturation': 0.0 < self.alpha_saturation <= 1.0,
             'bg_refresh_interval': int(self.bg_refresh_interval) >= 0,
+            'bg_roll_rows': int(self.bg_roll_rows) >= 0,
+            'static_track_frames': int(self.static_track_frames) >= 0,
+            'static_track_px': self.static_track_px >= 0.0,
+            'max_context_ratio': self.max_context_ratio >= 0.0,
+            'min_shading': 0.0 <= self.min_shading <= 1.0,
             'blur_ksize': int(self.blur_ksize) >= 1 and int(self.blur_ksize) % 2 == 1,
             'morph_ksize': int(self.morph_ksize) >= 1,
         }
@@ -142,4 +166,7 @@ class DetectorConfig:
                        roi_size=max(8, int(round(self.roi_size * scale))),
                        roi_margin=int(round(self.roi_margin * scale)),
                        roi_unknown_motion=self.roi_unknown_motion * scale,
-                       coarse_factor=coarse)
+                       coarse_factor=coarse,
+                       bg_roll_rows=max(1, int(round(self.bg_roll_rows * scale)))
+                       if self.bg_roll_rows else 0,
+                       static_track_px=self.static_track_px * scale)
