@@ -98,16 +98,22 @@ def observe(traj: Trajectory, cfg: ObservationConfig, rng: np.random.Generator):
     past = np.cumsum(p[:, 0] < cfg.end_x) > 0
     keep &= ~past
     times, p, v = times[keep], p[keep], v[keep]
+    return times, p + anisotropic_noise(v, cfg.noise_along, cfg.noise_across, rng)
+
+
+def anisotropic_noise(v: np.ndarray, noise_along: float, noise_across: float,
+                      rng: np.random.Generator) -> np.ndarray:
+    """Position noise (K, 3) [m] like triangulated data: RMS ``noise_along`` along each
+    velocity of ``v`` (K, 3), ``noise_across`` on each of the two axes across it."""
     along = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-9)
     ref = np.where(np.abs(along[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[0.0, 1.0, 0.0]])
     e1 = np.cross(along, ref)
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
     e2 = np.cross(along, e1)
-    n = len(times)
-    noise = (along * rng.normal(0.0, cfg.noise_along, (n, 1))
-             + e1 * rng.normal(0.0, cfg.noise_across, (n, 1))
-             + e2 * rng.normal(0.0, cfg.noise_across, (n, 1)))
-    return times, p + noise
+    n = len(v)
+    return (along * rng.normal(0.0, noise_along, (n, 1))
+            + e1 * rng.normal(0.0, noise_across, (n, 1))
+            + e2 * rng.normal(0.0, noise_across, (n, 1)))
 
 
 def strike_crossing(traj: Trajectory, strike_x: float) -> Optional[Dict[str, object]]:

@@ -34,8 +34,8 @@ from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import (EVENT_BOUNCE, EVENT_END, EVENT_FLOOR, EVENT_NET, Event,
                                  MIN_BOUNCE_SPEED, Trajectory)
 from pp_physics.trajectory_io import ObservedTrajectory
-from pp_sim.dataset import (_jsonable, add_dense_truth, meta_path, sample_truth,
-                            strike_crossing, write_observations_and_truth)
+from pp_sim.dataset import (_jsonable, add_dense_truth, anisotropic_noise, meta_path,
+                            sample_truth, strike_crossing, write_observations_and_truth)
 from pp_sim.launcher import ballistic_velocity, Launcher, Serve
 
 State = Tuple[float, ...]   # (px, py, pz, vx, vy, vz, wx, wy, wz)
@@ -327,15 +327,8 @@ def observe(traj: Trajectory, effects: ObservationEffects, noise_along: float,
     dropped = int(np.count_nonzero(lost & keep))
     keep &= ~lost
     times, p, v = times[keep], p[keep], v[keep]
-    along = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-9)
-    ref = np.where(np.abs(along[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[0.0, 1.0, 0.0]])
-    e1 = np.cross(along, ref)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(along, e1)
     k = len(times)
-    p = p + (along * rng.normal(0.0, noise_along, (k, 1))
-             + e1 * rng.normal(0.0, noise_across, (k, 1))
-             + e2 * rng.normal(0.0, noise_across, (k, 1)))
+    p = p + anisotropic_noise(v, noise_along, noise_across, rng)
     out = rng.random(k) < effects.outlier_rate
     m = int(np.count_nonzero(out))
     direction = rng.normal(size=(m, 3))
