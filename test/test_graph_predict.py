@@ -1,6 +1,5 @@
 """The predictor node in its own process: predictions from ball states, run-time switching."""
 
-import time
 
 import numpy as np
 from rclpy.parameter import Parameter
@@ -48,22 +47,15 @@ def test_predictor_node_predicts_and_switches(tmp_path):
         client = AsyncParameterClient(g.node, 'predictor')
         g.wait_for(lambda: client.services_are_ready(), 'parameter services')
         g.wait_for_publishers('ball/prediction')
-        # discovery matches each direction on its own: warm up with throwaway flights
-        # until a prediction comes back, so nothing of the real ones is published too early
-        for warm_id in range(1000, 1030):
-            for m in list(states(flights[1], warm_id))[:12]:
+        # warm up with throwaway flights until a prediction comes back, so nothing of the
+        # real ones is published too early
+
+        def publish(k):
+            for m in list(states(flights[1], 1000 + k))[:12]:
                 pub.publish(m)
-            try:
-                g.wait_for(lambda: any(p.trajectory_id >= 1000
+        g.warm_up(publish, lambda: any(p.trajectory_id >= 1000
                                        for p in g.received['ball/prediction']),
-                           'a warm-up prediction', timeout=1.0)
-                break
-            except AssertionError:
-                continue
-        else:
-            raise AssertionError('no prediction came back in 30 s of warm-up')
-        drain = time.monotonic() + 0.5
-        g.wait_for(lambda: time.monotonic() > drain, 'warm-up predictions to drain')
+                  'warm-up prediction')
         g.received['ball/prediction'].clear()
 
         msgs = list(states(flights[0], 0))

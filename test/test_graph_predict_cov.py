@@ -9,7 +9,6 @@ network declines (inputs outside its training range) is published without strike
 warned about with its reason.
 """
 
-import time
 
 import numpy as np
 from rclpy.qos import QoSProfile
@@ -61,21 +60,13 @@ def start_predictor(g, predictor):
 
 
 def warm_up(g, pub, box, flight_states):
-    """Discovery matches each direction on its own: publish throwaway flights (ids from
-    1000, ``flight_states(id)``) until a prediction comes back, then drain and clear."""
-    for warm_id in range(1000, 1030):
-        for m in flight_states(warm_id)[:OBSERVATIONS + 2]:
+    """Throwaway flights (ids from 1000, ``flight_states(id)``) until a prediction comes
+    back (:meth:`GraphHarness.warm_up`), then clear what arrived."""
+    def publish(k):
+        for m in flight_states(1000 + k)[:OBSERVATIONS + 2]:
             pub.publish(m)
-        try:
-            g.wait_for(lambda: any(m.trajectory_id >= 1000 for m in box),
-                       'a warm-up prediction', timeout=1.0)
-            break
-        except AssertionError:
-            continue
-    else:
-        raise AssertionError('no prediction came back in 30 s of warm-up')
-    drain = time.monotonic() + 0.5
-    g.wait_for(lambda: time.monotonic() > drain, 'warm-up predictions to drain')
+    g.warm_up(publish, lambda: any(m.trajectory_id >= 1000 for m in box),
+              'warm-up prediction')
     box.clear()
 
 

@@ -79,6 +79,24 @@ class GraphHarness:
                                    f'nodes running: {self.group.running()}')
             self.executor.spin_once(timeout_sec=0.02)
 
+    def warm_up(self, publish: Callable[[int], None], replied: Callable[[], bool], what: str,
+                tries: int = 30, timeout: float = 1.0, drain: float = 0.5) -> None:
+        """Discovery matches each direction on its own: call ``publish(k)`` (k = 0, 1, ...,
+        throwaway traffic) until ``replied()`` holds within ``timeout`` of a try, then spin
+        ``drain`` seconds so that late replies arrive before the caller clears them.
+        AssertionError naming ``what`` if no try got a reply."""
+        for k in range(tries):
+            publish(k)
+            try:
+                self.wait_for(replied, what, timeout=timeout)
+                break
+            except GraphTimeout:
+                continue
+        else:
+            raise AssertionError(f'no {what} came back in {tries} tries of {timeout:g} s')
+        end = time.monotonic() + drain
+        self.wait_for(lambda: time.monotonic() > end, f'{what}s to drain')
+
     def wait_for_messages(self, topic: str, n: int, timeout: float = 20.0) -> List[object]:
         """Wait until `n` messages arrived on a subscribed topic; return them."""
         box = self.received[topic]
