@@ -33,7 +33,8 @@ import subprocess
 import sys
 
 from pp_bringup.paths import repo_root
-from pp_bringup.sim_cli import add_sim_parser, cmd_sim, one_line_errors as _one_line_errors
+from pp_bringup.cli_errors import one_line_errors
+from pp_bringup.sim_cli import add_sim_parser, cmd_sim
 from pp_common.config import config_path
 
 
@@ -306,8 +307,8 @@ def build_parser():
     tr.add_argument('--optimizer', choices=['lm', 'adam_lbfgs'])
     tr.add_argument('--max-iterations', type=int)
 
-    ev = _one_line_errors(sub.add_parser('eval-predict',
-                                         help='score predictors on a trajectory CSV'))
+    ev = one_line_errors(sub.add_parser('eval-predict',
+                                        help='score predictors on a trajectory CSV'))
     ev.add_argument('file', help='trajectory CSV (traj_id,t,x,y,z; table frame)')
     ev.add_argument('--predictor', action='append', help='predictor name (repeatable)')
     ev.add_argument('--all', action='store_true', help='every predictor (the default)')

@@ -16,14 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from pp_bringup.cli_errors import one_line_errors
+
 
 def _one_line(parser):
     """Usage errors as one line `pp: error: ...` on stderr, exit 2."""
-    def error(message):
-        print(f'pp: error: {message}', file=sys.stderr)
-        sys.exit(2)
-    parser.error = error
-    return parser
+    return one_line_errors(parser, prefix='pp')
 
 
 def add_detect_parser(sub):

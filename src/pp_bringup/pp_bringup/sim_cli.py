@@ -7,14 +7,7 @@ Split from :mod:`pp_bringup.cli`, which wires them in with :func:`add_sim_parser
 import json
 import sys
 
-
-def one_line_errors(parser):
-    """Usage errors of `parser` as one line on stderr, exit 2 (no usage block)."""
-    def error(message):
-        print(f'{parser.prog}: error: {message}', file=sys.stderr)
-        sys.exit(2)
-    parser.error = error
-    return parser
+from pp_bringup.cli_errors import one_line_errors
 
 
 def cmd_sim_generate(args):
