@@ -15,12 +15,10 @@ not. Observations merged for a duplicate stamp get the mean of their known covar
 """
 
 from dataclasses import dataclass, field
-from typing import Callable, List, Optional, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
-from pp_physics.flight import rk4_step_tuple
-from pp_physics.params import BallParams
 from pp_predict.base import (check_observations, check_strike_x, FlightEvent, Prediction,
                              Predictor)
 from pp_predict.filters import (BallEkf, EkfConfig, physical_rebound, rebound_jacobian,
@@ -34,13 +32,6 @@ from pp_predict.physics.rollout import (prediction_from_rollout, Rollout, rollou
 #: physical limits of the estimated drag coefficient C_D (a smooth 40 mm ball: 0.3-0.6 over
 #: the Reynolds numbers and spin ratios of play; real flights fitted at 0.29-0.54)
 DRAG_LIMITS = (0.2, 0.7)
-
-
-def drag_step(ball: BallParams, k_d: float) -> Callable[[TableState, float], TableState]:
-    """The rollout step of :func:`standard_step` with the drag constant ``k_d`` [1/m]."""
-    def step(s: TableState, h: float) -> TableState:
-        return rk4_step_tuple(s, h, ball, k_d)
-    return step
 
 
 @dataclass(frozen=True)
@@ -140,16 +131,18 @@ class EkfPredictor(Predictor):
             x[9] = min(max(x[9], DRAG_LIMITS[0] * f.k_d_per_c_d),
                        DRAG_LIMITS[1] * f.k_d_per_c_d)
         state = tuple(x[0:9].tolist())
-        step = self._step if f.drag_sd == 0.0 else drag_step(f.ball, float(x[9]))
+        k_d = float(x[9])
+        step = self._step if f.drag_sd == 0.0 else standard_step(f.ball, k_d)
         ro = rollout(state, ekf.t, ekf.t, sx, step, self._rebound, f.table,
                      f.ball.radius, c.rollout, bounce is not None)
         pred = prediction_from_rollout(self.name, ekf.t, ekf.n, ro, bounce)
         if c.covariance and ro.strike is not None:
-            pred.strike_covariance = self._strike_covariance(ekf, ro)
+            pred.strike_covariance = self._strike_covariance(ekf, ro, k_d)
         return pred
 
-    def _strike_covariance(self, ekf: BallEkf, ro: Rollout) -> np.ndarray:
-        """Filter covariance carried along the rollout and projected on the strike plane."""
+    def _strike_covariance(self, ekf: BallEkf, ro: Rollout, k_d: float) -> np.ndarray:
+        """Filter covariance carried along the rollout (at its drag ``k_d`` [1/m]) and
+        projected on the strike plane."""
         f = self.config.filter
         ball = f.ball
         cov = ekf.P.copy()
@@ -168,7 +161,6 @@ class EkfPredictor(Predictor):
                 knots.append((ct, before, after))
         knots.sort(key=lambda x: x[0])
         t_prev, s_prev = ekf.t, tuple(ekf.x.tolist())
-        k_d = float(ekf.x[9])
         for tk, sk, after in knots:
             h = tk - t_prev
             if h > 0.0:

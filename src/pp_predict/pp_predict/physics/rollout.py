@@ -156,8 +156,10 @@ def prediction_from_rollout(name: str, t_ref: float, used: int, ro: Rollout,
                       bounce=bounce, strike=ro.strike, reason=reason)
 
 
-def standard_step(ball: BallParams) -> Callable[[TableState, float], TableState]:
-    """RK4 step of the project's flight model (spin constant in the table frame)."""
+def standard_step(ball: BallParams, k_d: Optional[float] = None
+                  ) -> Callable[[TableState, float], TableState]:
+    """RK4 step of the project's flight model (spin constant in the table frame); ``k_d``
+    [1/m] overrides the ball's drag constant (a filter's estimate)."""
     def step(s: TableState, h: float) -> TableState:
-        return rk4_step_tuple(s, h, ball)
+        return rk4_step_tuple(s, h, ball, k_d)
     return step
