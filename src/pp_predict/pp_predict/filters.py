@@ -126,7 +126,7 @@ def flight_jacobian_blocks(v: np.ndarray, w: np.ndarray, ball: BallParams,
 
 #: the filter's state: p, v, w (as TableState) and the drag constant k_d [1/m]
 STATE_SIZE = 10
-_I9 = np.eye(STATE_SIZE)
+_I_STATE = np.eye(STATE_SIZE)
 _Q_PP, _Q_PV, _Q_VV, _Q_WW = (np.zeros((STATE_SIZE, STATE_SIZE)) for _ in range(4))
 _Q_PP[0:3, 0:3] = _I3
 _Q_PV[0:3, 3:6] = _Q_PV[3:6, 0:3] = _I3
@@ -152,7 +152,7 @@ def transition_matrix(v: np.ndarray, w: np.ndarray, h: float, ball: BallParams,
     if ball.spin_decay > 0.0:
         a[6:9, 6:9] = -ball.spin_decay * _I3
     a2 = a @ a
-    f = _I9 + h * a + (0.5 * h * h) * a2
+    f = _I_STATE + h * a + (0.5 * h * h) * a2
     if h > 0.015:
         f += (h * h * h / 6.0) * (a2 @ a)
     return f
@@ -264,7 +264,8 @@ class FilterBounce:
 
 
 class BallEkf:
-    """The 9-state EKF over one flight; feed observations in time order with :meth:`add`."""
+    """The 10-state EKF (p, v, w, k_d) over one flight; feed observations in time order
+    with :meth:`add`."""
 
     def __init__(self, config: EkfConfig = EkfConfig()):
         self.config = config
