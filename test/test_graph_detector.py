@@ -2,11 +2,12 @@
 for colour, Bayer and mono encodings, bad images rejected while the node goes on."""
 
 import numpy as np
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from pp_common.config import config_path
-from pp_bringup.processes import NodeSpec
+from pp_bringup.processes import NodeDied, NodeSpec
 from pp_bringup.ros_testing import GraphHarness
 from pp_msgs.msg import BallDetection
 from pp_sim.render import exposure_positions, RenderConfig, Renderer
@@ -131,3 +132,63 @@ def test_detector_node_on_a_video_file(tmp_path):
     centres = np.array([f.center_uv for f in frames])
     for d in found:
         assert np.min(np.hypot(centres[:, 0] - d.u, centres[:, 1] - d.v)) < 1.0
+
+
+def _white_frames(count, seed):
+    """Frames of cam_left (1280x1024) of the harder scene with a white ball crossing."""
+    from pp_sim.render import hard_scene
+    cam = load_rig(str(config_path('rigs/paper000.yaml'))).cameras['cam_left']
+    renderer = Renderer(cam, hard_scene('white'), seed=seed)
+    return [renderer.render(exposure_positions([0.4 + 0.04 * k, 0.1 - 0.01 * k, 0.3],
+                                               [-6, 0, 0.5], cam.exposure, 5))
+            for k in range(count)]
+
+
+def test_detector_node_with_a_calibrated_ball(tmp_path):
+    """`pp calibrate ball`'s file as the node's `ball` parameter: the cluttered-frame
+    search finds the white ball of a video; a file that is not a ball config stops the node
+    at start with one line (exit 2)."""
+    import cv2
+    from pp_vision.ball_calibration import calibrate, save_config
+    from pp_vision.presets import preset
+    train = _white_frames(5, seed=3)
+    boxes = [(f.center_uv[0], f.center_uv[1], 2 * f.radius_px + f.blur_px + 4,
+              2 * f.radius_px + f.blur_px + 4) for f in train]
+    cal = calibrate([(f.image, b) for f, b in zip(train, boxes)], preset('white'))
+    ball = tmp_path / 'cam_left_ball.yaml'
+    save_config(ball, cal.appearance)
+    frames = _white_frames(12, seed=4)
+    video = tmp_path / 'white.avi'
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*'MJPG'), 30.0,
+                             (frames[0].image.shape[1], frames[0].image.shape[0]))
+    assert writer.isOpened(), 'no MJPG writer in this OpenCV build'
+    for f in frames:
+        writer.write(f.image)
+    writer.release()
+    params = {'source': 'video', 'video_path': str(video), 'video_fps': 20.0,
+              'frame_id': 'cam_left_optical', 'ball': str(ball)}
+    with GraphHarness(tmp_path) as g:
+        g.subscribe(BallDetection, 'ball/detections', qos=QOS)
+        g.start(NodeSpec('detector', 'pp_vision.detector_node', parameters=params))
+        dets = g.wait_for_messages('ball/detections', len(frames), timeout=60)
+        assert g.stop() == {'detector': 0}
+    log = (tmp_path / 'detector.log').read_text()
+    assert 'cluttered-frame search for the calibrated ball' in log
+    # from the fifth frame on, the running background's motion term drops the static
+    # look-alikes the first frames (single-frame mode) may take for the ball
+    late = [d for d in dets if 4 <= d.frame_index < len(frames)]
+    assert len(late) == len(frames) - 4
+    for d in late:      # the lit cap of the ball: about a pixel above the rendered centre
+        u, v = frames[d.frame_index].center_uv
+        assert d.found and np.hypot(d.u - u, d.v - v) < 3.0
+    bad = tmp_path / 'not_a_ball.yaml'
+    bad.write_text('detector: {}\n')
+    (tmp_path / 'bad').mkdir()
+    with GraphHarness(tmp_path / 'bad') as g:
+        g.start(NodeSpec('detector', 'pp_vision.detector_node',
+                         parameters=dict(params, ball=str(bad))))
+        with pytest.raises(NodeDied, match=r"(?s)'detector'.*exited with code 2"):
+            g.wait_for(lambda: False, 'the node to exit', 30)
+    text = (tmp_path / 'bad' / 'detector.log').read_text()
+    assert 'Traceback' not in text
+    assert f'parameter ball: {bad}: expected a mapping with a "ball" key' in text

@@ -59,7 +59,11 @@ def add_calibrate_ball_parser(calibrate_sub):
                    help='labelled images used, spread over the list (default 5)')
     p.add_argument('--preset', choices=('white', 'orange'), default='white',
                    help='starting appearance (default white)')
-    p.add_argument('--out', required=True, metavar='FILE', help='config file to write (YAML)')
+    p.add_argument('--out', required=True, metavar='FILE',
+                   help="config file to write (YAML): pp detect's --config, and the `ball` "
+                        "parameter of the camera's detector node")
+    p.add_argument('--camera', metavar='NAME', default='',
+                   help='the camera the images come from (kept in the file)')
     return p
 
 
@@ -193,15 +197,21 @@ def cmd_calibrate_ball(args):
         print(f'pp calibrate ball: {chosen[k]}: no ball candidate inside the label box, '
               'skipped', file=sys.stderr)
     used = [chosen[k] for k in res.used]
-    save_config(args.out, res.appearance, {'images': used, 'samples': len(used),
-                                           'base_preset': args.preset})
+    info = {'images': used, 'samples': len(used), 'base_preset': args.preset}
+    if args.camera:
+        info['camera'] = args.camera
+    save_config(args.out, res.appearance, info)
     a = res.appearance
     print(f'{"image":<28} {"u":>8} {"v":>8} {"radius":>6} {"L":>6} {"a":>6} {"b":>6}')
     for name, c in zip(used, res.samples):
         print(f'{name[-28:]:<28} {c.u:8.1f} {c.v:8.1f} {c.radius:6.1f} {c.lab[0]:6.1f} '
               f'{c.lab[1]:6.1f} {c.lab[2]:6.1f}')
     print(f'wrote {args.out}: colour Lab {tuple(round(x, 1) for x in a.lab_mean)}, '
-          f'radius {a.min_radius:.1f}-{a.max_radius:.1f} px from {len(used)} images')
+          f'radius {a.min_radius:.1f}-{a.max_radius:.1f} px, coarse factor '
+          f'{a.coarse_factor}, from {len(used)} images')
+    who = f"camera {args.camera}'s" if args.camera else "the camera's"
+    print(f'use it: pp detect --config {args.out}; {who} detector node: parameter '
+          f'ball: {args.out}')
     return 0
 
 

@@ -19,6 +19,9 @@ where none does is reported and skipped). From these samples:
 * the radius range: the log-radii's mean ``m`` and spread ``s`` (at least
   :data:`MIN_LOG_RADIUS_SPREAD`, the spread of a ball at one distance under varying blur),
   ``exp(m -+ 2.5 s)``: a camera sees the ball nearer and farther than in five frames;
+* the coarse factor of the search: the base's, halved while the permissive search finds
+  the ball in fewer than half the images (a camera that sees the ball smaller), and at
+  most the smallest radius over :data:`COARSE_PER_RADIUS`;
 
 The ball colour of the unmixing (``ball_bgr``) stays the base's: it only sets the
 direction towards a bright ball; the colour Gaussian judges the colour.
@@ -66,6 +69,9 @@ MIN_LOG_RADIUS_SPREAD = 0.15
 #: Half-width of the radius range in log-radius spreads.
 RADIUS_SPREADS = 2.5
 
+#: Least measured radius over the coarse factor of the search (``coarse_factor`` help).
+COARSE_PER_RADIUS = 1.2
+
 #: Ridge penalty of :func:`fit_score_weights` (on the unscaled logit weights).
 SCORE_RIDGE = 1.0
 
@@ -87,7 +93,7 @@ def permissive(base: BallAppearance) -> BallAppearance:
     """The wide search that finds the ball candidates of the labelled images."""
     cov = tuple(16.0 * float(x) for x in base.lab_cov)
     return replace(base, lab_cov=cov, min_radius=max(0.3 * base.min_radius,
-                                                     1.2 * base.coarse_factor),
+                                                     COARSE_PER_RADIUS * base.coarse_factor),
                    max_radius=3.0 * base.max_radius, min_contrast=0.5 * base.min_contrast,
                    max_streak_ratio=2.0 * base.max_streak_ratio, min_score=0.0)
 
@@ -113,15 +119,21 @@ def calibrate(images: Sequence[Labelled], base: BallAppearance) -> CalibrationRe
 
     ValueError when fewer than two images give a sample.
     """
-    search = BallSearch(permissive(base))
-    samples, used, skipped = [], [], []
-    for k, (img, box) in enumerate(images):
-        cand = ball_sample(search, img, box)
-        if cand is None:
-            skipped.append(k)
-        else:
-            samples.append(cand)
-            used.append(k)
+    factor = int(base.coarse_factor)
+    while True:
+        search = BallSearch(permissive(replace(base, coarse_factor=factor)))
+        samples, used, skipped = [], [], []
+        for k, (img, box) in enumerate(images):
+            cand = ball_sample(search, img, box)
+            if cand is None:
+                skipped.append(k)
+            else:
+                samples.append(cand)
+                used.append(k)
+        # a ball too small for the base's coarse search: search finer
+        if 2 * len(samples) >= len(images) or factor == 1:
+            break
+        factor //= 2
     if len(samples) < 2:
         raise ValueError(f'calibration: the ball was found inside the label box in '
                          f'{len(samples)} of {len(images)} images; need at least 2')
@@ -140,10 +152,13 @@ def calibrate(images: Sequence[Labelled], base: BallAppearance) -> CalibrationRe
     spread = max(float(logr.std(ddof=1)), MIN_LOG_RADIUS_SPREAD)
     lo = math.exp(float(logr.mean()) - RADIUS_SPREADS * spread)
     hi = math.exp(float(logr.mean()) + RADIUS_SPREADS * spread)
-    lo = max(lo, 1.2 * base.coarse_factor)
+    # the coarsest search (at most the base's) that still sees the smallest ball
+    factor = max(1, min(int(base.coarse_factor), int(lo / COARSE_PER_RADIUS)))
+    lo = max(lo, COARSE_PER_RADIUS * factor)
     app = replace(base, name='calibrated', lab_mean=tuple(float(round(x, 2)) for x in mean),
                   lab_cov=tuple(float(round(x, 3)) for x in cov.ravel()),
-                  min_radius=round(lo, 2), max_radius=round(max(hi, lo + 1.0), 2))
+                  min_radius=round(lo, 2), max_radius=round(max(hi, lo + 1.0), 2),
+                  coarse_factor=factor)
     return CalibrationResult(app, samples, used, skipped)
 
 

@@ -171,7 +171,12 @@ class BallSearch:
         small = [self.shrink(check_image(f)) for f in frames]
         if any(s.shape != small[0].shape or s.ndim != 3 for s in small):
             raise ValueError('background: frames differ in size or are not colour')
-        self._static = np.median(np.stack(small), axis=0).astype(np.float32)
+        self.set_shrunk_background(np.median(np.stack(small), axis=0))
+
+    def set_shrunk_background(self, static: Optional[np.ndarray]) -> None:
+        """The fixed camera's background already at the search's resolution (a median of
+        :meth:`shrink` frames); ``None`` forgets it."""
+        self._static = None if static is None else np.asarray(static, np.float32)
 
     def detect(self, image: np.ndarray) -> Detection:
         """Search one BGR frame; the candidates stay in :attr:`candidates`, best first."""
@@ -208,12 +213,38 @@ class BallSearch:
         w = np.where(ok, np.clip(a, 0.0, 1.0), 0.0).astype(np.float32)
         return small, bg, w, dd
 
-    def search(self, img: np.ndarray) -> List[Candidate]:
-        """Every candidate of a BGR frame, scored, best first."""
-        small, bg, w, dd = self._coverage(img)
+    def search(self, img: np.ndarray,
+               window: Optional[Tuple[int, int, int, int]] = None) -> List[Candidate]:
+        """Every candidate of a BGR frame, scored, best first.
+
+        ``window`` (x0, y0, x1, y1) [px]: search only that part of the frame (the track's
+        window; the corner is moved down to whole coarse pixels so the background lines
+        up), candidates in frame pixels.
+        """
         static = self._static
-        if static is not None and static.shape != small.shape:
+        whole = (img.shape[0] // self._f, img.shape[1] // self._f)
+        if static is not None and static.shape[:2] != whole:
             static = None           # another camera or size: no background
+        x0 = y0 = 0
+        if window is not None:
+            f = self._f
+            x0, y0 = max(int(window[0]) // f * f, 0), max(int(window[1]) // f * f, 0)
+            x1, y1 = min(int(window[2]), img.shape[1]), min(int(window[3]), img.shape[0])
+            if x1 - x0 < 3 * f or y1 - y0 < 3 * f:
+                return []
+            img = img[y0:y1, x0:x1]
+            if static is not None:
+                static = static[y0 // f:y0 // f + (y1 - y0) // f,
+                                x0 // f:x0 // f + (x1 - x0) // f]
+        out = self._search(img, static)
+        for cand in out:
+            cand.u += x0
+            cand.v += y0
+        return out
+
+    def _search(self, img: np.ndarray, static: Optional[np.ndarray]) -> List[Candidate]:
+        """:meth:`search` on ``img`` with the background ``static`` (or None) lined up."""
+        small, bg, w, dd = self._coverage(img)
         core = (w >= CORE_COVERAGE).view(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
         out = []

@@ -11,11 +11,23 @@ Sources (parameter `source`):
           with the node clock at each frame and `frame_id`
 The simulated rig runs the same detector core inside pp_sim's camera processes.
 
+Detectors (parameter `ball`, read-only):
+  ''          (default) the tracking colour detector (pp_vision.detector.BallDetector):
+              an HSV box, a background model and ROI tracking; its parameters are
+              `detector.<field>` for every field of pp_vision.detector_config.DetectorConfig
+  white, orange, or a file
+              the cluttered-frame search (pp_vision.stream_search.StreamSearch) for the
+              ball of that preset or of the YAML file `pp calibrate ball` writes (a path
+              relative to config/ or absolute): colour, size, roundness, contrast and
+              isolation on each frame, motion against a running median background and
+              consistency with the track; its parameters are `stream.<field>` for every
+              field of pp_vision.stream_search.StreamSettings. Colour and Bayer frames
+              only (mono8 frames are rejected and counted)
+Both sets of parameters may change at run time (validated; a bad value is refused with
+the reason and the old configuration stays); a change resets the detector.
+
 Publishes `detection_topic` (pp_msgs/BallDetection, sensor-data QoS) and, when
 `debug_image_rate` > 0, an annotated `debug_image` (sensor_msgs/Image) at that rate.
-Detector parameters are `detector.<field>` for every field of pp_vision.detector_config.
-DetectorConfig and may change at run time (validated; a bad value is refused with the
-reason and the old configuration stays).
 """
 
 import time
@@ -24,7 +36,8 @@ import cv2
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 
-from pp_common.ros_node import run_node
+from pp_common.config import find_config_file
+from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor, updated_dataclass,
                                   ValidatedParameters)
 from pp_common.ros_qos import reliable, SENSOR_QOS
@@ -32,8 +45,14 @@ from pp_msgs.msg import BallDetection
 from pp_vision.adapters import (bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg,
                                 image_from_msg)
 from pp_vision.detector import BallDetector
+from pp_vision.ball_calibration import load_config
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.images import annotate, check_image
+from pp_vision.presets import PRESETS
+from pp_vision.stream_search import StreamSearch, StreamSettings
+
+#: Prefix of the StreamSettings parameters.
+STREAM_PARAM_PREFIX = 'stream.'
 
 #: seconds between the node's frame-count reports
 REPORT_PERIOD = 5.0
@@ -44,7 +63,13 @@ class DetectorNode(Node):
 
     def __init__(self):
         super().__init__('detector')
+        with start_up_checks(self):
+            self._start()
+
+    def _start(self):
+        """Parameters, the detector, the source and the publishers."""
         ro = dict(read_only=True)
+        g = self.get_parameter
         self.declare_parameter('source', 'topic', descriptor(
             'frame source: topic or video', **ro))
         self.declare_parameter('image_topic', 'image_raw', descriptor(
@@ -69,10 +94,15 @@ class DetectorNode(Node):
             'where BallDetection goes', **ro))
         self.declare_parameter('debug_image_rate', 0.0, descriptor(
             'annotated debug image rate [Hz], 0 = off'))
+        self.declare_parameter('ball', '', descriptor(
+            "the ball's appearance for the cluttered-frame search: white, orange or a "
+            '`pp calibrate ball` YAML file (relative to config/); empty = the tracking '
+            'colour detector (detector.*)', **ro))
         self.config = declare_dataclass_parameters(self, DetectorConfig, DETECTOR_PARAM_PREFIX)
-        self.detector = BallDetector(self.config)
+        self.stream = declare_dataclass_parameters(self, StreamSettings, STREAM_PARAM_PREFIX)
+        self.appearance = self._appearance(g('ball').value)
+        self.detector = self._make_detector()
         ValidatedParameters(self, self._validate, self._apply)
-        g = self.get_parameter
         self.pub = self.create_publisher(BallDetection, g('detection_topic').value,
                                          SENSOR_QOS)
         self.debug_pub = self.create_publisher(Image, 'debug_image', SENSOR_QOS)
@@ -102,7 +132,11 @@ class DetectorNode(Node):
         else:
             raise ValueError(f'parameter source: {source!r} is not one of topic, video')
         self.create_timer(REPORT_PERIOD, self._report)
-        self.get_logger().info(f'detecting the ball in {where} -> {self.pub.topic_name}')
+        what = ('the tracking colour detector' if self.appearance is None else
+                f'the cluttered-frame search for the {self.appearance.name} ball '
+                f'({g("ball").value})')
+        self.get_logger().info(f'detecting the ball in {where} -> {self.pub.topic_name} '
+                               f'with {what}')
 
     def _report(self):
         n = self.frames - self._reported[0]
@@ -115,17 +149,34 @@ class DetectorNode(Node):
                 f'({1e3 * cpu / max(n, 1):.2f} ms CPU) over the last {n}')
         self._reported = (self.frames, self.detect_time, self.detect_cpu)
 
-    def _validate(self, params):
-        """The detector configuration `params` make; ValueError if it is invalid."""
+    def _appearance(self, ball):
+        """The BallAppearance of the `ball` parameter (None: the colour detector)."""
+        if not ball:
+            return None
+        if ball in PRESETS:
+            return PRESETS[ball]
         try:
-            return updated_dataclass(self.config, params, DETECTOR_PARAM_PREFIX)
+            return load_config(find_config_file(ball))
+        except (FileNotFoundError, ValueError) as exc:
+            raise ValueError(f'parameter ball: {exc}') from None
+
+    def _make_detector(self):
+        if self.appearance is None:
+            return BallDetector(self.config)
+        return StreamSearch(self.appearance, self.stream)
+
+    def _validate(self, params):
+        """The (detector, stream) settings `params` make; ValueError if they are invalid."""
+        try:
+            return (updated_dataclass(self.config, params, DETECTOR_PARAM_PREFIX),
+                    updated_dataclass(self.stream, params, STREAM_PARAM_PREFIX))
         except ValueError as exc:
             raise ValueError(f'detector parameters: {exc}') from exc
 
-    def _apply(self, config):
-        if config != self.config:
-            self.config = config
-            self.detector = BallDetector(config)
+    def _apply(self, settings):
+        if settings != (self.config, self.stream):
+            self.config, self.stream = settings
+            self.detector = self._make_detector()
 
     def _on_image(self, msg: Image):
         t0, c0 = time.perf_counter(), time.thread_time()
@@ -136,6 +187,14 @@ class DetectorNode(Node):
             self.get_logger().warning(f'image {msg.header.frame_id} rejected: {exc} '
                                       f'({self.rejected} rejected so far)',
                                       throttle_duration_sec=1.0)
+            return
+        if image.ndim == 2 and self.appearance is not None:
+            self.rejected += 1
+            self.get_logger().warning(
+                f'image {msg.header.frame_id} rejected: {msg.encoding} frames carry no '
+                f'colour, and parameter ball = {self.get_parameter("ball").value!r} needs '
+                f'colour or Bayer frames ({self.rejected} rejected so far)',
+                throttle_duration_sec=1.0)
             return
         if msg.encoding not in self._encodings:
             self._encodings.add(msg.encoding)
