@@ -10,48 +10,47 @@ Publishes
   `pose_topic` (geometry_msgs/PoseStamped) and `twist_topic` (geometry_msgs/TwistStamped):
     the racket pose and velocity of each STATUS_OK goal, stamped with the hit time
 
-On each prediction: its strike request (pp_racket.adapters) for the ball's landing target
-(pp_racket.targets), what to do (pp_racket.goals: plan, re-plan at most every
-`replan_period`, too late, cancel), the plan of the `planner`, the workspace check
-(pp_racket.workspace), the goal. Time is the node's clock: in simulation run it with
-`use_sim_time` true, so that it follows the world's /clock like the predictions' stamps.
+On each prediction the core (pp_racket.pipeline) does the work: its strike request
+(pp_racket.adapters) for the ball's landing target (pp_racket.targets), its age (a
+prediction older than `workspace.max_prediction_age` is stale: no goal), what to do
+(pp_racket.goals: plan, re-plan at most every `replan_period`, too late, cancel), the
+plan of the `planner`, the workspace check (pp_racket.workspace), the goal, and the last
+gate (pp_racket.safety): an OK goal goes out only inside every limit and before its
+deadline. Time is the node's clock: in simulation run it with `use_sim_time` true, so
+that it follows the world's /clock like the predictions' stamps.
 
 `planner`, `target_pattern`, `default_target` and the re-plan parameters may change at
-run time (validated first, refused with the reason); the speed mode and the workspace are
-read-only and checked at start: a bad value stops the node with one line saying which.
+run time (validated first, refused with the reason); the speed mode and the workspace
+limits (`workspace.*`, with ranges) are read-only and checked at start: a bad or
+inconsistent value stops the node with one line saying which.
 """
 
+import dataclasses
+import math
 import time
-from collections import Counter
 
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from rclpy.node import Node
 
 from pp_common.ros_node import run_node, start_up_checks
-from pp_common.ros_params import (declare_dataclass_parameters, descriptor,
-                                  ValidatedParameters)
+from pp_common.ros_params import dataclass_from_values, descriptor, ValidatedParameters
 from pp_common.ros_qos import reliable, RELIABLE_QOS
-from pp_common.stamps import from_time
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
-from pp_racket.adapters import cancel_goal, goal_to_msg, pose_pair, request_from_prediction
-from pp_racket.adapters import target_from_msg
-from pp_racket.base import NoSolution, PlannerConfig, SPEED_MODES
-from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook, GoalConfig
+from pp_racket.adapters import pose_pair, target_from_msg
+from pp_racket.base import PlannerConfig, SPEED_MODES
+from pp_racket.goals import GoalBook, GoalConfig
+from pp_racket.pipeline import PlannerCore
 from pp_racket.registry import make_planner, planner_names
 from pp_racket.targets import PATTERNS, TargetSelector
-from pp_racket.workspace import STATUS_NO_SOLUTION as WS_NO_SOLUTION
-from pp_racket.workspace import STATUS_OK as WS_OK, STATUSES, Workspace
+from pp_racket.workspace import Workspace
 
 #: predictions in: reliable, keep the latest only: a planner slower than the predictor
 #: plans from the newest prediction instead of working through a backlog of stale ones
 PREDICTION_QOS = reliable(1)
 #: [s] how often lost balls are looked for
 POLL_PERIOD = 0.01
-#: [s] a prediction stamped further than this from the node's clock means the two clocks
-#: differ (use_sim_time false against a simulated world, say)
-CLOCK_SKEW_WARNING = 5.0
-#: stands in for the target of a prediction without a strike (which plans nothing)
-NO_TARGET = (0.0, 0.0, 0.0)
+#: [s] fewest seconds between two log lines of one kind of refusal
+WARN_PERIOD = 1.0
 _GOAL_PARAMS = ('replan_period', 'replan_distance', 'lost_timeout')
 _TARGET_PARAMS = ('target_pattern', 'default_target')
 _STATUS_NAMES = {getattr(StrikeGoal, n): n[len('STATUS_'):].lower()
@@ -97,12 +96,12 @@ class PlannerNode(Node):
             ('pose_topic', 'racket/pose', descriptor('PoseStamped output', **ro)),
             ('twist_topic', 'racket/twist', descriptor('TwistStamped output', **ro)),
         ]
+        self._warned = {}
         with start_up_checks(self):
             for name, default, desc in params:
                 self.declare_parameter(name, default, desc)
             self._configure()
         g = self.get_parameter
-        self.counts = Counter()
         self.goal_pub = self.create_publisher(StrikeGoal, g('goal_topic').value, RELIABLE_QOS)
         self.pose_pub = self.create_publisher(PoseStamped, g('pose_topic').value, RELIABLE_QOS)
         self.twist_pub = self.create_publisher(TwistStamped, g('twist_topic').value,
@@ -114,14 +113,14 @@ class PlannerNode(Node):
         self.timer = self.create_timer(POLL_PERIOD, self._poll)
         ValidatedParameters(self, self._validate, self._apply)
         self.get_logger().info(
-            f'planner {self.planner_name} ({self.planner_config.speed_mode} speed), targets '
-            f'{self.targets.pattern}: {self.pred_sub.topic_name} -> {self.goal_pub.topic_name}')
+            f'planner {self.core.planner_name} ({self.planner_config.speed_mode} speed), '
+            f'targets {self.core.targets.pattern}: {self.pred_sub.topic_name} -> '
+            f'{self.goal_pub.topic_name}')
 
     def _configure(self):
         """Build the cores from the start-up parameters; ValueError names a bad one."""
         g = self.get_parameter
-        self.workspace = declare_dataclass_parameters(self, Workspace, 'workspace.',
-                                                      read_only=True)
+        self.workspace = self._declare_workspace()
         try:
             self.planner_config = PlannerConfig(
                 speed_mode=g('speed_mode').value, racket_speed=g('racket_speed').value,
@@ -129,12 +128,26 @@ class PlannerNode(Node):
                 max_racket_speed=g('max_racket_speed').value)
         except TypeError as exc:
             raise ValueError(str(exc)) from exc
+        self.workspace.check_planner_config(self.planner_config)
         self.frame_id = g('frame_id').value
-        self.radius = self.planner_config.ball.radius
-        self.planner_name = g('planner').value
-        self.planner = make_planner(self.planner_name, self.planner_config)
-        self.targets = self._make_targets({})
-        self.book = GoalBook(self._goal_config({}))
+        name = g('planner').value
+        self.core = PlannerCore(
+            make_planner(name, self.planner_config), name, self.planner_config,
+            self.workspace, GoalBook(self._goal_config({})), self._make_targets({}),
+            self._now, frame_id=self.frame_id, spin_estimate=g('spin_estimate').value,
+            on_refusal=self._warn)
+
+    def _declare_workspace(self) -> Workspace:
+        """The read-only `workspace.*` parameters (the fields of Workspace, with their
+        ranges) and the Workspace they make (ValueError names a bad or inconsistent one)."""
+        values = {}
+        for f in dataclasses.fields(Workspace):
+            name = 'workspace.' + f.name
+            default = list(f.default) if isinstance(f.default, tuple) else f.default
+            self.declare_parameter(name, default, descriptor(
+                f.metadata['doc'], read_only=True, float_range=f.metadata.get('range')))
+            values[f.name] = self.get_parameter(name).value
+        return dataclass_from_values(Workspace, values)
 
     def _goal_config(self, new) -> GoalConfig:
         v = {k: new.get(k, self.get_parameter(k).value) for k in _GOAL_PARAMS}
@@ -156,108 +169,66 @@ class PlannerNode(Node):
             change['targets'] = self._make_targets(new)
         if any(k in new for k in _GOAL_PARAMS):
             change['goals'] = self._goal_config(new)
+        if 'spin_estimate' in new:
+            change['spin_estimate'] = bool(new['spin_estimate'])
         return change
 
     def _apply(self, change):
+        core = self.core
         if 'planner' in change:
-            self.planner_name, self.planner = change['planner']
-            self.get_logger().info(f'switched to planner {self.planner_name}')
+            core.planner_name, core.planner = change['planner']
+            self.get_logger().info(f'switched to planner {core.planner_name}')
         if 'targets' in change:
-            change['targets'].override = self.targets.override
-            self.targets = change['targets']
-            self.get_logger().info(f'target pattern {self.targets.pattern}')
+            change['targets'].override = core.targets.override
+            core.targets = change['targets']
+            self.get_logger().info(f'target pattern {core.targets.pattern}')
         if 'goals' in change:
-            self.book.config = change['goals']
+            core.book.config = change['goals']
+        if 'spin_estimate' in change:
+            core.spin_estimate = change['spin_estimate']
+
+    @property
+    def counts(self):
+        """What the node has refused and sent: the core's counters by kind."""
+        return self.core.counts
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _refuse(self, what: str, exc: Exception) -> None:
-        self.counts[what] += 1
-        self.get_logger().warning(f'{what}: {exc} ({self.counts[what]} so far)',
-                                  throttle_duration_sec=1.0)
+    def _warn(self, what: str, reason: str) -> None:
+        """A refusal's log line, at most one a second for each kind (a flood of one kind
+        does not hide another)."""
+        now = time.monotonic()
+        if now - self._warned.get(what, -math.inf) >= WARN_PERIOD:
+            self._warned[what] = now
+            self.get_logger().warning(f'{what}: {reason}')
 
     def _on_target(self, msg: PointStamped):
         try:
             point = target_from_msg(msg, self.frame_id)
             if point is None:
-                self.targets.clear_override()
+                self.core.targets.clear_override()
                 self.get_logger().info('target override cleared')
             else:
-                self.targets.set_override(point)
+                self.core.targets.set_override(point)
                 self.get_logger().info(f'target override {point.round(3).tolist()}')
         except ValueError as exc:
-            self._refuse('target refused', exc)
+            self.core.refuse('target refused', str(exc))
 
     def _on_prediction(self, msg: PredictedTrajectory):
-        now = self._now()
-        try:
-            if msg.header.frame_id != self.frame_id:
-                raise ValueError(f'frame_id {msg.header.frame_id!r} is not '
-                                 f'{self.frame_id!r}')
-            tid = int(msg.trajectory_id)
-            # a ball takes its pattern target once it has a strike to plan
-            target = self.targets.target_for(tid)[0] if msg.strike_valid else NO_TARGET
-            request = request_from_prediction(msg, target, self.planner_config.ball,
-                                              self.get_parameter('spin_estimate').value)
-        except ValueError as exc:
-            self._refuse('prediction rejected', exc)
-            return
-        stamp = from_time(msg.header.stamp)
-        if abs(stamp - now) > CLOCK_SKEW_WARNING:
-            self.get_logger().warning(
-                f'prediction stamped {stamp - now:+.1f} s from the node clock (against a '
-                f'simulated world, set use_sim_time true)', throttle_duration_sec=5.0)
-        self._act(self.book.on_prediction(tid, now, stamp, request), now, stamp)
+        for goal in self.core.on_prediction(msg):
+            self._publish(goal)
 
     def _poll(self):
-        now = self._now()
-        for action in self.book.poll(now):
-            self._act(action, now, now)
-
-    def _act(self, action, now: float, stamp: float):
-        tid, req = action.trajectory_id, action.request
-        if action.kind == ACTION_PLAN:
-            self._plan(tid, req, now, stamp)
-        elif action.kind == ACTION_TOO_LATE:
-            gid = self.book.sent(tid, StrikeGoal.STATUS_TOO_LATE, now, req)
-            self._publish(goal_to_msg(stamp, self.frame_id, tid, gid, self.planner_name,
-                                      StrikeGoal.STATUS_TOO_LATE, action.reason, req, None,
-                                      self.workspace.lead_time, self.radius))
-        elif action.kind == ACTION_CANCEL:
-            gid = self.book.sent(tid, StrikeGoal.STATUS_CANCELLED, now)
-            self._publish(cancel_goal(stamp, self.frame_id, tid, gid, self.planner_name,
-                                      action.reason, req, self.workspace.lead_time))
-
-    def _plan(self, tid: int, req, now: float, stamp: float):
-        plan = None
-        t0 = time.perf_counter()
-        status, reason = self.workspace.check_hit_point(req.hit_point)
-        if status == WS_OK:                    # no plan for a ball the arm cannot reach
-            try:
-                plan = self.planner.plan(req)
-            except NoSolution as exc:
-                status, reason = self.workspace.check(req, None, now)
-                reason = str(exc) if status == WS_NO_SOLUTION else reason
-            except Exception as exc:   # a planner fault must not stop the node
-                status, reason = WS_NO_SOLUTION, f'planner failed: {exc!r}'
-                self.get_logger().error(f'planner {self.planner_name} failed on ball {tid}: '
-                                        f'{exc!r}', throttle_duration_sec=1.0)
-            else:
-                status, reason = self.workspace.check(req, plan, now)
-        status = STATUSES.index(status)
-        self.counts['plan_seconds'] += time.perf_counter() - t0
-        gid = self.book.sent(tid, status, now, req)
-        goal = goal_to_msg(stamp, self.frame_id, tid, gid, self.planner_name, status, reason,
-                           req, plan, self.workspace.lead_time, self.radius)
-        self._publish(goal)
-        if status == StrikeGoal.STATUS_OK:
-            pose, twist = pose_pair(goal)
-            self.pose_pub.publish(pose)
-            self.twist_pub.publish(twist)
+        for goal in self.core.poll():
+            self._publish(goal)
 
     def _publish(self, goal: StrikeGoal):
         self.goal_pub.publish(goal)
+        if goal.status == StrikeGoal.STATUS_OK:
+            pose, twist = pose_pair(goal)
+            self.pose_pub.publish(pose)
+            self.twist_pub.publish(twist)
         name = _STATUS_NAMES.get(goal.status, str(goal.status))
         self.counts[name] += 1
         if goal.status == StrikeGoal.STATUS_OK:

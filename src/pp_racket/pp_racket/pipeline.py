@@ -1,0 +1,180 @@
+"""The planner node's core (no rclpy): a prediction message in, the goal messages to
+publish out, every goal through the safety gate.
+
+:class:`PlannerCore` does what the node does on each prediction and each poll, so that a
+test or a bench can drive it with any input sequence and a clock of its own:
+
+1. the prediction's frame and fields (pp_racket.adapters; a bad one is refused, counted);
+2. its age: a prediction stamped further than ``workspace.max_prediction_age`` from the
+   clock is stale (the predictor stopped, a backlog; or from the future: another clock):
+   refused, counted,
+   and the goal book never sees it, so a goal out for the ball is cancelled once the
+   book's ``lost_timeout`` passes without a fresh prediction;
+3. the goal book's action (pp_racket.goals: plan, re-plan, too late, cancel);
+4. for a plan: the hit point against the box, the planner, the workspace check;
+5. the goal message, stamped with the prediction's stamp, and the last gate
+   (pp_racket.safety.gate) on the clock read again: a refused STATUS_OK goal goes out
+   with the gate's status and reason instead, a stale one not at all.
+
+Refusals are counted in ``counts`` and reported through ``on_refusal(what, reason)`` (the
+node logs them, throttled). Time comes from ``clock()`` [s], the node's clock.
+"""
+
+import time
+from collections import Counter
+from typing import Callable, List
+
+from pp_common.stamps import from_time
+from pp_msgs.msg import PredictedTrajectory, StrikeGoal
+from pp_racket.adapters import cancel_goal, goal_to_msg, request_from_prediction
+from pp_racket.base import NoSolution, Planner, PlannerConfig
+from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook
+from pp_racket.safety import gate
+from pp_racket.targets import TargetSelector
+from pp_racket.workspace import (STATUS_NO_SOLUTION, STATUS_OK, STATUS_REJECTED_LIMITS,
+                                 STATUS_STALE, STATUSES)
+from pp_racket.workspace import Workspace
+
+#: [s] a prediction stamped further than this from the clock means the two clocks differ
+#: (use_sim_time false against a simulated world, say): the stale reason says so
+CLOCK_SKEW_WARNING = 5.0
+#: stands in for the target of a prediction without a strike (which plans nothing)
+NO_TARGET = (0.0, 0.0, 0.0)
+
+Refusal = Callable[[str, str], None]
+
+
+def _ignore(what: str, reason: str) -> None:
+    return None
+
+
+class PlannerCore:
+    """Predictions to gated strike goals (see the module doc). ``planner``, its
+    ``planner_name``, ``targets``, ``spin_estimate`` and ``book.config`` may be replaced
+    between calls; ``workspace`` and ``planner_config`` are fixed."""
+
+    def __init__(self, planner: Planner, planner_name: str, planner_config: PlannerConfig,
+                 workspace: Workspace, book: GoalBook, targets: TargetSelector,
+                 clock: Callable[[], float], frame_id: str = 'table',
+                 spin_estimate: bool = True, on_refusal: Refusal = _ignore):
+        self.planner, self.planner_name = planner, planner_name
+        self.planner_config, self.workspace = planner_config, workspace
+        self.book, self.targets, self.clock = book, targets, clock
+        self.frame_id, self.spin_estimate = frame_id, spin_estimate
+        self.on_refusal = on_refusal
+        self.radius = planner_config.ball.radius
+        self.counts = Counter()
+        self._source = None     # the stamp (builtin_interfaces/Time) of the prediction in hand
+
+    def refuse(self, what: str, reason: str) -> None:
+        """Count a refusal and report it."""
+        self.counts[what] += 1
+        self.on_refusal(what, f'{reason} ({self.counts[what]} so far)')
+
+    def on_prediction(self, msg: PredictedTrajectory) -> List[StrikeGoal]:
+        """The goals to publish for a prediction, in order (often none)."""
+        now = self.clock()
+        try:
+            if msg.header.frame_id != self.frame_id:
+                raise ValueError(f'frame_id {msg.header.frame_id!r} is not '
+                                 f'{self.frame_id!r}')
+            tid = int(msg.trajectory_id)
+            # a ball takes its pattern target once it has a strike to plan
+            target = self.targets.target_for(tid)[0] if msg.strike_valid else NO_TARGET
+            request = request_from_prediction(msg, target, self.planner_config.ball,
+                                              self.spin_estimate)
+        except ValueError as exc:
+            self.refuse('prediction rejected', str(exc))
+            return []
+        stamp = from_time(msg.header.stamp)
+        status, reason = self.workspace.check_age(stamp, now)
+        if status != STATUS_OK:
+            if abs(stamp - now) > CLOCK_SKEW_WARNING:
+                reason += ('; the stamps are not on the node clock (against a simulated '
+                           'world, set use_sim_time true)')
+            self.refuse('prediction stale' if now > stamp else 'prediction from the future',
+                        reason)
+            return []
+        self._source = msg.header.stamp
+        try:
+            return self._act(self.book.on_prediction(tid, now, stamp, request), now, stamp)
+        finally:
+            self._source = None
+
+    def poll(self) -> List[StrikeGoal]:
+        """The cancels of the balls lost by now."""
+        now = self.clock()
+        out = []
+        for action in self.book.poll(now):
+            out += self._act(action, now, now)
+        return out
+
+    def _act(self, action, now: float, stamp: float) -> List[StrikeGoal]:
+        tid, req = action.trajectory_id, action.request
+        if action.kind == ACTION_PLAN:
+            return self._plan(tid, req, now, stamp)
+        if action.kind == ACTION_TOO_LATE:
+            gid = self.book.sent(tid, StrikeGoal.STATUS_TOO_LATE, now, req)
+            return [self._stamped(goal_to_msg(stamp, self.frame_id, tid, gid, self.planner_name,
+                                              StrikeGoal.STATUS_TOO_LATE, action.reason, req,
+                                              None, self.workspace.lead_time, self.radius))]
+        if action.kind == ACTION_CANCEL:
+            gid = self.book.sent(tid, StrikeGoal.STATUS_CANCELLED, now)
+            return [self._stamped(cancel_goal(stamp, self.frame_id, tid, gid,
+                                              self.planner_name, action.reason, req,
+                                              self.workspace.lead_time))]
+        return []
+
+    def _solve(self, tid: int, req, now: float):
+        """(status name, reason, plan or None) of a request."""
+        status, reason = self.workspace.check_hit_point(req.hit_point)
+        if status != STATUS_OK:                # no plan for a ball the arm cannot reach
+            return status, reason, None
+        try:
+            plan = self.planner.plan(req)
+            status, reason = self.workspace.check(req, plan, now)
+        except NoSolution as exc:
+            status, reason = self.workspace.check(req, None, now)
+            return status, (str(exc) if status == STATUS_NO_SOLUTION else reason), None
+        except Exception as exc:   # a planner fault (or a malformed plan) must not stop us
+            self.refuse('planner failed', f'planner {self.planner_name} on ball {tid}: '
+                        f'{exc!r}')
+            return STATUS_NO_SOLUTION, f'planner failed: {exc!r}', None
+        return status, reason, plan
+
+    def _stamped(self, goal: StrikeGoal) -> StrikeGoal:
+        """The goal with the exact stamp of the prediction in hand (seconds as a double
+        keep a wall-clock stamp only to 0.24 us)."""
+        if self._source is not None:
+            goal.header.stamp = type(self._source)(sec=self._source.sec,
+                                                   nanosec=self._source.nanosec)
+        return goal
+
+    def _goal(self, stamp: float, code: int, reason: str, req, plan) -> StrikeGoal:
+        return self._stamped(goal_to_msg(stamp, self.frame_id, 0, 0, self.planner_name, code,
+                                         reason, req, plan, self.workspace.lead_time,
+                                         self.radius))
+
+    def _plan(self, tid: int, req, now: float, stamp: float) -> List[StrikeGoal]:
+        t0 = time.perf_counter()
+        status, reason, plan = self._solve(tid, req, now)
+        self.counts['plan_seconds'] += time.perf_counter() - t0
+        code = STATUSES.index(status)
+        if code == StrikeGoal.STATUS_OK:
+            try:
+                goal = self._goal(stamp, code, reason, req, plan)
+                status, reason = gate(goal, self.workspace, self.clock(), self.frame_id,
+                                      self.radius)
+            except ValueError as exc:    # a plan the message cannot carry
+                status, reason = STATUS_REJECTED_LIMITS, f'goal not representable: {exc}'
+            if status == STATUS_STALE:
+                self.refuse('goal stale', reason)
+                return []
+            if status != STATUS_OK:
+                self.refuse('goal refused by the safety gate', reason)
+                code, reason, plan = STATUSES.index(status), f'safety gate: {reason}', None
+        if code != StrikeGoal.STATUS_OK:
+            goal = self._goal(stamp, code, reason, req, None)
+        goal.trajectory_id = int(tid)
+        goal.goal_id = self.book.sent(tid, code, now, req)
+        return [goal]

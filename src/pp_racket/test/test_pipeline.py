@@ -1,0 +1,154 @@
+"""The planner node's core: predictions to gated goals, stale predictions refused."""
+
+import math
+
+import numpy as np
+
+from pp_common.stamps import from_time, to_time
+from pp_msgs.msg import PredictedTrajectory, StrikeGoal
+from pp_physics.contacts import racket_normal_from_angles
+from pp_racket.base import NoSolution, Planner, PlannerConfig, RacketPlan
+from pp_racket.goals import GoalBook, GoalConfig
+from pp_racket.pipeline import PlannerCore
+from pp_racket.registry import make_planner
+from pp_racket.targets import TargetSelector
+from pp_racket.workspace import Workspace
+
+WS = Workspace()
+
+
+class Clock:
+    """The core's clock [s]; `step` is added at every read (time passing as it plans)."""
+
+    def __init__(self, t=100.0, step=0.0):
+        self.t, self.step = t, step
+
+    def __call__(self):
+        self.t += self.step
+        return self.t
+
+
+class Fixed(Planner):
+    """Answers every request with one plan, or raises one error; may take time."""
+
+    name = 'fixed'
+
+    def __init__(self, plan=None, error=None, clock=None, takes=0.0):
+        self.plan_, self.error, self.clock, self.takes = plan, error, clock, takes
+
+    def plan(self, request):
+        if self.clock is not None:
+            self.clock.t += self.takes
+        if self.error is not None:
+            raise self.error
+        return self.plan_
+
+
+def _plan(alpha_deg=0.0, beta_deg=-10.0, speed=2.0):
+    n = racket_normal_from_angles(math.radians(alpha_deg), math.radians(beta_deg))
+    return RacketPlan(normal=n, racket_velocity=speed * n)
+
+
+def _core(planner, clock, ws=WS, **kw):
+    book = GoalBook(GoalConfig(lead_time=ws.lead_time, replan_period=0.0, lost_timeout=0.25))
+    return PlannerCore(planner, 'fixed', PlannerConfig(), ws, book, TargetSelector(), clock,
+                       **kw)
+
+
+def _prediction(tid, stamp, ahead=0.5, hit=(0.4, 0.1, 0.25), valid=True):
+    msg = PredictedTrajectory(trajectory_id=tid, predictor='test')
+    msg.header.frame_id = 'table'
+    msg.header.stamp = to_time(stamp)
+    msg.strike_valid = valid
+    msg.strike_time = to_time(stamp + ahead)
+    msg.strike_point.x, msg.strike_point.y, msg.strike_point.z = hit
+    msg.strike_velocity.x, msg.strike_velocity.z = -4.0, 1.0
+    return msg
+
+
+def test_a_fresh_prediction_gives_one_ok_goal_with_its_exact_stamp():
+    clock = Clock(1797335175.704816896)
+    core = _core(Fixed(_plan()), clock)
+    msg = _prediction(3, clock.t - 0.01)
+    msg.header.stamp.nanosec += 1                 # a stamp a double cannot hold exactly
+    (goal,) = core.on_prediction(msg)
+    assert goal.status == StrikeGoal.STATUS_OK, goal.reason
+    assert (goal.header.stamp.sec, goal.header.stamp.nanosec) == \
+        (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    assert goal.trajectory_id == 3 and goal.goal_id == 1 and goal.planner == 'fixed'
+
+
+def test_stale_predictions_make_no_goal_and_the_goal_out_is_cancelled():
+    """The predictor killed: its late backlog plans nothing, the goal out is withdrawn."""
+    clock = Clock()
+    refusals = []
+    core = _core(Fixed(_plan()), clock, on_refusal=lambda what, why: refusals.append(what))
+    (goal,) = core.on_prediction(_prediction(1, clock.t, ahead=0.8))
+    assert goal.status == StrikeGoal.STATUS_OK
+    clock.t += 0.1
+    assert core.poll() == []
+    clock.t += 0.2                         # 0.3 s after the last fresh prediction
+    assert core.on_prediction(_prediction(1, clock.t - 0.26, ahead=0.8)) == []  # a backlog
+    assert core.on_prediction(_prediction(2, clock.t + 0.3)) == []           # the future
+    assert refusals == ['prediction stale', 'prediction from the future']
+    (cancel,) = core.poll()
+    assert cancel.status == StrikeGoal.STATUS_CANCELLED and 'ball lost' in cancel.reason
+    assert from_time(cancel.header.stamp) < from_time(goal.deadline)
+    clock.t += 1.0
+    assert core.poll() == [] and core.counts['prediction stale'] == 1
+
+
+def test_a_clock_other_than_the_stamps_is_named_in_the_reason():
+    reasons = []
+    core = _core(Fixed(_plan()), Clock(1.8e9), on_refusal=lambda what, why: reasons.append(why))
+    assert core.on_prediction(_prediction(1, 50.0)) == []
+    assert 'use_sim_time' in reasons[0]
+
+
+def test_a_plan_outside_the_limits_goes_out_rejected():
+    core = _core(Fixed(_plan(speed=9.0)), Clock())
+    (goal,) = core.on_prediction(_prediction(1, 100.0))
+    assert goal.status == StrikeGoal.STATUS_REJECTED_LIMITS and 'racket speed' in goal.reason
+    assert goal.racket_velocity.x == 0.0          # no pose or velocity on a rejected goal
+
+
+def test_a_slow_plan_is_gated_on_the_clock_after_it():
+    """The workspace check passes at arrival; the gate, on the clock read again after the
+    plan, finds the deadline passed (too late) or the prediction stale (no goal)."""
+    clock = Clock()
+    core = _core(Fixed(_plan(), clock=clock, takes=0.2), clock)
+    (goal,) = core.on_prediction(_prediction(1, 100.0, ahead=0.25))
+    assert goal.status == StrikeGoal.STATUS_TOO_LATE and goal.reason.startswith('safety gate')
+    assert core.counts['goal refused by the safety gate'] == 1
+    core = _core(Fixed(_plan(), clock=clock, takes=0.3), clock)
+    assert core.on_prediction(_prediction(2, clock.t, ahead=1.0)) == []
+    assert core.counts['goal stale'] == 1
+
+
+def test_planner_faults_and_malformed_plans_never_escape():
+    bad = _plan()
+    object.__setattr__(bad, 'normal', np.array([math.nan, 0.0, 1.0]))
+    for planner in (Fixed(error=RuntimeError('boom')), Fixed(bad),
+                    Fixed(error=NoSolution('none'))):
+        core = _core(planner, Clock())
+        (goal,) = core.on_prediction(_prediction(1, 100.0))
+        assert goal.status == StrikeGoal.STATUS_NO_SOLUTION, goal.reason
+
+
+def test_bad_predictions_are_counted_and_skipped():
+    core = _core(Fixed(_plan()), Clock())
+    nan = _prediction(1, 100.0)
+    nan.strike_point.y = math.nan
+    other = _prediction(2, 100.0)
+    other.header.frame_id = 'map'
+    assert core.on_prediction(nan) == [] and core.on_prediction(other) == []
+    assert core.counts['prediction rejected'] == 2
+    assert core.on_prediction(_prediction(3, 100.0))[0].status == StrikeGoal.STATUS_OK
+
+
+def test_the_physics_planner_behind_the_core():
+    core = _core(make_planner('physics', PlannerConfig(speed_mode='free')), Clock())
+    (goal,) = core.on_prediction(_prediction(1, 100.0, hit=(0.4, 0.1, 0.3)))
+    assert goal.status == StrikeGoal.STATUS_OK, goal.reason
+    v = goal.racket_velocity
+    assert 0.0 < math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2) <= WS.max_racket_speed
