@@ -5,5 +5,17 @@ predictor:
     strike_x: 0.4
     observations: 10
     max_observations: 80
+    # a state further than this in time from its flight's last one does not continue it [s]
+    max_stamp_jump: 1.0
+    # a flight whose last states move slower than this gets no prediction [m/s]
+    min_flight_speed: 0.5
+    # where a ball may be (table frame [m]) and how fast [m/s]: states outside are refused
+    envelope:
+      x_min: -6.0
+      x_max: 9.0
+      y_max: 4.5
+      z_min: -1.0
+      z_max: 6.0
+      max_speed: 40.0
     state_topic: ball/state
     prediction_topic: ball/prediction

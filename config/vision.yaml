@@ -12,5 +12,17 @@ fusion:
     # the simulated cameras share two cores with the world and may lag one another by
     # much more than real triggered cameras would
     max_delay: 1.0
+    # a detection further than this from the rig clock (the median of the cameras' latest
+    # stamps) is not fused: a far-future or far-past stamp; must exceed max_delay
+    max_stamp_jump: 5.0
+    # where a fused ball may be (table frame [m]) and how fast [m/s]: a point outside is not
+    # published (pp_physics.envelope)
+    envelope:
+      x_min: -6.0
+      x_max: 9.0
+      y_max: 4.5
+      z_min: -1.0
+      z_max: 6.0
+      max_speed: 40.0
     velocity_window: 7
     frame_id: table

@@ -19,12 +19,26 @@ from pp_predict.base import Prediction
 from pp_predict.measurement import covariance_problem
 
 
+def _vector(v) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], dtype=float)
+
+
 def state_from_msg(msg: BallState):
-    """(trajectory_id, t [s], position (3,)); ValueError names a malformed field."""
-    p = np.array([msg.position.x, msg.position.y, msg.position.z])
+    """(trajectory_id, t [s], position (3,), velocity (3,) [m/s] or None if not valid);
+    ValueError names a malformed field (a stamp's nanosec beyond a second, a non-finite
+    position, or a non-finite velocity, spin or reprojection error where valid)."""
+    if not 0 <= msg.header.stamp.nanosec < 1_000_000_000:
+        raise ValueError(f'header.stamp.nanosec {msg.header.stamp.nanosec} is not below 1e9')
+    p = _vector(msg.position)
     if not np.all(np.isfinite(p)):
         raise ValueError(f'position is not finite: {p.tolist()}')
-    return int(msg.trajectory_id), from_time(msg.header.stamp), p
+    velocity = _vector(msg.velocity) if msg.velocity_valid else None
+    for name, value in (('velocity', velocity),
+                        ('spin', _vector(msg.spin) if msg.spin_valid else None),
+                        ('reprojection_error', msg.reprojection_error)):
+        if value is not None and not np.all(np.isfinite(value)):
+            raise ValueError(f'{name} is not finite: {np.asarray(value).tolist()}')
+    return int(msg.trajectory_id), from_time(msg.header.stamp), p, velocity
 
 
 def state_covariance_from_msg(msg: BallState) -> Optional[np.ndarray]:
@@ -40,6 +54,21 @@ def state_covariance_from_msg(msg: BallState) -> Optional[np.ndarray]:
     if problem is not None:
         raise ValueError(f'position_covariance is {problem}')
     return c
+
+
+def prediction_problem(pred: Prediction) -> Optional[str]:
+    """None if every number a PredictedTrajectory would carry from ``pred`` is finite, else
+    which is not (a prediction that overflowed is not published)."""
+    parts = [('points', pred.points), ('sample_times', pred.sample_times),
+             ('velocities', pred.velocities), ('strike_covariance', pred.strike_covariance)]
+    for name, event in (('bounce', pred.bounce), ('strike', pred.strike)):
+        if event is not None:
+            parts += [(f'{name}.t', event.t), (f'{name}.point', event.point),
+                      (f'{name}.velocity', event.velocity)]
+    for name, value in parts:
+        if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+            return f'{name} is not finite'
+    return None
 
 
 def prediction_to_msg(pred: Prediction, header, trajectory_id: int, strike_x: float,

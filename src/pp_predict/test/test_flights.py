@@ -53,7 +53,7 @@ def test_flight_is_over_past_the_strike_plane_after_its_bounce(bounced):
     zs = [0.3, 0.2, BOUNCE_Z_PASSED - 0.01 if bounced else 0.1, 0.2, 0.25, 0.25]
     got = []
     for k, (x, z) in enumerate(zip(xs, zs)):
-        book.add(3, 0.01 * k, state(x, z))
+        book.add(3, 0.05 * k, state(x, z))                  # at most 16 m/s
         got.append(book.window(3, strike_x, observations=3, max_observations=80) is not None)
     # predictions from the third state until the state clearly past the plane
     assert got == [False, False, True, True, True, not bounced]

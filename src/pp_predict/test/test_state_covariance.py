@@ -39,7 +39,7 @@ def test_flight_book_keeps_covariances_aligned_with_states():
     covs = [None if k % 3 == 0 else (k + 1) * 1e-6 * np.eye(3) for k in range(12)]
     for k, c in enumerate(covs):
         book.add(5, 0.01 * k, np.array([2.5 - 0.05 * k, 0.0, 0.3]), c)
-        book.add(6, 0.01 * k, np.array([2.5, 0.0, 0.3]))          # another flight, none
+        book.add(6, 0.01 * k, np.array([2.4 - 0.05 * k, 0.1, 0.3]))  # another, none
     t, p, cov = book.window(5, 0.4, observations=10, max_observations=7,
                             with_covariances=True)
     assert t.shape == (7,) and p.shape == (7, 3) and cov.shape == (7, 3, 3)

@@ -2,10 +2,9 @@
 
 Pieces, each usable alone:
 
-* :class:`FrameGrouper` collects the detections of one instant from every camera by their
-  stamps (paper 000 section 2.1 triggers all cameras from a master camera, so the frames of
-  one instant carry nearly the same stamp) and emits the group once it is complete, or
-  complete as it will be (a camera skipped that frame), in stamp order.
+* :class:`~pp_vision.grouping.FrameGrouper` collects the detections of one instant from
+  every camera by their stamps and emits the group once it is complete, or complete as it
+  will be (a camera skipped that frame), in stamp order; bad stamps never stop it.
 * :class:`~pp_vision.triangulation.Triangulator` turns a group into a 3D point.
 * :class:`TrajectorySegmenter` gives each point the id of the ball's trajectory (a new id per
   served or returned-back ball).
@@ -13,35 +12,32 @@ Pieces, each usable alone:
   against time (paper 002 fits the initial trajectory with three second-order polynomials of
   time, its Eqs. 18-19), restarting at a bounce so no fit straddles it.
 * :class:`FusionCore` wires them: ``add(camera, stamp, found, u, v)`` per detection message.
+  Bad input (see :class:`FusionCore`) is counted by kind in ``FusionCore.faults``
+  (pp_common.faults.FaultLog), never a stuck camera or a poisoned state.
 
 Time is always passed in (detection stamps [s]); nothing here reads a clock.
 """
 
-from dataclasses import dataclass, field
-import logging
+from dataclasses import dataclass
 import math
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from pp_common.faults import FaultLog
+from pp_physics.envelope import Envelope
 from pp_physics.geometry import BOUNCE_Z_LIVE, NET_X
 from pp_vision.camera import BALL_RADIUS
+from pp_vision.grouping import _finite, FrameGrouper, Group, GROUPER_FAULTS
 from pp_vision.rig import Rig
 from pp_vision.triangulation import FusedPoint, TriangulationConfig, Triangulator
 
-_LOG = logging.getLogger(__name__)
+__all__ = ['FrameGrouper', 'FusedState', 'FusionCore', 'Group', 'TrajectorySegmenter',
+           'VelocityEstimator']
 
 #: [m/s] a bounce is only looked for when the fitted fall is faster than this (not for a ball
 #: rolling or lying on the table, whose fitted vz is noise).
 MIN_FALL_SPEED = 0.5
-
-
-def _finite(value: Any, name: str) -> float:
-    """``value`` as a finite float, else ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(value):
-        raise ValueError(f'{name}: expected a finite number, got {value!r}')
-    return float(value)
 
 
 def _positive(value: Any, name: str) -> float:
@@ -61,129 +57,6 @@ def _point(p: Any, name: str = 'p') -> np.ndarray:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ValueError(f'{name}: expected 3 finite numbers, got {p!r}')
     return arr
-
-
-# ====================================================================== grouping
-@dataclass
-class Group:
-    """Detections of one instant.
-
-    Attributes:
-        stamp: mean of the member stamps [s].
-        observations: camera name -> the detection passed to :meth:`FrameGrouper.add`.
-        stamps: camera name -> that detection's stamp [s].
-    """
-
-    stamp: float
-    observations: Dict[str, Any] = field(default_factory=dict)
-    stamps: Dict[str, float] = field(default_factory=dict)
-
-    def _add(self, camera: str, stamp: float, detection: Any) -> None:
-        """Add one member and update the mean stamp."""
-        self.observations[camera] = detection
-        self.stamps[camera] = stamp
-        self.stamp = float(np.mean(list(self.stamps.values())))
-
-
-class FrameGrouper:
-    """Groups per-camera detections of the same instant by stamp.
-
-    A detection joins the pending group whose stamp is nearest within ``tolerance`` and that
-    has nothing from its camera yet, else it opens a new group. The oldest pending group is
-    emitted once every camera has reported for it, or every missing camera has already
-    reported a later frame (stamp beyond the group's by more than ``tolerance``; each camera's
-    detections arrive in stamp order, cameras may interleave in any order), or the newest
-    stamp seen is more than ``max_delay`` past it (a camera that stopped). Groups come out in
-    stamp order; a detection older than an emitted group is dropped and counted.
-    """
-
-    def __init__(self, camera_names: Sequence[str], tolerance: float,
-                 max_delay: float = 0.1) -> None:
-        """Group detections of ``camera_names`` whose stamps agree within ``tolerance`` [s].
-
-        Use a tolerance below half a frame period; 0 groups equal stamps only
-        (hardware-triggered cameras). ``max_delay`` [s, stamp time]: a group is emitted at the
-        latest when a detection more than this much newer arrives.
-        """
-        names = list(camera_names)
-        if not names or not all(isinstance(n, str) and n for n in names):
-            raise ValueError(f'camera_names: expected non-empty strings, got {camera_names!r}')
-        if len(set(names)) != len(names):
-            raise ValueError(f'camera_names: names must be unique, got {names}')
-        self.camera_names: Tuple[str, ...] = tuple(names)
-        self.tolerance = _finite(tolerance, 'tolerance')
-        if self.tolerance < 0.0:
-            raise ValueError(f'tolerance: must be >= 0, got {tolerance!r}')
-        self.max_delay = _positive(max_delay, 'max_delay')
-        self._pending: List[Group] = []
-        self._last: Dict[str, float] = {}
-        self._newest = -math.inf
-        self._emitted = -math.inf
-        #: Detections dropped because their instant had already been emitted.
-        self.dropped = 0
-
-    @property
-    def pending(self) -> int:
-        """Number of groups waiting for more cameras."""
-        return len(self._pending)
-
-    def add(self, camera: str, stamp: float, detection: Any) -> List[Group]:
-        """Add one camera's detection at ``stamp`` [s]; returns the groups now complete.
-
-        Raises ValueError for an unknown camera, a non-finite stamp, or a stamp not after that
-        camera's previous one.
-        """
-        if camera not in self.camera_names:
-            raise ValueError(f'camera: unknown camera {camera!r} (known: '
-                             f'{list(self.camera_names)})')
-        t = _finite(stamp, 'stamp')
-        last = self._last.get(camera)
-        if last is not None and not t > last:
-            raise ValueError(f'stamp: {t} from {camera} is not after its previous stamp {last}')
-        self._last[camera] = t
-        self._newest = max(self._newest, t)
-        if t <= self._emitted + self.tolerance:
-            self.dropped += 1
-            _LOG.debug('dropped late detection from %s at %.6f', camera, t)
-            return self._emit_ready()
-        best = None
-        for g in self._pending:
-            if camera not in g.observations and abs(g.stamp - t) <= self.tolerance:
-                if best is None or abs(g.stamp - t) < abs(best.stamp - t):
-                    best = g
-        if best is None:
-            best = Group(stamp=t)
-            self._pending.append(best)
-        best._add(camera, t, detection)
-        self._pending.sort(key=lambda g: g.stamp)
-        return self._emit_ready()
-
-    def _ready(self, g: Group) -> bool:
-        """Whether no camera will add to ``g`` any more."""
-        if self._newest - g.stamp > self.max_delay:
-            return True
-        for n in self.camera_names:
-            if n not in g.observations and not self._last.get(n, -math.inf) > \
-                    g.stamp + self.tolerance:
-                return False
-        return True
-
-    def _emit_ready(self) -> List[Group]:
-        """Pop the ready groups from the head of the queue."""
-        out = []
-        while self._pending and self._ready(self._pending[0]):
-            g = self._pending.pop(0)
-            self._emitted = max(self._emitted, g.stamp)
-            out.append(g)
-        return out
-
-    def flush(self) -> List[Group]:
-        """Emit every pending group, complete or not, in stamp order."""
-        out = self._pending
-        self._pending = []
-        if out:
-            self._emitted = max(self._emitted, out[-1].stamp)
-        return out
 
 
 # ====================================================================== velocity
@@ -394,13 +267,36 @@ class FusedState:
     rejected: Tuple[str, ...] = ()
 
 
+#: the kinds of bad input the fusion core counts (FusionCore.faults): a message the node
+#: could not read, the grouper's kinds (pp_vision.grouping), a non-boolean ``found``, a ball
+#: centre outside its image, a fused point outside the envelope (not published), a fused
+#: velocity above its speed limit (published without velocity), numpy floating-point warnings
+FUSION_FAULTS = ('malformed',) + GROUPER_FAULTS + (
+    'bad_found', 'out_of_image', 'out_of_envelope', 'too_fast', 'numeric')
+
+#: a detected ball centre may lie this fraction of the image size outside the image (a ball
+#: cut by the image border) before it is refused
+IMAGE_MARGIN = 0.1
+
+
 class FusionCore:
-    """Detections of every camera in, fused ball states out (the fusion node's core)."""
+    """Detections of every camera in, fused ball states out (the fusion node's core).
+
+    Bad input never stops it: a detection with an unknown camera, a non-finite or
+    out-of-order stamp or a non-boolean ``found`` is refused (BadInput, a ValueError naming
+    the field); a ball centre that is not finite or lies outside its image (beyond
+    ``IMAGE_MARGIN``) is taken as not found; bad stamps (far future or past, a camera's
+    clock stepping back) are handled by the grouper (pp_vision.grouping) without blocking
+    any camera; a fused point outside ``envelope`` is dropped and a fused velocity above its
+    speed limit is left out. Each is counted in ``faults`` by kind (``FUSION_FAULTS``) with
+    a message saying what was wrong.
+    """
 
     def __init__(self, rig: Rig, triangulation: Optional[TriangulationConfig] = None,
                  tolerance: Optional[float] = None, velocity_window: int = 7,
                  velocity_order: int = 2, segment_gap: float = 0.15, segment_jump: float = 0.5,
-                 max_delay: float = 0.1) -> None:
+                 max_delay: float = 0.1, max_jump: float = 5.0,
+                 envelope: Optional[Envelope] = None) -> None:
         """Fuse the detections of the cameras of ``rig``.
 
         Args:
@@ -411,16 +307,21 @@ class FusionCore:
             velocity_window, velocity_order: the sliding velocity fit (paper 002: order 2).
             segment_gap: [s] time without points that starts a new trajectory id.
             segment_jump: [m] position jump that starts a new trajectory id.
-            max_delay: [s, stamp time] an instant is fused at the latest once a detection
-                this much newer arrives (a stalled camera).
+            max_delay: [s, stamp time] an instant is fused at the latest once the rig clock
+                is this much past it (a stalled camera).
+            max_jump: [s] a detection further than this from the rig clock is not fused
+                (far future or past; > max_delay).
+            envelope: where a fused ball may be and how fast (default Envelope()).
         """
         self.rig = rig
         self.triangulator = Triangulator(rig, triangulation)
         if tolerance is None:
             tolerance = 0.4 / max(c.fps for c in rig.cameras.values())
-        self.grouper = FrameGrouper(rig.names, tolerance, max_delay)
+        self.faults = FaultLog(FUSION_FAULTS)
+        self.grouper = FrameGrouper(rig.names, tolerance, max_delay, max_jump, self.faults)
         self.velocity = VelocityEstimator(velocity_window, velocity_order)
         self.segmenter = TrajectorySegmenter(segment_gap, segment_jump)
+        self.envelope = envelope if envelope is not None else Envelope()
         #: Counters for the node to report: groups, fused, not_fused (>= 2 detections but no
         #: consistent point), rejected (detections dropped by the gate), late (detections
         #: arriving after their instant was fused).
@@ -433,24 +334,54 @@ class FusionCore:
 
         Cameras should report every frame, found or not, so groups complete without waiting.
         Returns the states of the instants completed by this message (often none or one).
-        Raises ValueError naming the field for an unknown camera, a non-finite stamp, a
-        non-boolean ``found`` or non-finite pixels of a found ball.
+        Raises BadInput (a ValueError) naming the field for an unknown camera, a non-finite
+        or out-of-order stamp or a non-boolean ``found``; a found ball whose pixels are not
+        finite or lie outside the image is counted and taken as not found (the camera did
+        report the frame, so its instant need not wait for it).
         """
-        if camera not in self.rig.cameras:
-            raise ValueError(f'camera: unknown camera {camera!r} (rig has {self.rig.names})')
-        stamp = _finite(stamp, 'stamp')
+        f = self.faults
+        cam = self.rig.cameras.get(camera)
+        if cam is None:
+            raise f.refuse('unknown_camera', f'camera: unknown camera {camera!r} (rig has '
+                           f'{self.rig.names})')
+        try:
+            stamp = _finite(stamp, 'stamp')
+        except ValueError as exc:
+            raise f.refuse('non_finite', str(exc)) from exc
         if not isinstance(found, (bool, np.bool_)):
-            raise ValueError(f'found: expected a bool, got {found!r}')
+            raise f.refuse('bad_found', f'found: expected a bool, got {found!r}')
         det = None
         if found:
-            det = (_finite(u, 'u'), _finite(v, 'v'))
+            try:
+                det = (_finite(u, 'u'), _finite(v, 'v'))
+            except ValueError as exc:
+                f.add('non_finite', f'{exc} from {camera}; taken as not found')
+            if det is not None and not self._in_image(cam, *det):
+                f.add('out_of_image', f'u, v: ({det[0]:.6g}, {det[1]:.6g}) px from '
+                      f'{camera} lies outside its {cam.width}x{cam.height} image; taken '
+                      f'as not found')
+                det = None
+        resets = self.grouper.resets
         groups = self.grouper.add(camera, stamp, det)
         self.stats['late'] = self.grouper.dropped
-        return self._process(groups)
+        if self.grouper.resets != resets:
+            # the rig clock went back: the trajectory starts afresh
+            self.segmenter.reset()
+            self.velocity.reset()
+        with f.numeric('triangulation'):
+            return self._process(groups)
+
+    @staticmethod
+    def _in_image(cam, u: float, v: float) -> bool:
+        """Whether (u, v) [px] lies in ``cam``'s image, within ``IMAGE_MARGIN``."""
+        mu, mv = IMAGE_MARGIN * cam.width, IMAGE_MARGIN * cam.height
+        return (-0.5 - mu <= u <= cam.width - 0.5 + mu
+                and -0.5 - mv <= v <= cam.height - 0.5 + mv)
 
     def flush(self) -> List[FusedState]:
         """Fuse every pending group (e.g. at shutdown or end of a recording)."""
-        return self._process(self.grouper.flush())
+        with self.faults.numeric('triangulation'):
+            return self._process(self.grouper.flush())
 
     def _process(self, groups: List[Group]) -> List[FusedState]:
         """Triangulate, segment and differentiate the emitted groups."""
@@ -467,11 +398,22 @@ class FusionCore:
                 continue
             self.stats['fused'] += 1
             self.stats['rejected'] += len(point.rejected)
+            problem = self.envelope.position_problem(point.position)
+            if problem is not None:
+                self.faults.add('out_of_envelope', f'fused point at {g.stamp:.9g} s from '
+                                f'{list(point.cameras)}: {problem}; not published')
+                continue
             previous = self.segmenter.trajectory_id
             tid = self.segmenter.update(g.stamp, point.position)
             if tid != previous:
                 self.velocity.reset()
             vel = self.velocity.update(g.stamp, point.position)
+            if vel is not None:
+                problem = self.envelope.speed_problem(vel)
+                if problem is not None:
+                    self.faults.add('too_fast', f'fused velocity at {g.stamp:.9g} s: '
+                                    f'{problem}; published without velocity')
+                    vel = None
             out.append(FusedState(stamp=g.stamp, trajectory_id=tid, position=point.position,
                                   covariance=point.covariance, velocity=vel,
                                   cameras=point.cameras,

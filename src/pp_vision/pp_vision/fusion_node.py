@@ -6,15 +6,25 @@ camera is known by header.frame_id), groups the detections of one instant by sta
 selection rule; reprojection gating), and publishes `state_topic` (pp_msgs/BallState:
 position with covariance, velocity from a sliding polynomial fit, cameras used,
 reprojection error, trajectory id).
+
+Bad input never stops it or a camera (pp_vision.fusion.FusionCore, pp_vision.grouping):
+each kind (`FUSION_FAULTS`: an unknown camera, non-finite fields, stamps out of order or
+off the rig clock by more than `max_stamp_jump`, late detections, a fused point outside the
+envelope `envelope.*`, ...) is counted and warned about, throttled per kind with its
+running count; the counts are in the periodic report.
 """
+
+import time
 
 from rclpy.node import Node
 
 from pp_common.config import find_config_file
-from pp_common.ros_node import run_node
+from pp_common.faults import BadInput
+from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
 from pp_common.ros_qos import best_effort, STREAM_QOS
 from pp_msgs.msg import BallDetection, BallState
+from pp_physics.envelope import Envelope, ENVELOPE_PARAMETERS
 from pp_vision.adapters import detection_from_msg, state_to_msg
 from pp_vision.fusion import FusionCore
 from pp_vision.rig import load_rig
@@ -32,6 +42,13 @@ class FusionNode(Node):
 
     def __init__(self):
         super().__init__('fusion')
+        with start_up_checks(self):
+            self._start()
+        self.get_logger().info(f'fusing {sorted(self.by_frame)} ({self.method}) -> '
+                               f'{self.pub.topic_name}')
+        self.create_timer(5.0, self._report)
+
+    def _start(self):
         ro = dict(read_only=True)
         self.declare_parameter('rig', 'rigs/paper000.yaml', descriptor(
             'camera rig YAML with the calibration (relative to config/)', **ro))
@@ -54,9 +71,16 @@ class FusionNode(Node):
             'detections closer in time than this are one instant [s]',
             float_range=(0.0, 0.05), **ro))
         self.declare_parameter('max_delay', 0.1, descriptor(
-            'how far (in stamp time) the other cameras may run ahead before an '
+            'how far the rig clock (stamp time) may run ahead before an '
             'instant is fused without a silent camera [s]',
             float_range=(0.0, 5.0), **ro))
+        self.declare_parameter('max_stamp_jump', 5.0, descriptor(
+            'a detection whose stamp is further than this from the rig clock (the median '
+            'of the latest stamps of the cameras) is not fused; its camera restarts at its next '
+            'frame on the clock [s] (> max_delay)', float_range=(0.1, 3600.0), **ro))
+        for name, text, bounds in ENVELOPE_PARAMETERS:
+            self.declare_parameter(f'envelope.{name}', getattr(Envelope(), name), descriptor(
+                f'{text}; a fused point outside is not published', float_range=bounds, **ro))
         self.declare_parameter('velocity_window', 7, descriptor(
             'points in the sliding velocity fit', int_range=(4, 50), **ro))
         self.declare_parameter('detection_topic', 'ball/detections', descriptor(
@@ -75,43 +99,46 @@ class FusionNode(Node):
         tri = TriangulationConfig(method=method, pixel_sigma=g('pixel_sigma').value,
                                   gate_px=g('gate_px').value,
                                   min_cameras=g('min_cameras').value)
+        if not g('max_stamp_jump').value > g('max_delay').value:
+            raise ValueError(f'parameter max_stamp_jump: {g("max_stamp_jump").value} must '
+                             f'exceed max_delay {g("max_delay").value}')
+        envelope = Envelope(**{name: g(f'envelope.{name}').value
+                               for name, _, _ in ENVELOPE_PARAMETERS})
         self.core = FusionCore(self.rig, tri, tolerance=g('sync_tolerance').value,
                                velocity_window=g('velocity_window').value,
-                               max_delay=g('max_delay').value)
+                               max_delay=g('max_delay').value,
+                               max_jump=g('max_stamp_jump').value, envelope=envelope)
+        self.method = method
         self.by_frame = {cam.frame_id: name for name, cam in self.rig.cameras.items()}
         self.frame_id = g('frame_id').value
-        self.rejected = 0
         self.pub = self.create_publisher(BallState, g('state_topic').value, STREAM_QOS)
         self.sub = self.create_subscription(BallDetection, g('detection_topic').value,
                                             self._on_detection, DETECTION_QOS)
-        self.get_logger().info(f'fusing {sorted(self.by_frame)} ({method}) -> '
-                               f'{self.pub.topic_name}')
-        self.create_timer(5.0, self._report)
 
     def _report(self):
         stats = self.core.stats
-        if stats.get('groups'):
-            self.get_logger().info(f'instants {stats}, rejected detections {self.rejected}')
-
-    def _reject(self, msg, why):
-        self.rejected += 1
-        self.get_logger().warning(f'detection from {msg.header.frame_id!r} rejected: {why} '
-                                  f'({self.rejected} rejected so far)',
-                                  throttle_duration_sec=1.0)
+        faults = self.core.faults
+        if stats.get('groups') or faults.total:
+            self.get_logger().info(f'instants {stats}, bad input {faults.counts}')
 
     def _on_detection(self, msg: BallDetection):
+        faults = self.core.faults
         try:
             frame_id, stamp, found, u, v = detection_from_msg(msg)
             camera = self.by_frame.get(frame_id)
             if camera is None:
-                raise ValueError(f'header.frame_id {frame_id!r} is no camera of the rig '
-                                 f'({sorted(self.by_frame)})')
+                raise faults.refuse('unknown_camera', f'header.frame_id {frame_id!r} is no '
+                                    f'camera of the rig ({sorted(self.by_frame)})')
             states = self.core.add(camera, stamp, found, u, v)
+        except BadInput:
+            states = []                     # counted by the core
         except ValueError as exc:
-            self._reject(msg, exc)
-            return
+            faults.add('malformed', f'detection from {msg.header.frame_id!r}: {exc}')
+            states = []
         for s in states:
             self.pub.publish(state_to_msg(s, self.frame_id))
+        for line in faults.due(time.monotonic()):
+            self.get_logger().warning(line)
 
 
 def main(args=None):

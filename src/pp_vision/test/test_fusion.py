@@ -302,8 +302,6 @@ def test_fusion_core_uses_paper000_rule(rig):
     (('cam_top', 0.0, True, 1.0, 2.0), 'camera'),
     (('cam_left', float('inf'), True, 1.0, 2.0), 'stamp'),
     (('cam_left', 0.0, 'yes', 1.0, 2.0), 'found'),
-    (('cam_left', 0.0, True, float('nan'), 2.0), 'u'),
-    (('cam_left', 0.0, True, 1.0, None), 'v'),
 ])
 def test_fusion_core_bad_input(rig, args, field):
     core = FusionCore(rig)
