@@ -151,3 +151,27 @@ def test_a_bad_argument_leaves_no_traceback_and_no_output(tmp_path):
     res = run_cli(str(tmp_path / 'nope.csv'), '--lead-time', '0')
     assert res.returncode == 2 and 'Traceback' not in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_a_run_where_every_prediction_fails_ends_in_one_line_with_exit_1(sim_csv, tmp_path):
+    # equal stamps: every flight merges into one observation, every predictor refuses it
+    trajs = read_trajectories(sim_csv)
+    for tr in trajs:
+        tr.t[:] = tr.t[0]
+    path = tmp_path / 'equal.csv'
+    write_trajectories(path, trajs)
+    out = tmp_path / 'equal.json'
+    res = run_cli(str(path), '--predictor', 'physics/ekf', '--json', str(out))
+    assert res.returncode == 1 and 'Traceback' not in res.stderr
+    err = res.stderr.strip().splitlines()
+    assert len(err) == 1 and 'every prediction failed' in err[0], err
+    assert 'need at least 3' in err[0] and 'duplicate stamps in trajectories' in err[0]
+    row = strict_json(out)['predictors']['physics/ekf']    # the figures are still written
+    assert row['n'] > 0 and row['failed_predictions'] == row['n']
+
+
+def test_observations_below_a_predictors_minimum_are_refused_before_the_run(sim_csv):
+    res = run_cli(str(sim_csv), '--predictor', 'dual_ann', '--observations', '5')
+    assert res.returncode == 2 and res.stdout == ''
+    assert res.stderr.strip() == ('pp: error: --observations 5: dual_ann needs at least 10 '
+                                  '(choose the predictors with --predictor)')

@@ -125,8 +125,10 @@ def _play(args) -> int:
 def _reindex(args) -> int:
     from pathlib import Path
     from pp_bringup.bag_recover import recover
+    if not Path(args.bag).exists():
+        raise FileNotFoundError(f'bag {args.bag} does not exist')
     if not Path(args.bag).is_dir():
-        raise ValueError(f'bag {args.bag} is not a directory')
+        raise NotADirectoryError(f'bag {args.bag} is not a directory')
     counts = recover(args.bag)
     print(f'{args.bag}: indexed (metadata.yaml matches the MCAP file)')
     print()
@@ -141,16 +143,32 @@ COMMANDS = {'info': _info, 'export': _export, 'compare': _compare, 'play': _play
             'reindex': _reindex}
 
 
+def check_outputs(args) -> None:
+    """ValueError naming an output path (--json, --out) that cannot be written, before the
+    bag is read."""
+    from pp_bringup.bench_predict import check_writable
+    for option in ('json', 'out'):
+        path = getattr(args, option, None)
+        if path:
+            check_writable(path, '--' + option)
+
+
 def cmd_bag(args) -> int:
     """Run one `pp bag` subcommand; 2 for bad input (one line on stderr), 1 on failure."""
     from pp_bringup.bag_replay import BagError
+    from pp_bringup.cli_errors import one_line
+    try:
+        check_outputs(args)
+    except ValueError as exc:
+        print(f'pp bag {args.bag_command}: {exc}', file=sys.stderr)
+        return 2
     try:
         return COMMANDS[args.bag_command](args)
     except (BagError, FileNotFoundError, NotADirectoryError) as exc:
-        print(f'pp bag {args.bag_command}: {exc}', file=sys.stderr)
+        print(f'pp bag {args.bag_command}: {one_line(exc)}', file=sys.stderr)
         return 2
     except (ValueError, OSError, RuntimeError) as exc:
-        print(f'pp bag {args.bag_command}: {exc}', file=sys.stderr)
+        print(f'pp bag {args.bag_command}: {one_line(exc)}', file=sys.stderr)
         return 1
 
 

@@ -33,7 +33,8 @@ import subprocess
 import sys
 
 from pp_bringup.paths import repo_root
-from pp_bringup.cli_errors import one_line_errors
+from pp_bringup.cli_errors import check_positive, one_line, one_line_parsers
+from pp_bringup.eval_cli import add_eval_parser, cmd_eval_predict
 from pp_bringup.sim_cli import add_sim_parser, cmd_sim
 from pp_common.config import config_path
 
@@ -44,7 +45,35 @@ def cmd_test(extra):
                            env=dict(os.environ))
 
 
+def check_bench_arguments(args) -> None:
+    """ValueError naming the first bad `pp bench` option, before any measurement."""
+    from pp_bringup.bench_predict import check_writable
+    for option in ('accuracy_frames', 'points', 'frames', 'n', 'balls_per_target', 'balls'):
+        check_positive(getattr(args, option), '--' + option.replace('_', '-'))
+    if args.predictor:
+        from pp_predict.registry import predictor_names
+        unknown = [n for n in args.predictor if n not in predictor_names()]
+        if unknown:
+            raise ValueError(f'--predictor {unknown[0]!r}: unknown predictor; known: '
+                             f'{", ".join(predictor_names())}')
+    if args.what == 'racket':
+        from pp_bringup.bench_racket import SPIN_CLASSES, VARIANTS
+        unknown = [n for n in args.planner or () if n not in VARIANTS]
+        if unknown:
+            raise ValueError(f'--planner {unknown[0]!r}: unknown planner; known: '
+                             f'{", ".join(VARIANTS)}')
+        if args.balls_per_target < len(SPIN_CLASSES):
+            raise ValueError(f'--balls-per-target must be >= {len(SPIN_CLASSES)} (one per '
+                             f'spin class), got {args.balls_per_target}')
+    if args.set:
+        from pp_bringup.launch import parse_overrides
+        parse_overrides(args.set)
+    if args.json:
+        check_writable(args.json, '--json')
+
+
 def cmd_bench(args):
+    check_bench_arguments(args)
     results = {}
     if args.what == 'sim':
         from pp_bringup.bench_sim import bench_launcher, bench_render, format_sim_tables
@@ -101,27 +130,6 @@ def cmd_bench(args):
     return 0
 
 
-def cmd_eval_predict(args):
-    from pp_bringup.bench_predict import (check_eval_arguments, eval_document, eval_file,
-                                          format_table, protocol_title, read_trajectory_file,
-                                          stamp_report, write_json)
-    # every argument is checked before the file is scored (ValueError: one line, exit 2)
-    names, k, lead = check_eval_arguments(args.predictor, args.all, args.observations,
-                                          args.lead_time, args.strike_x, args.json)
-    trajectories = read_trajectory_file(args.file)
-    stamps = stamp_report(trajectories)
-    if stamps['duplicate_stamps']:
-        ids = ', '.join(stamps['duplicate_stamps'])
-        print(f'pp eval-predict: note: {args.file}: duplicate stamps in trajectories {ids}; '
-              'passed to the predictors as recorded', file=sys.stderr)
-    res = eval_file(args.file, names, k, args.strike_x, lead, trajectories=trajectories)
-    print(format_table(res, f'{args.file}: {protocol_title(k, lead)}, strike plane '
-                            f'x = {args.strike_x} m'))
-    if args.json:
-        write_json(args.json, eval_document(res, args.file, args.strike_x, k, lead, stamps))
-    return 0
-
-
 #: the networks' validation flights (n, seed): every choice between configurations is made on
 #: them (docs/PREDICTORS_ANN.md); the test seeds (2000+) never are
 ANN_VALIDATION = (300, 1500)
@@ -132,22 +140,30 @@ def cmd_train(args):
     from pp_bringup.bench_predict import dataset
     from pp_predict.train_dual_ann import PRESETS, print_progress, train_and_save, TrainConfig
 
+    # every argument is checked before the data are generated (ValueError: one line, 2)
     if args.seed < 1000 or args.seed >= 2000:
-        raise SystemExit('pp train: training seeds are 1000-1999 (test sets use 2000+)')
+        raise ValueError(f'--seed {args.seed}: training seeds are 1000-1999 (test sets use '
+                         '2000+)')
     if args.seed == ANN_VALIDATION[1]:
-        raise SystemExit(f'pp train: --seed {args.seed} is the validation seed; use another')
-    data = dataset(args.n, args.seed)
-    print(f'training data: {data} ({args.n} simulated trajectories, seed {args.seed})')
+        raise ValueError(f'--seed {args.seed} is the validation seed; use another')
+    check_positive(args.n, '--n', ' trajectories')
+    if args.max_iterations is not None:
+        check_positive(args.max_iterations, '--max-iterations')
+    for option, sizes in (('--hidden1', args.hidden1), ('--hidden2', args.hidden2)):
+        for size in sizes or ():
+            check_positive(size, option, ' units')
     name = args.name or args.what.replace('-', '_')
     # the shipped models' own settings (PRESETS) unless a model's metadata says otherwise
     preset = args.preset or args.what.replace('-', '_')
     if preset not in PRESETS:
-        raise SystemExit(f'pp train: unknown preset {preset!r}; known: {sorted(PRESETS)}')
+        raise ValueError(f'--preset {preset!r}: unknown; known: {", ".join(sorted(PRESETS))}')
     cfg = PRESETS[preset]
     if args.from_model:
-        meta = json.loads(open(args.from_model).read())
+        meta = read_model_metadata(args.from_model)
         known = {f.name for f in dataclasses.fields(TrainConfig)}
         cfg = TrainConfig(**{k: v for k, v in meta.get('config', {}).items() if k in known})
+    data = dataset(args.n, args.seed)
+    print(f'training data: {data} ({args.n} simulated trajectories, seed {args.seed})')
     overrides = {k: v for k, v in (('hidden1', args.hidden1), ('hidden2', args.hidden2),
                                    ('optimizer', args.optimizer),
                                    ('max_iterations', args.max_iterations)) if v is not None}
@@ -162,6 +178,24 @@ def cmd_train(args):
           f'{ev["mean_error_mm"]:.1f} mm, median {ev["median_error_mm"]:.1f} mm, success '
           f'{ev["success_rate"]:.1%}, {ev["failed_predictions"]} failed of {ev["n"]}')
     return 0
+
+
+def read_model_metadata(path) -> dict:
+    """A model's metadata JSON (`--from-model`); ValueError names the file and the fault."""
+    from pathlib import Path
+    try:
+        meta = json.loads(Path(path).read_text())
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f'--from-model {path}: no such file') from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f'--from-model {path}: {exc}') from exc
+    except json.JSONDecodeError as exc:
+        raise ValueError(f'--from-model {path}: line {exc.lineno}, column {exc.colno}: '
+                         f'{exc.msg}') from exc
+    if not isinstance(meta, dict) or not isinstance(meta.get('config', {}), dict):
+        raise ValueError(f'--from-model {path}: expected a model metadata object with '
+                         '`config`')
+    return meta
 
 
 #: `pp train WHAT` for the racket planners: (speed mode, trainer, model file, options)
@@ -193,6 +227,7 @@ def cmd_train_racket(args):
     from pp_sim.strike_dataset import generate
 
     mode, trainer, name, options = RACKET_MODELS[args.what]
+    check_positive(args.n_per_cell, '--n-per-cell', ' samples')
     data_dir = repo_root() / 'build' / 'data'
     paths = []
     for seed in RACKET_SEEDS[:2]:
@@ -218,9 +253,19 @@ def cmd_train_racket(args):
 
 
 def cmd_demo(args):
+    from pp_bringup.bench_predict import check_writable
     from pp_bringup.demo import run_demo
+    # the options are checked here, the graph and its parameters by run_demo, before any
+    # node starts (ValueError: one line, exit 2)
     if args.balls < 1:
         raise ValueError(f'--balls {args.balls}: serve at least one ball')
+    if args.timeout is not None:
+        check_positive(args.timeout, '--timeout', ' s')
+    for option, path in (('--json', args.json), ('--plot', args.plot)):
+        if path:
+            check_writable(path, option)
+    if args.log_dir and os.path.exists(args.log_dir) and not os.path.isdir(args.log_dir):
+        raise ValueError(f'--log-dir {args.log_dir}: not a directory')
     result = run_demo(args)
     if args.json:
         from pp_bringup.bench_predict import write_json
@@ -307,18 +352,7 @@ def build_parser():
     tr.add_argument('--optimizer', choices=['lm', 'adam_lbfgs'])
     tr.add_argument('--max-iterations', type=int)
 
-    ev = one_line_errors(sub.add_parser('eval-predict',
-                                        help='score predictors on a trajectory CSV'))
-    ev.add_argument('file', help='trajectory CSV (traj_id,t,x,y,z; table frame)')
-    ev.add_argument('--predictor', action='append', help='predictor name (repeatable)')
-    ev.add_argument('--all', action='store_true', help='every predictor (the default)')
-    ev.add_argument('--strike-x', type=float, default=0.4, help='strike plane x [m]')
-    ev.add_argument('--observations', type=int, default=None,
-                    help='protocol: the first K observations (default 10)')
-    ev.add_argument('--lead-time', type=float, default=None, metavar='S',
-                    help='protocol: every observation up to S [s] before the reference '
-                         'strike')
-    ev.add_argument('--json', metavar='PATH', help='write the figures as JSON')
+    add_eval_parser(sub)
 
     from pp_bringup.bag_cli import add_bag_parser
     from pp_bringup.launch_cli import add_launch_parser
@@ -331,7 +365,7 @@ def build_parser():
     add_calibrate_ball_parser(calsub)
 
     add_sim_parser(sub)
-    return parser
+    return one_line_parsers(parser)
 
 
 def _on_sigterm(signum, frame):
@@ -339,7 +373,8 @@ def _on_sigterm(signum, frame):
 
 
 def main(argv=None):
-    """Run one command; a user's mistake (bad value, missing file) is one line, exit 2.
+    """Run one command; a user's mistake (bad value, missing or malformed file) is one
+    line, exit 2; a failure of the work (a file that cannot be written), one line, exit 1.
 
     SIGTERM ends a command as Ctrl-C does: the node processes it started are stopped
     (`pp demo`, benchmarks), then it exits 130."""
@@ -353,9 +388,12 @@ def main(argv=None):
         # Python's documented recipe: no error at the final flush of stdout
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except (ValueError, FileNotFoundError) as exc:
-        print(f'pp: error: {exc}', file=sys.stderr)
+    except (ValueError, FileNotFoundError) as exc:     # a bad argument or input file
+        print(f'pp: error: {one_line(exc)}', file=sys.stderr)
         return 2
+    except OSError as exc:                  # the work failed: a file could not be written
+        print(f'pp: error: {one_line(exc)}', file=sys.stderr)
+        return 1
 
 
 def _main(argv=None):

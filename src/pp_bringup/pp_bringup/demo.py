@@ -138,6 +138,9 @@ def set_world_cameras(specs: List[NodeSpec]) -> None:
 
 def _graph_specs(args) -> List[NodeSpec]:
     overrides = parse_overrides(args.set)
+    if 'n_balls' in overrides.get('sim', {}):
+        raise ValueError('--set sim.n_balls: the demo serves --balls N balls (at least one); '
+                         'give --balls instead')
     overrides.setdefault('sim', {})['n_balls'] = args.balls
     graph = 'graphs/demo_images.yaml' if args.images else args.graph
     specs = load_graph(graph, overrides)
@@ -149,6 +152,12 @@ def _graph_specs(args) -> List[NodeSpec]:
         specs.insert(0, NodeSpec('recorder', 'pp_bringup.recorder_node',
                                  parameters={'output': str(bag.resolve())},
                                  stop_last=True))
+    # every parameter against the nodes' declarations, as `pp launch` does: a bad --set
+    # (an unknown predictor, a value out of range) is refused before anything starts
+    from pp_bringup.launch_check import check_specs
+    problems = check_specs(specs, graph)
+    if problems:
+        raise ValueError('; '.join(problems) + '; nothing started')
     return specs
 
 

@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+from pp_bringup.cli_errors import one_line, one_line_errors
 from pp_bringup.launch import GraphOptions, load_graph, parse_overrides
 
 
@@ -80,7 +81,7 @@ def cmd_launch(args) -> int:
     try:
         specs = load_graph(args.graph, parse_overrides(args.set), options)
     except ValueError as exc:
-        return _error(f'{exc}; nothing started')
+        return _error(f'{one_line(exc)}; nothing started')
     if args.record and Path(args.record).exists():
         return _error(f'--record {args.record}: exists already (give a new directory); '
                       'nothing started')
@@ -108,9 +109,9 @@ def cmd_launch(args) -> int:
 
 
 def main(argv=None) -> int:
-    parser = add_arguments(argparse.ArgumentParser(
+    parser = add_arguments(one_line_errors(argparse.ArgumentParser(
         prog='pp launch', description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter))
+        formatter_class=argparse.RawDescriptionHelpFormatter)))
     return cmd_launch(parser.parse_args(argv))
 
 

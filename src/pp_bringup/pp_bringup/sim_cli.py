@@ -6,8 +6,9 @@ Split from :mod:`pp_bringup.cli`, which wires them in with :func:`add_sim_parser
 
 import json
 import sys
+from pathlib import Path
 
-from pp_bringup.cli_errors import one_line_errors
+from pp_bringup.cli_errors import check_positive, one_line_errors
 
 
 def cmd_sim_generate(args):
@@ -24,8 +25,12 @@ def cmd_sim_generate(args):
         raise ValueError(f'--n must be >= 1 trajectory, got {args.n}')
     for option, value in (('--noise-along', args.noise_along),
                           ('--noise-across', args.noise_across)):
-        if not value >= 0.0:
-            raise ValueError(f'{option} must be >= 0 mm, got {value}')
+        if not 0.0 <= value < float('inf'):
+            raise ValueError(f'{option} must be >= 0 mm and finite, got {value}')
+    if not abs(args.strike_x) < float('inf'):
+        raise ValueError(f'--strike-x must be a finite number [m], got {args.strike_x}')
+    if Path(args.out).is_dir():
+        raise ValueError(f'--out {args.out}: is a directory')
     fps = args.fps if args.fps is not None else ObservationConfig.fps
     obs = ObservationConfig(fps=fps, noise_along=args.noise_along / 1000.0,
                             noise_across=args.noise_across / 1000.0)
@@ -51,6 +56,10 @@ def cmd_sim_stats(args):
     from pp_sim.calibration import serve_statistics, summarize
     from pp_sim.launcher import LauncherConfig
 
+    check_positive(args.n, '--n', ' serves')
+    if args.json:
+        from pp_bringup.bench_predict import check_writable
+        check_writable(args.json, '--json')
     rows = summarize(serve_statistics(args.n, args.seed,
                                       LauncherConfig(bounces=args.bounces)))
     print(f'launcher calibration, {args.n} serves, seed {args.seed}\n')
@@ -67,7 +76,6 @@ def cmd_sim_stats(args):
 
 def cmd_sim_calibrate_real(args):
     import math
-    from pathlib import Path
 
     from pp_sim.real_calibration import FitConfig
     from pp_sim.real_calibration_report import (calibrate_file, format_report, rebound_model,
