@@ -102,19 +102,24 @@ def test_detector_node_on_an_image_topic(tmp_path):
     assert 'rejected: width, height: a Bayer mosaic needs even sides' in text
 
 
-def test_detector_node_on_a_video_file(tmp_path):
+def write_video(path, frames):
+    """The rendered ``frames`` as an MJPG video at ``path``; returns ``path``."""
     import cv2
-    cam = load_rig(str(config_path('rigs/paper000.yaml'))).cameras['cam_left']
-    renderer = Renderer(cam, RenderConfig(scale=0.5), seed=1)
-    frames = [renderer.render(exposure_positions([0.5 + 0.03 * k, 0.1, 0.25], [-6, 0, 0.5],
-                                                 cam.exposure, 5)) for k in range(20)]
-    video = tmp_path / 'ball.avi'
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*'MJPG'), 30.0,
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*'MJPG'), 30.0,
                              (frames[0].image.shape[1], frames[0].image.shape[0]))
     assert writer.isOpened(), 'no MJPG writer in this OpenCV build'
     for f in frames:
         writer.write(f.image)
     writer.release()
+    return path
+
+
+def test_detector_node_on_a_video_file(tmp_path):
+    cam = load_rig(str(config_path('rigs/paper000.yaml'))).cameras['cam_left']
+    renderer = Renderer(cam, RenderConfig(scale=0.5), seed=1)
+    frames = [renderer.render(exposure_positions([0.5 + 0.03 * k, 0.1, 0.25], [-6, 0, 0.5],
+                                                 cam.exposure, 5)) for k in range(20)]
+    video = write_video(tmp_path / 'ball.avi', frames)
     scaled = DetectorConfig().scaled(0.5)
     params = {'source': 'video', 'video_path': str(video), 'video_fps': 30.0,
               'video_loop': True, 'frame_id': 'cam_left_optical',
@@ -148,7 +153,6 @@ def test_detector_node_with_a_calibrated_ball(tmp_path):
     """`pp calibrate ball`'s file as the node's `ball` parameter: the cluttered-frame
     search finds the white ball of a video; a file that is not a ball config stops the node
     at start with one line (exit 2)."""
-    import cv2
     from pp_vision.ball_calibration import calibrate, save_config
     from pp_vision.presets import preset
     train = _white_frames(5, seed=3)
@@ -158,13 +162,7 @@ def test_detector_node_with_a_calibrated_ball(tmp_path):
     ball = tmp_path / 'cam_left_ball.yaml'
     save_config(ball, cal.appearance)
     frames = _white_frames(12, seed=4)
-    video = tmp_path / 'white.avi'
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*'MJPG'), 30.0,
-                             (frames[0].image.shape[1], frames[0].image.shape[0]))
-    assert writer.isOpened(), 'no MJPG writer in this OpenCV build'
-    for f in frames:
-        writer.write(f.image)
-    writer.release()
+    video = write_video(tmp_path / 'white.avi', frames)
     params = {'source': 'video', 'video_path': str(video), 'video_fps': 20.0,
               'frame_id': 'cam_left_optical', 'ball': str(ball)}
     with GraphHarness(tmp_path) as g:
