@@ -27,9 +27,14 @@ def test_new_options_are_off_by_default():
     c = DetectorConfig()
     assert not c.bg_gain_compensation and c.bg_roll_rows == 0
     assert c.static_track_frames == 0 and c.max_context_ratio == 0.0 and c.min_shading == 0.0
+    assert c.min_motion_px == 0.0 and c.max_colour_residual == 0.0
+    assert c.brightness_saturation == 0.0
     assert DetectorConfig(bg_roll_rows=16).scaled(0.5).bg_roll_rows == 8
+    assert DetectorConfig(min_motion_px=3.0).scaled(0.5).min_motion_px == 1.5
     for key, bad in (('bg_roll_rows', -1), ('static_track_frames', -2),
-                     ('max_context_ratio', -1.0), ('min_shading', 1.5)):
+                     ('max_context_ratio', -1.0), ('min_shading', 1.5),
+                     ('min_motion_px', -1.0), ('max_colour_residual', 1.5),
+                     ('brightness_saturation', -5.0)):
         with pytest.raises(ValueError, match=key):
             DetectorConfig(**{key: bad})
 
@@ -86,11 +91,64 @@ def test_dark_occluder_gets_no_weight_with_min_shading():
         assert colour.unmixing_weights(ball, bg)[60, 60] == pytest.approx(1.0)
 
 
+def test_colour_residual_takes_out_what_is_not_the_ball_over_its_background():
+    from pp_vision.colour import ColourModel
+    bg = _frame()
+    person = bg.copy()
+    person[100:140, 100:140] = (40, 160, 60)            # a green shirt over the stale bg
+    ball = _frame([(60, 60)])
+    for residual in (0.0, 0.4):
+        colour = ColourModel(DetectorConfig(max_colour_residual=residual))
+        shirt = colour.unmixing_weights(person, bg)[110:130, 110:130].mean()
+        assert shirt > 0.5 if residual == 0.0 else shirt < 0.05
+        wb = colour.unmixing_weights(ball, bg)
+        assert wb[56:65, 56:65].min() == pytest.approx(1.0, abs=0.02)     # the ball stays
+
+
+def test_brightness_saturation_weighs_a_shaded_white_ball_over_grey():
+    from pp_vision.colour import ColourModel
+    bg = np.full((40, 40, 3), 80, np.uint8)             # grey floor, along the white colour
+    img = bg.copy()
+    img[10:30, 10:30] = 110                             # the ball's shaded side: +30 DN
+    white = dict(ball_bgr=(225, 232, 238), hsv_lower=(0, 0, 180), hsv_upper=(179, 60, 255))
+    plain = ColourModel(DetectorConfig(**white)).unmixing_weights(img, bg)
+    full = ColourModel(DetectorConfig(**white, brightness_saturation=25.0)).unmixing_weights(
+        img, bg)
+    assert plain[20, 20] < 0.5 and full[20, 20] == pytest.approx(1.0)
+    assert full[0, 0] == 0.0
+
+
+def test_slow_candidates_and_tracks_are_dropped_with_min_motion():
+    cfg = DetectorConfig(min_motion_px=3.0)
+    creeping = [_frame([(100 + 0.5 * k, 100)]) for k in range(8)]     # 0.5 px a frame
+    det = BallDetector(cfg)
+    found = [det.detect(f).found for f in creeping]
+    assert found[0] and not any(found[1:])          # the second frame shows it is slow
+    det = BallDetector(DetectorConfig())                # off: found in every frame
+    assert all(det.detect(f).found for f in creeping)
+    det = BallDetector(cfg)
+    flying = [det.detect(_frame([(60 + 6 * k, 100 + 2 * k)])) for k in range(12)]
+    assert all(h.found for h in flying)
+    assert abs(flying[-1].u - (60 + 6 * 11)) < 0.5
+
+
+def test_min_motion_without_a_previous_frame_when_the_buffer_is_reused():
+    cfg = DetectorConfig(min_motion_px=3.0)
+    det = BallDetector(cfg)
+    buf = _frame([(100, 100)])
+    det.detect(buf)
+    assert det._prev is buf and det._last is None
+    det.detect(buf)                                     # the same buffer: no motion test
+    assert det._last is None
+
+
 def test_scene_settings():
     render, det = scene_settings('hard', 'white')
     assert render.people and render.jpeg_quality > 0
     assert det.hsv_upper[1] <= 60                   # the white preset
     assert all(getattr(det, k) == v for k, v in HARD_SCENE_DETECTOR.items())
+    assert det.brightness_saturation > 0.0
+    assert scene_settings('hard', 'orange')[1].brightness_saturation == 0.0
     render, det = scene_settings()
     assert det == DetectorConfig() and not render.people
     with pytest.raises(ValueError, match='scene'):

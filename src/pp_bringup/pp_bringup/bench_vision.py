@@ -54,10 +54,21 @@ BALLS = ('orange', 'white')         #: ball colours of the harder scene
 #: the ball's preset: the exposure gain against the background, a rolling refresh of 16 rows
 #: per search frame (the whole background every 64 of them), tracks that move
 #: less than 6 px over 4 frames (1.5 px a frame; a ball in flight moves more) dropped as
-#: static, search candidates inside an area of the ball's colour over 3 times their size
-#: dropped, unmixing weight only for a ball shading of at least 0.3.
+#: static, unmixing weight only for a ball shading of at least 0.3 and for a difference
+#: from the background within 0.4 of the plane of the background and the ball colour (not a
+#: person over a stale background), search candidates that were within 3 px of where they
+#: are in the previous frame and tracks moving less than 3 px a frame
+#: dropped (the ball in flight moves at least 4.4 px a frame in these flights). Chosen on
+#: seed 1 (1200 frames a ball); the benchmark runs seed 0.
 HARD_SCENE_DETECTOR = dict(bg_gain_compensation=True, bg_roll_rows=16, static_track_frames=4,
-                           static_track_px=6.0, max_context_ratio=3.0, min_shading=0.3)
+                           static_track_px=6.0, min_shading=0.3, max_colour_residual=0.4,
+                           min_motion_px=3.0)
+#: Per ball, on top of :data:`HARD_SCENE_DETECTOR`: the white ball over the grey floor is
+#: along the background's colour, where the unmixing cannot tell coverage from shading: a
+#: pixel 40 DN brighter along the ball colour counts as covered (its shaded side is then
+#: not lost; the orange ball does better without). Chosen on seed 1 and on the half-size
+#: frames of seed 3 (15 DN: the same on seed 1, 4 % less recall on those).
+HARD_SCENE_BALL = {'white': dict(brightness_saturation=40.0), 'orange': {}}
 
 
 def scene_settings(scene: str = 'default', ball: str = 'orange', scale: float = 1.0,
@@ -72,7 +83,8 @@ def scene_settings(scene: str = 'default', ball: str = 'orange', scale: float = 
     else:
         if ball not in BALLS:
             raise ValueError(f'ball: expected one of {", ".join(BALLS)}, got {ball!r}')
-        det = replace(preset_detector_config(ball), **HARD_SCENE_DETECTOR)
+        options = {**HARD_SCENE_DETECTOR, **HARD_SCENE_BALL[ball]}
+        det = replace(preset_detector_config(ball), **options)
         render = hard_scene(ball, scale=scale, clutter=clutter)
     return render, (det.scaled(scale) if scale != 1.0 else det)
 

@@ -11,7 +11,12 @@ from one of two models:
   raises the ball-colour amount ``a L``, so the weight is
   ``clip(max(a, a L) / alpha_saturation)``; pixels that do not differ from the background
   (``|p - b|^2 < bg_gate``) get none, and with ``min_shading`` nor do pixels whose implied
-  shading ``L`` is below it (a dark thing moving over a lighter background). For a
+  shading ``L`` is below it (a dark thing moving over a lighter background), with
+  ``max_colour_residual`` nor do pixels whose difference ``p - b`` leaves the plane of ``b``
+  and ``c`` by more than that share of it (``(p - b) . (b x c) / (|u| |p - b|)``: a person
+  over a stale background), and with ``brightness_saturation`` a pixel that much brighter
+  than ``b`` along ``c`` gets full weight (a white ball over a grey floor, where ``b`` is
+  along ``c`` and coverage cannot be told from shading). For a
   motion-blurred ball ``a`` is the share of the exposure the pixel was covered, so the
   weighted centroid is the streak's: the mid-exposure centre, with no bias from shading,
   table lines or edges behind the ball.
@@ -61,6 +66,12 @@ class ColourModel:
         self._c_row_sat = c_row / (c_norm * c.alpha_saturation)
         self._c_row_norm = c_row / c_norm
         self._w_scale = -1.0 / c.alpha_saturation
+        # b x c_hat = cross @ b: the direction out of the plane of b and the ball colour
+        cx, cy, cz = (float(x) for x in c_hat)
+        self._cross = np.array([[0.0, cz, -cy], [-cz, 0.0, cx], [cy, -cx, 0.0]], np.float32)
+        self._resid2 = float(c.max_colour_residual) ** 2
+        self._c_row_dn = (c_row / float(c.brightness_saturation)
+                          if c.brightness_saturation > 0.0 else None)
 
     def coarse_mask(self, small: np.ndarray) -> np.ndarray:
         """Mask (uint8, 255 = ball-like) of a subsampled frame for the full-frame search.
@@ -106,9 +117,22 @@ class ColourModel:
                 # al / w is the shading of the ball colour: a dark occluder has about none
                 w[al < self.config.min_shading * w] = 0.0
             np.maximum(w, al, out=w)
+        if self._c_row_dn is not None:
+            # brighter than the background along c by brightness_saturation [DN]: covered,
+            # however shaded (a white ball over a grey floor, where b is along c)
+            np.maximum(w, cv2.transform(d, self._c_row_dn), out=w)
         np.clip(w, 0.0, 1.0, out=w)
+        dd = None
         if self.config.bg_gate > 0.0:
             dd = cv2.transform(cv2.multiply(d, d), SUM_CHANNELS)
             w = cv2.multiply(w, cv2.threshold(dd, self.config.bg_gate, 1.0,
                                               cv2.THRESH_BINARY)[1])
+        if self._resid2 > 0.0:
+            # (p - b) of a covered pixel lies in the plane of b and c; what leaves it is
+            # something else (a person over a stale background): its part out of the plane,
+            # (d . (b x c_hat)) / |u|, over |d|
+            if dd is None:
+                dd = cv2.transform(cv2.multiply(d, d), SUM_CHANNELS)
+            out = cv2.transform(cv2.multiply(d, cv2.transform(b, self._cross)), SUM_CHANNELS)
+            w[out * out > self._resid2 * uu * dd] = 0.0
         return w

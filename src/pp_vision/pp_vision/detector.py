@@ -34,13 +34,16 @@ Pipeline
   against it (``bg_gain_compensation``), a rolling refresh of ``bg_roll_rows`` rows per
   search frame outside the ball, and static tracks (``static_track_frames`` frames within
   ``static_track_px``: an orange sticker found on the first frame) taken into the
-  background and dropped.
+  background and dropped; with ``min_motion_px``, a search candidate found where it was in
+  the previous frame (that window measured there) and a track moving less than that a
+  frame are slow things (a person, a fragment an arm uncovers), not a ball in flight.
 
 Pixel convention (as :mod:`pp_vision.camera` and ``pp_sim.render``): the centre of the
 top-left pixel is (0, 0), ``u`` to the right, ``v`` down.
 """
 
 import collections
+import math
 from dataclasses import dataclass
 from typing import Deque, List, Optional, Tuple
 
@@ -104,6 +107,8 @@ class BallDetector:
         self._path: Deque[Tuple[float, float]] = collections.deque(
             maxlen=max(int(self.config.static_track_frames), 1))
         self._gain = 1.0
+        self._prev: Optional[np.ndarray] = None     # the previous frame (min_motion_px)
+        self._last: Optional[np.ndarray] = None     # the same, while a frame is detected
         if keep_background and self._background is not None:
             return
         self._shape: Optional[Tuple[int, ...]] = None
@@ -119,6 +124,15 @@ class BallDetector:
         if img.shape != self._shape:
             self.reset()
             self._shape = img.shape
+        prev = self._prev
+        if prev is not None and np.may_share_memory(prev, img):
+            prev = None         # the caller reuses its buffer: the previous frame is gone
+        self._prev = img if self.config.min_motion_px > 0.0 else None
+        self._last = prev
+        return self._detect(img)
+
+    def _detect(self, img: np.ndarray) -> Detection:
+        """:meth:`detect` once the image is checked."""
         self._frame += 1
         c = self.config
         bg = self._background
@@ -144,7 +158,8 @@ class BallDetector:
             # tracked would keep it unknown for ever)
             keep = [blob.window] if found and self._background.known(*blob.window) else []
             self._background.roll(img, int(c.bg_roll_rows), self._gain, keep)
-        if found and c.static_track_frames > 0 and self._static(blob):
+        if found and (c.static_track_frames > 0 and self._static(blob)
+                      or tracked and self._slow(blob)):
             self._background.absorb(img, blob.window, self._gain)
             self._track.reset()
             self._path.clear()
@@ -162,13 +177,34 @@ class BallDetector:
         return Detection(found=True, u=blob.u, v=blob.v, radius=blob.radius, score=blob.score,
                          tracked=tracked)
 
+    def _slow(self, blob: Blob) -> bool:
+        """Whether the tracked ``blob`` moved less than ``min_motion_px`` a frame since the
+        track's last detection (a ball in flight moves more)."""
+        m = self.config.min_motion_px
+        if m <= 0.0 or not self._track.points or self._background is None:
+            return False
+        f, u, v, _, _ = self._track.points[-1]
+        return math.hypot(blob.u - u, blob.v - v) < m * max(self._frame - f, 1)
+
+    def _moved(self, blob: Blob, cu: float, cv: float, half: float) -> bool:
+        """Whether the search candidate ``blob`` (measured in the window of half-side
+        ``half`` around (cu, cv)) was not where it is in the previous frame: that window of
+        the previous frame holds no blob, or one further than ``min_motion_px`` away."""
+        prev = self._last
+        if prev is None or self.config.min_motion_px <= 0.0:
+            return True
+        old = self._measure(prev, cu, cv, half, None)
+        return old is None or old.score <= 0.0 or math.hypot(
+            old.u - blob.u, old.v - blob.v) >= self.config.min_motion_px
+
     def _static(self, blob: Blob) -> bool:
         """Whether the track, with ``blob``, has stayed put for ``static_track_frames``."""
         self._path.append((blob.u, blob.v))
         if self._background is None or len(self._path) < self._path.maxlen:
             return False
-        p = np.asarray(self._path)
-        return bool(np.max(np.hypot(*(p - p[-1]).T)) <= self.config.static_track_px)
+        u, v = blob.u, blob.v
+        lim = self.config.static_track_px
+        return all(math.hypot(pu - u, pv - v) <= lim for pu, pv in self._path)
 
     # ------------------------------------------------------------------ tracking
     def _track_step(self, img: np.ndarray) -> Optional[Blob]:
@@ -221,6 +257,9 @@ class BallDetector:
             blob = self._measure(img, cu, cv, half, None)
             if blob is None or blob.score <= 0.0:
                 self._candidates[j] = None      # measured and not ball-like at all
+            elif (best is None or blob.score > best.score) and not self._moved(
+                    blob, cu, cv, half):
+                pass                            # there in the previous frame too: static
             elif best is None or blob.score > best.score:
                 best = blob
                 if blob.score >= 1.0:

@@ -103,6 +103,20 @@ class DetectorConfig:
         0.0, 'a search candidate lying in a ball-coloured area (the colour mask, not gated '
         'by the background, within one candidate size around it) more than this many times '
         'its own area is dropped: part of a static object a moving one uncovered; 0: off')
+    max_colour_residual: float = _field(
+        0.0, 'background unmixing: a pixel whose difference from the background leaves the '
+        'plane of the background and the ball colour by more than this share of it gets no '
+        'weight (not the ball over that background: a person over a stale one); 0: off')
+    brightness_saturation: float = _field(
+        0.0, 'background unmixing: a pixel brighter than the background along the ball '
+        'colour by this much [DN] gets full weight, however shaded (a white ball over a grey '
+        'floor, whose colour is along the ball colour: the unmixing cannot tell coverage from '
+        'shading there); 0: off')
+    min_motion_px: float = _field(
+        0.0, 'a fixed camera: a search candidate found within this distance [px] of where '
+        'it was in the previous frame (the same window measured there), or a new track '
+        'whose second detection moved less, is a static or slow thing (an uncovered '
+        'fragment, a person), not a ball in flight; 0: off')
     # naive pipeline (paper 000)
     blur_ksize: int = _field(5, 'naive pipeline: Gaussian kernel side (odd)')
     morph_ksize: int = _field(3, 'naive pipeline: erosion and dilation square kernel side')
@@ -147,6 +161,9 @@ class DetectorConfig:
             'static_track_px': self.static_track_px >= 0.0,
             'max_context_ratio': self.max_context_ratio >= 0.0,
             'min_shading': 0.0 <= self.min_shading <= 1.0,
+            'min_motion_px': self.min_motion_px >= 0.0,
+            'brightness_saturation': self.brightness_saturation >= 0.0,
+            'max_colour_residual': 0.0 <= self.max_colour_residual <= 1.0,
             'blur_ksize': int(self.blur_ksize) >= 1 and int(self.blur_ksize) % 2 == 1,
             'morph_ksize': int(self.morph_ksize) >= 1,
         }
@@ -169,4 +186,5 @@ class DetectorConfig:
                        coarse_factor=coarse,
                        bg_roll_rows=max(1, int(round(self.bg_roll_rows * scale)))
                        if self.bg_roll_rows else 0,
-                       static_track_px=self.static_track_px * scale)
+                       static_track_px=self.static_track_px * scale,
+                       min_motion_px=self.min_motion_px * scale)
