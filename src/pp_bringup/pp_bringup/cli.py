@@ -10,6 +10,7 @@ Commands:
                         of model
   bench racket          every racket planner on paper 004's landing protocol
   bench e2e             the closed loop through DDS: latency from exposure to strike goal
+  bench calibration     the rig calibration against simulated cameras of known parameters
   train dual-ann        train the dual network predictor (writes config/models/)
   train uncertainty     fit the strike covariance of papers 000/002/003 on validation flights
   train cascade         train the racket planner's cascade network (also cascade-free,
@@ -17,6 +18,8 @@ Commands:
   eval-predict FILE     score predictors on a trajectory CSV
   detect --images DIR   run the ball detector on images or a video (--labels: score it)
   calibrate ball        learn a ball's colour and size from labelled images
+  calibrate intrinsics|extrinsics|stereo
+                        calibrate a real camera rig into the rig YAML
   sim generate          write a simulated trajectory data set
   sim stats             launcher calibration against figures from real play
   sim calibrate-real FILE
@@ -105,6 +108,10 @@ def cmd_bench(args):
                         log_dir=args.log_dir)
         results.update(res)
         print(format_e2e(res))
+    if args.what == 'calibration':
+        from pp_bringup.bench_calibration import bench_calibration, format_calibration
+        results.update(bench_calibration())
+        print(format_calibration(results))
     if args.what == 'predict':
         from pp_bringup.bench_predict import bench_predict, format_comparison, format_table
         res = bench_predict(n_test=args.n, names=args.predictor or None,
@@ -297,7 +304,8 @@ def build_parser():
     demo.add_argument('--log-dir', default=None, help='node logs (default: a temp dir)')
 
     bench = sub.add_parser('bench', help='benchmarks (print tables; --json writes figures)')
-    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'racket', 'e2e'],
+    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'racket', 'e2e',
+                                        'calibration'],
                        help='what to measure')
     bench.add_argument('--accuracy-frames', type=int, default=5000,
                        help='rendered frames for the detector accuracy (vision)')
@@ -363,6 +371,8 @@ def build_parser():
     calibrate = sub.add_parser('calibrate', help='calibration tools')
     calsub = calibrate.add_subparsers(dest='calibrate_command', metavar='WHAT', required=True)
     add_calibrate_ball_parser(calsub)
+    from pp_bringup.calib_cli import add_calibrate_rig_parsers
+    add_calibrate_rig_parsers(calsub)
 
     add_sim_parser(sub)
     return one_line_parsers(parser)
@@ -428,6 +438,9 @@ def _main(argv=None):
     if args.command == 'detect':
         from pp_bringup.detect_cli import cmd_detect
         return cmd_detect(args)
+    if args.command == 'calibrate' and args.calibrate_command != 'ball':
+        from pp_bringup.calib_cli import cmd_calibrate_rig
+        return cmd_calibrate_rig(args)
     if args.command == 'calibrate':
         from pp_bringup.detect_cli import cmd_calibrate_ball
         return cmd_calibrate_ball(args)

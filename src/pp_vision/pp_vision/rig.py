@@ -22,6 +22,16 @@ The same file describes a simulated rig and a calibrated real one (see docs/CAME
         # ... or the pose of the optical frame in the table frame (as a TF transform):
         #   rotation_xyzw: [qx, qy, qz, qw]
         #   translation: [x, y, z]
+        calibration:           # optional: what `pp calibrate` measured (metadata only)
+          intrinsics: {date: '2026-12-15T12:00:00Z', images: 28, rejected: 2, rms_px: 0.21,
+                       max_image_rms_px: 0.3, board: 13x9, square: 0.06}
+          extrinsics: {date: ..., points: 96, rms_px: 0.3, max_error_px: 0.9,
+                       features: [corner_robot_left, ...], boards: [near]}
+    calibration:               # optional, rig level: the stereo check of `pp calibrate`
+      stereo: {date: ..., points: 9, cameras: [cam_right, cam_left], mean_error_mm: 2.1,
+               max_error_mm: 4.0}
+
+The ``calibration`` metadata changes no camera: it says where the numbers came from.
 """
 
 from dataclasses import dataclass, field
@@ -43,13 +53,25 @@ SIDE_RIGHT = 'right'
 SIDE_CENTER = 'center'
 SIDES = (SIDE_LEFT, SIDE_RIGHT, SIDE_CENTER)
 
-_TOP_KEYS = {'name', 'frame_id', 'aux_switch_x', 'cameras'}
+_TOP_KEYS = {'name', 'frame_id', 'aux_switch_x', 'cameras', 'calibration'}
 _CAMERA_KEYS = {'frame_id', 'role', 'side', 'resolution', 'fps', 'exposure', 'pixel_noise',
-                'intrinsics', 'distortion', 'extrinsics'}
-_CAMERA_REQUIRED = _CAMERA_KEYS - {'pixel_noise', 'side'}
+                'intrinsics', 'distortion', 'extrinsics', 'calibration'}
+_CAMERA_REQUIRED = _CAMERA_KEYS - {'pixel_noise', 'side', 'calibration'}
 _INTRINSIC_KEYS = {'fx', 'fy', 'cx', 'cy'}
 _LOOK_AT_KEYS = {'position', 'look_at', 'up'}
 _POSE_KEYS = {'rotation_xyzw', 'translation'}
+#: the calibration metadata: section -> field -> kind (``str``, ``int`` >= 0, ``number``
+#: >= 0, ``names``: a list of strings); camera sections and the rig's own
+_META_FIELDS = {
+    'intrinsics': {'date': 'str', 'images': 'int', 'rejected': 'int', 'rms_px': 'number',
+                   'max_image_rms_px': 'number', 'board': 'str', 'square': 'number'},
+    'extrinsics': {'date': 'str', 'points': 'int', 'rms_px': 'number',
+                   'max_error_px': 'number', 'features': 'names', 'boards': 'names'},
+    'stereo': {'date': 'str', 'points': 'int', 'cameras': 'names', 'mean_error_mm': 'number',
+               'max_error_mm': 'number'},
+}
+_CAMERA_META = ('intrinsics', 'extrinsics')
+_RIG_META = ('stereo',)
 
 
 @dataclass(eq=False)
@@ -64,6 +86,9 @@ class Rig:
         name: rig name.
         frame_id: world frame of the extrinsics (``table``).
         aux_switch_x: [m] paper 000 uses an auxiliary camera when the ball's x is below this.
+        calibration: the rig's calibration metadata (``stereo``), empty when none.
+        camera_calibration: camera name -> its calibration metadata (``intrinsics``,
+            ``extrinsics``); cameras without any are absent.
     """
 
     cameras: Dict[str, CameraModel]
@@ -72,6 +97,8 @@ class Rig:
     name: str = 'rig'
     frame_id: str = 'table'
     aux_switch_x: float = 0.7
+    calibration: Dict[str, Any] = field(default_factory=dict)
+    camera_calibration: Dict[str, Dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         """Check that roles and sides cover the cameras and the main pair is left/right."""
@@ -91,7 +118,8 @@ class Rig:
             if self.sides[cam_name] not in SIDES:
                 raise ValueError(f'cameras.{cam_name}.side: must be one of {SIDES}, '
                                  f'got {self.sides[cam_name]!r}')
-        extra = sorted((set(self.roles) | set(self.sides)) - set(self.cameras))
+        extra = sorted((set(self.roles) | set(self.sides) | set(self.camera_calibration))
+                       - set(self.cameras))
         if extra:
             raise ValueError(f'roles: names without a camera: {extra}')
         mains = self.main
@@ -155,11 +183,29 @@ class Rig:
                     return main, n
         return main, aux[0]
 
+    def with_camera(self, camera: CameraModel,
+                    calibration: Optional[Mapping[str, Mapping[str, Any]]] = None) -> 'Rig':
+        """The rig with ``camera`` replacing the camera of its name, and the ``calibration``
+        sections (``intrinsics``, ``extrinsics``) replacing that camera's."""
+        if camera.name not in self.cameras:
+            raise ValueError(f'cameras.{camera.name}: not in the rig (cameras: '
+                             f'{", ".join(self.cameras)})')
+        metas = {n: dict(m) for n, m in self.camera_calibration.items()}
+        if calibration:
+            metas.setdefault(camera.name, {}).update({k: dict(v)
+                                                      for k, v in calibration.items()})
+        return Rig(cameras={**self.cameras, camera.name: camera}, roles=dict(self.roles),
+                   sides=dict(self.sides), name=self.name, frame_id=self.frame_id,
+                   aux_switch_x=self.aux_switch_x, calibration=dict(self.calibration),
+                   camera_calibration=metas)
+
     def scaled(self, scale: float) -> 'Rig':
         """The rig with every camera at ``scale`` times its resolution."""
         return Rig(cameras={n: c.scaled(scale) for n, c in self.cameras.items()},
                    roles=dict(self.roles), sides=dict(self.sides), name=self.name,
-                   frame_id=self.frame_id, aux_switch_x=self.aux_switch_x)
+                   frame_id=self.frame_id, aux_switch_x=self.aux_switch_x,
+                   calibration=dict(self.calibration),
+                   camera_calibration=dict(self.camera_calibration))
 
 
 # ---------------------------------------------------------------------- parsing helpers
@@ -194,6 +240,32 @@ def _vector(value: Any, n: Sequence[int], where: str) -> List[float]:
         lengths = ' or '.join(str(k) for k in n)
         raise ValueError(f'{where}: expected a list of {lengths} numbers, got {value!r}')
     return [_number(v, f'{where}[{i}]') for i, v in enumerate(value)]
+
+
+def _calibration_from_dict(data: Any, where: str, sections: Sequence[str]
+                           ) -> Dict[str, Dict[str, Any]]:
+    """Parse calibration metadata (``_META_FIELDS``): plain values, checked by kind."""
+    data = _check_keys(data, where, set(sections), set())
+    out: Dict[str, Dict[str, Any]] = {}
+    for sec, entry in data.items():
+        kinds = _META_FIELDS[sec]
+        entry = _check_keys(entry, f'{where}.{sec}', set(kinds), set())
+        vals: Dict[str, Any] = {}
+        for key, value in entry.items():
+            at, kind = f'{where}.{sec}.{key}', kinds[key]
+            if kind == 'str':
+                if not isinstance(value, str):
+                    raise ValueError(f'{at}: expected a string, got {value!r}')
+            elif kind == 'int':
+                if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                    raise ValueError(f'{at}: expected an integer >= 0, got {value!r}')
+            elif kind == 'number':
+                value = _number(value, at, non_negative=True)
+            elif not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise ValueError(f'{at}: expected a list of names, got {value!r}')
+            vals[key] = list(value) if kind == 'names' else value
+        out[sec] = vals
+    return out
 
 
 def _camera_from_dict(name: str, data: Any) -> Tuple[CameraModel, str, str]:
@@ -278,13 +350,19 @@ def rig_from_dict(data: Any) -> Rig:
     cams = data['cameras']
     if not isinstance(cams, Mapping) or len(cams) < 2:
         raise ValueError('cameras: expected a mapping of at least two cameras')
-    cameras, roles, sides = {}, {}, {}
+    cameras, roles, sides, metas = {}, {}, {}, {}
     for cam_name, entry in cams.items():
         if not isinstance(cam_name, str) or not cam_name:
             raise ValueError(f'cameras: camera names must be strings, got {cam_name!r}')
         cameras[cam_name], roles[cam_name], sides[cam_name] = _camera_from_dict(cam_name, entry)
+        if isinstance(entry, Mapping) and entry.get('calibration') is not None:
+            metas[cam_name] = _calibration_from_dict(
+                entry['calibration'], f'cameras.{cam_name}.calibration', _CAMERA_META)
+    meta = {}
+    if data.get('calibration') is not None:
+        meta = _calibration_from_dict(data['calibration'], 'calibration', _RIG_META)
     return Rig(cameras=cameras, roles=roles, sides=sides, name=name, frame_id=frame_id,
-               aux_switch_x=switch)
+               aux_switch_x=switch, calibration=meta, camera_calibration=metas)
 
 
 def load_rig(path: Union[str, 'os.PathLike[str]']) -> Rig:
@@ -305,9 +383,11 @@ def _floats(values: np.ndarray, digits: int = 12) -> List[float]:
     return [round(float(v), digits) for v in np.asarray(values).reshape(-1)]
 
 
-def camera_to_dict(cam: CameraModel, role: str, side: str) -> Dict[str, Any]:
-    """One camera entry in the canonical form (pose as rotation_xyzw + translation)."""
-    return {
+def camera_to_dict(cam: CameraModel, role: str, side: str,
+                   calibration: Optional[Mapping[str, Any]] = None) -> Dict[str, Any]:
+    """One camera entry in the canonical form (pose as rotation_xyzw + translation), with
+    its ``calibration`` metadata when given."""
+    out = {
         'frame_id': cam.frame_id,
         'role': role,
         'side': side,
@@ -321,17 +401,24 @@ def camera_to_dict(cam: CameraModel, role: str, side: str) -> Dict[str, Any]:
         'extrinsics': {'rotation_xyzw': _floats(rotation_to_quaternion(cam.R_table_from_cam)),
                        'translation': _floats(cam.center)},
     }
+    if calibration:
+        out['calibration'] = {k: dict(v) for k, v in calibration.items()}
+    return out
 
 
 def rig_to_dict(rig: Rig) -> Dict[str, Any]:
     """The rig as a YAML-ready mapping; :func:`rig_from_dict` reads it back."""
-    return {
+    out = {
         'name': rig.name,
         'frame_id': rig.frame_id,
         'aux_switch_x': float(rig.aux_switch_x),
-        'cameras': {n: camera_to_dict(c, rig.roles[n], rig.sides[n])
+        'cameras': {n: camera_to_dict(c, rig.roles[n], rig.sides[n],
+                                      rig.camera_calibration.get(n))
                     for n, c in rig.cameras.items()},
     }
+    if rig.calibration:
+        out['calibration'] = {k: dict(v) for k, v in rig.calibration.items()}
+    return out
 
 
 def save_rig(rig: Rig, path: Union[str, 'os.PathLike[str]']) -> None:
