@@ -9,6 +9,8 @@ from pp_bringup.bench_vision import (bench_detector_accuracy, format_detector_ta
 from pp_vision.background import BackgroundModel
 from pp_vision.detector import BallDetector
 from pp_vision.detector_config import DetectorConfig
+from pp_vision.ball_calibration import calibrate
+from pp_vision.presets import preset
 
 ORANGE = (0, 115, 250)
 
@@ -159,11 +161,36 @@ def test_scene_settings():
 
 @pytest.mark.parametrize('ball', ['white', 'orange'])
 def test_bench_on_the_hard_scene(ball):
+    # `extra` methods (the stream search's row) see the frames ours sees: a copy of ours
+    # scores the same
+    _, config = scene_settings('hard', ball, 0.5)
     acc = bench_detector_accuracy(frames=160, seed=3, resolution_scale=0.5, scene='hard',
-                                  ball=ball)
-    assert acc['scene'] == 'hard' and acc['ball'] == ball and list(acc['methods']) == ['ours']
+                                  ball=ball, extra={'copy': lambda n: BallDetector(config)})
+    assert acc['scene'] == 'hard' and acc['ball'] == ball
+    assert list(acc['methods']) == ['ours', 'copy']
+    assert acc['methods']['copy'] == acc['methods']['ours']
     ours = acc['methods']['ours']
     assert ours['visible'] > 80
     assert ours['recall'] > 0.9 and ours['err_rms'] < 1.0
     speed = {'frames': 0, 'resolution': '-', 'tracked_share': 0.0, 'methods': {}}
     assert 'hard scene' in format_detector_tables(speed, acc)
+
+
+def test_the_stream_search_is_calibrated_per_camera_from_another_seed():
+    from pp_bringup.bench_vision_search import (_TimedSearch, calibration_frames,
+                                                CALIBRATION_FRAMES, METHOD, search_methods,
+                                                search_speed, TIMES)
+    assert list(search_methods('white', 3)) == [METHOD]
+    frames = calibration_frames('cam_left', 'white', 503, stride=2)
+    assert len(frames) == CALIBRATION_FRAMES
+    assert all(img.shape == (1024, 1280, 3) and box[2] > 8.0 for img, box in frames)
+    search = _TimedSearch('cam_left', calibrate(frames, preset('white')).appearance)
+    assert search.appearance.name == 'calibrated'
+    assert search.appearance.coarse_factor < preset('white').coarse_factor
+    # a single frame may take a white thing of the scene for the ball; by the fifth frame
+    # the running background's motion term keeps the static ones out
+    dets = [search.detect(img) for img, _ in frames]
+    u, v = frames[-1][1][:2]
+    assert search.has_background
+    assert dets[-1].found and abs(dets[-1].u - u) < 4.0 and abs(dets[-1].v - v) < 4.0
+    assert len(TIMES['cam_left']) == 5 and search_speed()['frames'] == 5

@@ -294,7 +294,7 @@ def _accuracy_stats(rows: List[Tuple[str, bool, float, float, bool]]) -> Dict[st
 
 def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale: float = 1.0,
                             clutter: bool = True, scene: str = 'default',
-                            ball: str = 'orange') -> Dict[str, object]:
+                            ball: str = 'orange', extra=None) -> Dict[str, object]:
     """Recall, false detections and centre error on rendered frame sequences.
 
     Consecutive frames of launcher flights (ball at all speeds, bounce included), each flight
@@ -316,7 +316,8 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale:
     detections are finds on absent frames and finds further off on visible ones (per 1000
     visible or absent frames). Centre errors [px] are of true positives, overall and split
     into balls whose disc lies whole in the image and balls cut by its border.
-    ``scene='hard'``: the harder scene with a ``ball`` of that colour (only ours is run).
+    ``scene='hard'``: the harder scene with a ``ball`` of that colour (only ours is run,
+    and the methods of ``extra``: {name: a function of the camera name giving a detector}).
     """
     cv2.setNumThreads(1)
     rig = load_rig(str(config_path(RIG_FILE)))
@@ -333,10 +334,12 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = 0, resolution_scale:
     }
     if scene != 'default':
         methods = {'ours': methods['ours']}
+        methods.update({m: {n: make(n) for n in rig.names} for m, make in (extra or {}).items()})
         for name, cam in rig.cameras.items():
             for _ in range(WARMUP_FRAMES):
                 img = renderers[name].render(_no_ball(renderers[name].camera)).image
-                methods['ours'][name].detect(img)
+                for dets in methods.values():
+                    dets[name].detect(img)
     rows: Dict[str, List] = {m: [] for m in methods}
     tracked = 0
     flights = 0
@@ -434,10 +437,12 @@ def _scene_words(res: Dict[str, object]) -> str:
 
 
 def bench_scenes(scene: str = 'default', frames: int = 300, accuracy_frames: int = 5000,
-                 clutter: bool = True, seed: int = 0,
-                 print_fn=print) -> Dict[str, object]:
+                 clutter: bool = True, seed: int = 0, print_fn=print,
+                 search: bool = True) -> Dict[str, object]:
     """Speed and accuracy on the ``default`` scene, the ``hard`` one (white and orange ball)
-    or ``both``; prints the tables with ``print_fn`` and returns the figures.
+    or ``both``; prints the tables with ``print_fn`` and returns the figures. On the hard
+    scene, ``search`` adds the cluttered-frame search on the stream, calibrated per camera
+    (:mod:`pp_bringup.bench_vision_search`).
 
     JSON keys: ``detector_speed`` and ``detector_accuracy`` for the default scene (as
     before), ``hard_scene: {white|orange: {detector_speed, detector_accuracy}}``.
@@ -452,12 +457,19 @@ def bench_scenes(scene: str = 'default', frames: int = 300, accuracy_frames: int
         out.update(detector_speed=speed, detector_accuracy=acc)
     if scene in ('hard', 'both'):
         hard: Dict[str, object] = {}
+        from pp_bringup.bench_vision_search import search_methods, search_speed
         for ball in BALLS:
             speed = bench_detector_speed(frames=frames, seed=seed, scene='hard', ball=ball)
             acc = bench_detector_accuracy(frames=accuracy_frames, seed=seed, clutter=clutter,
-                                          scene='hard', ball=ball)
+                                          scene='hard', ball=ball,
+                                          extra=search_methods(ball, seed) if search else None)
             print_fn('')
             print_fn(format_detector_tables(speed, acc))
+            if search:
+                acc['search_speed'] = sp = search_speed()
+                print_fn(f'\nCluttered-frame search on the stream: {sp["fps"]:.0f} frames/s '
+                         f'(mean {sp["mean_ms"]:.2f} ms; tracked {sp["tracked_mean_ms"]:.2f} '
+                         f'ms, full frame {sp["search_mean_ms"]:.2f} ms), one thread')
             hard[ball] = {'detector_speed': speed, 'detector_accuracy': acc}
         out['hard_scene'] = hard
     return out
