@@ -11,6 +11,7 @@ Commands:
   bench racket          every racket planner on paper 004's landing protocol
   bench e2e             the closed loop through DDS: latency from exposure to strike goal
   bench calibration     the rig calibration against simulated cameras of known parameters
+  bench reliability     a fuzz per node, the planner's safety property, bad command lines
   train dual-ann        train the dual network predictor (writes config/models/)
   train uncertainty     fit the strike covariance of papers 000/002/003 on validation flights
   train cascade         train the racket planner's cascade network (also cascade-free,
@@ -77,6 +78,9 @@ def check_bench_arguments(args) -> None:
 
 def cmd_bench(args):
     check_bench_arguments(args)
+    if args.what == 'reliability':
+        from pp_bringup.bench_reliability import cmd_bench_reliability
+        return cmd_bench_reliability(args)
     results = {}
     if args.what == 'sim':
         from pp_bringup.bench_sim import bench_launcher, bench_render, format_sim_tables
@@ -305,7 +309,7 @@ def build_parser():
 
     bench = sub.add_parser('bench', help='benchmarks (print tables; --json writes figures)')
     bench.add_argument('what', choices=['sim', 'vision', 'predict', 'racket', 'e2e',
-                                        'calibration'],
+                                        'calibration', 'reliability'],
                        help='what to measure')
     bench.add_argument('--accuracy-frames', type=int, default=5000,
                        help='rendered frames for the detector accuracy (vision)')
@@ -339,6 +343,7 @@ def build_parser():
                        help='override a node parameter of the graph (e2e)')
     bench.add_argument('--log-dir', default=None, help='node logs (e2e; default: a temp dir)')
     bench.add_argument('--json', metavar='PATH', help='write the figures as JSON')
+    bench.add_argument('--quick', action='store_true', help='reliability: about 2 minutes')
 
     tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
                                       'simulated data')

@@ -50,7 +50,8 @@ def state_covariance_from_msg(msg: BallState) -> Optional[np.ndarray]:
     if not c.any():
         return None
     c = c.reshape(3, 3)
-    problem = covariance_problem(c)
+    with np.errstate(over='ignore', invalid='ignore'):   # huge entries: a problem found,
+        problem = covariance_problem(c)                  # not a numpy warning on stderr
     if problem is not None:
         raise ValueError(f'position_covariance is {problem}')
     return c

@@ -20,7 +20,8 @@ finite, lies outside the envelope (`envelope.*`), is too fast, out of order or m
 `max_stamp_jump` from its flight's last state is refused, and a flight whose sender really
 jumped restarts after one state; a flight standing still (`min_flight_speed`) gets no
 prediction. numpy's floating-point warnings during a prediction are counted instead of
-printed, and a prediction that is not finite is not published. Each kind
+printed (a Python float overflow in it too, as ``numeric``: no prediction), and a
+prediction that is not finite is not published. Each kind
 (`PREDICTOR_FAULTS`) is warned about, throttled per kind with its running count; the
 counts are in the report every 5 s.
 
@@ -34,6 +35,7 @@ import time
 from rclpy.node import Node
 
 from pp_common.faults import BadInput, FaultLog
+from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor, ValidatedParameters
 from pp_common.ros_qos import STREAM_QOS
@@ -92,10 +94,11 @@ class PredictorNode(Node):
                                   min_speed=g('min_flight_speed').value, faults=self.faults)
         self.failures = 0
         self.declined = 0
+        self.received = 0
         self.pub = self.create_publisher(PredictedTrajectory, g('prediction_topic').value,
                                          STREAM_QOS)
-        self.sub = self.create_subscription(BallState, g('state_topic').value, self._on_state,
-                                            STREAM_QOS)
+        self.sub = checked_subscription(self, BallState, g('state_topic').value,
+                                        self._on_state, STREAM_QOS, self._on_malformed)
         ValidatedParameters(self, self._validate, self._apply)
         self.create_timer(5.0, self._report)
         self.get_logger().info(f'predictor {name}: {self.sub.topic_name} -> '
@@ -118,10 +121,19 @@ class PredictorNode(Node):
 
     def _report(self):
         if self.faults.total or self.failures or self.declined:
-            self.get_logger().info(f'bad input {self.faults.counts}, failed predictions '
+            self.get_logger().info(f'received {self.received} states, bad input '
+                                   f'{self.faults.counts}, failed predictions '
                                    f'{self.failures}, declined {self.declined}')
 
+    def _on_malformed(self, exc: Exception):
+        self.received += 1
+        self.faults.add('malformed', f'a message on {self.sub.topic_name} is no BallState: '
+                        f'{exc}')
+        for line in self.faults.due(time.monotonic()):
+            self.get_logger().warning(line)
+
     def _on_state(self, msg: BallState):
+        self.received += 1
         self._predict(msg)
         for line in self.faults.due(time.monotonic()):
             self.get_logger().warning(line)
@@ -159,6 +171,11 @@ class PredictorNode(Node):
             self.failures += 1
             self.get_logger().warning(f'prediction of flight {traj_id} failed: {exc} '
                                       f'({self.failures} so far)', throttle_duration_sec=1.0)
+            return
+        except ArithmeticError as exc:
+            # Python float arithmetic overflowed: the filter diverged on extreme input
+            self.faults.add('numeric', f'prediction of flight {traj_id} failed: {exc!r}; '
+                            'not published')
             return
         latency = time.perf_counter() - t0
         problem = prediction_problem(pred)

@@ -17,10 +17,13 @@ test or a bench can drive it with any input sequence and a clock of its own:
    with the gate's status and reason instead, a stale one not at all.
 
 Refusals are counted in ``counts`` and reported through ``on_refusal(what, reason)`` (the
-node logs them, throttled). Time comes from ``clock()`` [s], the node's clock.
+node logs them, throttled); so are numpy's floating-point warnings inside a planner (the
+plan itself then goes through the checks and the gate as any other). Time comes from
+``clock()`` [s], the node's clock.
 """
 
 import time
+import warnings
 from collections import Counter
 from typing import Callable, List
 
@@ -131,7 +134,14 @@ class PlannerCore:
         if status != STATUS_OK:                # no plan for a ball the arm cannot reach
             return status, reason, None
         try:
-            plan = self.planner.plan(req)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter('always', RuntimeWarning)
+                plan = self.planner.plan(req)
+            numeric = [w for w in caught if issubclass(w.category, RuntimeWarning)]
+            if numeric:     # counted and logged by the node, not printed on stderr
+                self.refuse('planner numeric warning', f'planner {self.planner_name} on '
+                            f'ball {tid}: numpy warned {len(numeric)} time(s), first: '
+                            f'{numeric[0].message}')
             status, reason = self.workspace.check(req, plan, now)
         except NoSolution as exc:
             status, reason = self.workspace.check(req, None, now)

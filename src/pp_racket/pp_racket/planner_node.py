@@ -32,6 +32,7 @@ import time
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from rclpy.node import Node
 
+from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import dataclass_from_values, descriptor, ValidatedParameters
 from pp_common.ros_qos import reliable, RELIABLE_QOS
@@ -51,6 +52,8 @@ PREDICTION_QOS = reliable(1)
 POLL_PERIOD = 0.01
 #: [s] fewest seconds between two log lines of one kind of refusal
 WARN_PERIOD = 1.0
+#: [s] between two reports of what the node received and sent
+REPORT_PERIOD = 5.0
 _GOAL_PARAMS = ('replan_period', 'replan_distance', 'lost_timeout')
 _TARGET_PARAMS = ('target_pattern', 'default_target')
 _STATUS_NAMES = {getattr(StrikeGoal, n): n[len('STATUS_'):].lower()
@@ -106,11 +109,16 @@ class PlannerNode(Node):
         self.pose_pub = self.create_publisher(PoseStamped, g('pose_topic').value, RELIABLE_QOS)
         self.twist_pub = self.create_publisher(TwistStamped, g('twist_topic').value,
                                                RELIABLE_QOS)
-        self.pred_sub = self.create_subscription(
-            PredictedTrajectory, g('prediction_topic').value, self._on_prediction, PREDICTION_QOS)
-        self.target_sub = self.create_subscription(
-            PointStamped, g('target_topic').value, self._on_target, RELIABLE_QOS)
+        self.pred_sub = checked_subscription(
+            self, PredictedTrajectory, g('prediction_topic').value, self._on_prediction,
+            PREDICTION_QOS, lambda exc: self._on_malformed('predictions', exc))
+        self.target_sub = checked_subscription(
+            self, PointStamped, g('target_topic').value, self._on_target, RELIABLE_QOS,
+            lambda exc: self._on_malformed('targets', exc))
         self.timer = self.create_timer(POLL_PERIOD, self._poll)
+        self.received = {'predictions': 0, 'targets': 0}
+        self._reported = None
+        self.create_timer(REPORT_PERIOD, self._report)
         ValidatedParameters(self, self._validate, self._apply)
         self.get_logger().info(
             f'planner {self.core.planner_name} ({self.planner_config.speed_mode} speed), '
@@ -203,7 +211,22 @@ class PlannerNode(Node):
             self._warned[what] = now
             self.get_logger().warning(f'{what}: {reason}')
 
+    def _report(self):
+        counts = {k: n for k, n in self.counts.items() if k != 'plan_seconds'}
+        now = (dict(self.received), counts)
+        if now != self._reported and any(self.received.values()):
+            self._reported = now
+            self.get_logger().info(
+                f'received {self.received["predictions"]} predictions, '
+                f'{self.received["targets"]} targets; goals and refusals {counts}')
+
+    def _on_malformed(self, what: str, exc: Exception):
+        self.received[what] += 1
+        self.core.refuse('message malformed', f'a message of the {what} is not readable: '
+                         f'{exc}')
+
     def _on_target(self, msg: PointStamped):
+        self.received['targets'] += 1
         try:
             point = target_from_msg(msg, self.frame_id)
             if point is None:
@@ -216,6 +239,7 @@ class PlannerNode(Node):
             self.core.refuse('target refused', str(exc))
 
     def _on_prediction(self, msg: PredictedTrajectory):
+        self.received['predictions'] += 1
         for goal in self.core.on_prediction(msg):
             self._publish(goal)
 

@@ -26,6 +26,12 @@ Detectors (parameter `ball`, read-only):
 Both sets of parameters may change at run time (validated; a bad value is refused with
 the reason and the old configuration stays); a change resets the detector.
 
+Bad frames are rejected and counted (the count is in the report every 5 s, the warning
+throttled): a message that is no Image, an image that does not decode, a frame the
+detector cannot search (smaller than its coarse grid: the detector is reset). A change
+of encoding resets the detector: another camera mode, whose background is not the one
+it kept.
+
 Publishes `detection_topic` (pp_msgs/BallDetection, sensor-data QoS) and, when
 `debug_image_rate` > 0, an annotated `debug_image` (sensor_msgs/Image) at that rate.
 """
@@ -37,6 +43,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from pp_common.config import find_config_file
+from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor, updated_dataclass,
                                   ValidatedParameters)
@@ -113,13 +120,14 @@ class DetectorNode(Node):
         self.detect_cpu = 0.0           # CPU time of this thread in them [s]
         self._reported = (0, 0.0, 0.0)  # frames, detect time and CPU at the last report
         self._encodings = set()
+        self._encoding = None           # the encoding of the latest frame detected
         self._last_debug = 0.0
         source = g('source').value
         if source == 'topic':
             qos = (reliable(g('image_depth').value) if g('image_reliable').value
                    else SENSOR_QOS)
-            self.sub = self.create_subscription(Image, g('image_topic').value, self._on_image,
-                                                qos)
+            self.sub = checked_subscription(self, Image, g('image_topic').value,
+                                            self._on_image, qos, self._on_malformed)
             where = self.sub.topic_name
         elif source == 'video':
             path = g('video_path').value
@@ -178,6 +186,12 @@ class DetectorNode(Node):
             self.config, self.stream = settings
             self.detector = self._make_detector()
 
+    def _on_malformed(self, exc: Exception):
+        self.rejected += 1
+        self.get_logger().warning(f'a message on {self.sub.topic_name} is no Image: {exc} '
+                                  f'({self.rejected} rejected so far)',
+                                  throttle_duration_sec=1.0)
+
     def _on_image(self, msg: Image):
         t0, c0 = time.perf_counter(), time.thread_time()
         try:
@@ -206,6 +220,15 @@ class DetectorNode(Node):
                     f'{c.mono_threshold} DN, ramp {c.mono_ramp} DN; no colour, no '
                     f'background): send colour or Bayer frames unless the ball is the '
                     f'brightest thing in view')
+        if msg.encoding != self._encoding:
+            # another encoding is another camera mode: the background and the track were
+            # of the frames before (the detector resets itself on a new frame size)
+            if self._encoding is not None:
+                self.detector.reset()
+                self.get_logger().info(
+                    f'frames from {msg.header.frame_id} now in {msg.encoding} (were '
+                    f'{self._encoding}): detector reset', throttle_duration_sec=1.0)
+            self._encoding = msg.encoding
         self._process(image, msg.header, t0, c0)
 
     def _on_video_timer(self):
@@ -228,7 +251,16 @@ class DetectorNode(Node):
         began (default now)."""
         t0 = time.perf_counter() if t0 is None else t0
         c0 = time.thread_time() if c0 is None else c0
-        det = self.detector.detect(image)
+        try:
+            det = self.detector.detect(image)
+        except (cv2.error, ValueError) as exc:   # a frame the detector cannot search
+            self.rejected += 1                   # (smaller than its coarse grid, say)
+            self.detector.reset()
+            self.get_logger().warning(
+                f'image {header.frame_id} rejected: {image.shape[1]}x{image.shape[0]} '
+                f'frame: the detector failed on it ({str(exc).strip()[-120:]}); detector '
+                f'reset ({self.rejected} rejected so far)', throttle_duration_sec=1.0)
+            return
         dt = time.perf_counter() - t0
         self.detect_cpu += time.thread_time() - c0
         self.pub.publish(detection_to_msg(det, header.stamp, header.frame_id, self.frames, dt))

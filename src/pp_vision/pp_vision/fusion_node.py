@@ -20,6 +20,7 @@ from rclpy.node import Node
 
 from pp_common.config import find_config_file
 from pp_common.faults import BadInput
+from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
 from pp_common.ros_qos import best_effort, STREAM_QOS
@@ -112,17 +113,28 @@ class FusionNode(Node):
         self.by_frame = {cam.frame_id: name for name, cam in self.rig.cameras.items()}
         self.frame_id = g('frame_id').value
         self.pub = self.create_publisher(BallState, g('state_topic').value, STREAM_QOS)
-        self.sub = self.create_subscription(BallDetection, g('detection_topic').value,
-                                            self._on_detection, DETECTION_QOS)
+        self.sub = checked_subscription(self, BallDetection, g('detection_topic').value,
+                                        self._on_detection, DETECTION_QOS, self._on_malformed)
+        self.received = 0
 
     def _report(self):
         stats = self.core.stats
         faults = self.core.faults
         if stats.get('groups') or faults.total:
-            self.get_logger().info(f'instants {stats}, bad input {faults.counts}')
+            self.get_logger().info(f'received {self.received} detections, instants {stats}, '
+                                   f'bad input {faults.counts}')
+
+    def _on_malformed(self, exc: Exception):
+        self.received += 1
+        faults = self.core.faults
+        faults.add('malformed', f'a message on {self.sub.topic_name} is no BallDetection: '
+                   f'{exc}')
+        for line in faults.due(time.monotonic()):
+            self.get_logger().warning(line)
 
     def _on_detection(self, msg: BallDetection):
         faults = self.core.faults
+        self.received += 1
         try:
             frame_id, stamp, found, u, v = detection_from_msg(msg)
             camera = self.by_frame.get(frame_id)
