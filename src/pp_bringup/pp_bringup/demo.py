@@ -7,14 +7,21 @@ with `--record DIR`, a recorder writing the session as a rosbag2 (MCAP) bag. A m
 node follows the truth, the detections, the fused states, the predictions, the strike
 goals and the referee: one line per ball as its verdict comes, a summary table at the
 end, a plot with `--plot PNG`, the figures with `--json PATH`.
+
+SIGINT (Ctrl-C), SIGTERM and SIGHUP end a run early: the nodes are stopped (SIGINT, then
+SIGTERM, then SIGKILL, `pp_bringup.processes`), the recorder last, so that the bag is
+closed, and the balls judged so far are reported with the signal named (`interrupted` in
+the figures).
 """
 
 import json
 import math
+import signal
+import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 from pp_bringup.demo_report import (ball_report, frames_seen, goal_report, live_line,
                                     OUTCOMES, outcome_counts, published_detections,
@@ -161,34 +168,83 @@ def _graph_specs(args) -> List[NodeSpec]:
     return specs
 
 
-def _wait_for_graph(g: GraphHarness, specs: List[NodeSpec],
-                    monitors: int = 1) -> List[NodeSpec]:
+class StopSignals:
+    """SIGINT, SIGTERM and SIGHUP while the block runs only set `signal` (the first one's
+    name): the demo's waits end at their next look (50 Hz), no KeyboardInterrupt lands
+    inside rclpy, and the node processes are then stopped in order. Main thread only."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+    def __init__(self):
+        self.signal: Optional[str] = None
+        self._previous: Dict[int, object] = {}
+
+    def _on_signal(self, signum, frame):
+        self.signal = self.signal or signal.Signals(signum).name
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+    def __enter__(self):
+        self._previous = {s: signal.signal(s, self._on_signal) for s in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc):
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        return False
+
+
+def _wait(g: GraphHarness, condition, what: str, timeout: float, stop=None) -> None:
+    """`g.wait_for`, ended early (without an error) by a signal `stop` records."""
+    g.wait_for(lambda: bool(stop) or condition(), what, timeout=timeout)
+
+
+def _wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
+                    stop: Optional[StopSignals] = None) -> List[NodeSpec]:
     """Start every node but the world, wait until they (and `monitors` probes of the
-    truth) listen, start the world."""
+    truth) listen, start the world (not after a signal `stop` records)."""
     world = [s for s in specs if s.module == 'pp_sim.sim_node']
     for spec in specs:
-        if spec not in world:
+        if spec not in world and not stop:
             g.start(spec)
-    n_cameras = sum(1 for s in specs if s.module == 'pp_sim.camera_node')
-    g.wait_for_subscribers('ball/truth', n_cameras + monitors, timeout=60.0)
-    if any(s.module == 'pp_vision.fusion_node' for s in specs):
-        g.wait_for_subscribers('ball/state', 2, timeout=60.0)
-    if any(s.module == 'pp_vision.detector_node' for s in specs):
-        n_det = sum(1 for s in specs if s.module == 'pp_vision.detector_node')
-        g.wait_for_publishers('ball/detections', n_det, timeout=60.0)
-    if any(s.module == 'pp_bringup.recorder_node' for s in specs):
+    count = {m: sum(1 for s in specs if s.module == m) for m in (
+        'pp_sim.camera_node', 'pp_vision.fusion_node', 'pp_vision.detector_node',
+        'pp_bringup.recorder_node')}
+    subs, pubs = g.node.count_subscribers, g.node.count_publishers
+    n_truth = count['pp_sim.camera_node'] + monitors
+    _wait(g, lambda: subs('ball/truth') >= n_truth, f'{n_truth} subscriber(s) on ball/truth',
+          60.0, stop)
+    if count['pp_vision.fusion_node']:
+        _wait(g, lambda: subs('ball/state') >= 2, '2 subscriber(s) on ball/state', 60.0, stop)
+    n_det = count['pp_vision.detector_node']
+    if n_det:
+        _wait(g, lambda: pubs('ball/detections') >= n_det,
+              f'{n_det} publisher(s) on ball/detections', 60.0, stop)
+    if count['pp_bringup.recorder_node']:
         # the recorder subscribes to topics as their publishers appear
-        g.wait_for(lambda: g.node.count_subscribers('ball/state') >= 3,
-                   'the recorder to subscribe to ball/state', timeout=60.0)
+        _wait(g, lambda: subs('ball/state') >= 3, 'the recorder to subscribe to ball/state',
+              60.0, stop)
+    if stop:
+        return world
     for spec in world:
         g.start(spec)
-    g.wait_for_publishers('referee/result', timeout=30.0)
+    _wait(g, lambda: pubs('referee/result') >= 1, '1 publisher(s) on referee/result', 30.0,
+          stop)
     return world
 
 
 def run_demo(args) -> Dict[str, object]:
-    """Run the demo graph for `args.balls` balls; returns the figures (--json's content)."""
-    specs = _graph_specs(args)
+    """Run the demo graph for `args.balls` balls; returns the figures (--json's content).
+    A signal (SIGINT, SIGTERM, SIGHUP) ends it early with the balls judged so far."""
+    with StopSignals() as stop:
+        specs = _graph_specs(args)      # the parameter check runs a process of its own
+        if stop:
+            raise KeyboardInterrupt     # nothing started yet: `pp: interrupted`
+        return _run(args, specs, stop)
+
+
+def _run(args, specs: List[NodeSpec], stop: StopSignals) -> Dict[str, object]:
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix='pp-demo-'))
     timeout = args.timeout or 90.0 + 15.0 * args.balls
     print(f'pp demo: {len(specs)} nodes ({", ".join(s.name for s in specs)}), '
@@ -198,7 +254,7 @@ def run_demo(args) -> Dict[str, object]:
         print(f'ROS_DOMAIN_ID={g.domain_id}, discovery on localhost only', flush=True)
         mon = Monitor(g)
         t_start = time.monotonic()
-        _wait_for_graph(g, specs)
+        _wait_for_graph(g, specs, stop=stop)
         n_cameras = detection_sources(specs)
         shown = 0
 
@@ -210,7 +266,7 @@ def run_demo(args) -> Dict[str, object]:
             shown = len(mon.verdicts)
             return len(mon.verdicts) >= args.balls
 
-        g.wait_for(verdicts_in, f'{args.balls} referee results', timeout=timeout)
+        _wait(g, verdicts_in, f'{args.balls} referee results', timeout, stop)
         # let every camera's detections catch up with the end of the last flight, and
         # the fusion, predictor and planner go quiet, before the final figures
         end = max((from_time(m[-1].header.stamp) for m in mon.truth.values() if m),
@@ -224,10 +280,13 @@ def run_demo(args) -> Dict[str, object]:
             caught_up = (len(mon.camera_stamps) >= n_cameras
                          and min(mon.camera_stamps.values()) >= end)
             return caught_up and time.monotonic() - quiet['since'] > 0.5
-        g.wait_for(settled, 'the cameras to catch up with the last ball', timeout=120.0)
+        _wait(g, settled, 'the cameras to catch up with the last ball', 120.0, stop)
         for r in mon.verdicts:
             balls[int(r.trajectory_id)] = mon.ball(int(r.trajectory_id), r)
         wall = time.monotonic() - t_start
+        if stop:
+            print(f'\npp demo: {stop.signal} after {len(balls)} of {args.balls} balls; '
+                  f'stopping the {len(g.group.running())} nodes', flush=True)
         codes = g.stop()
         # what the nodes published before they stopped and the monitor has not taken yet
         drain_until = time.monotonic() + 0.5
@@ -236,7 +295,19 @@ def run_demo(args) -> Dict[str, object]:
         counts = mon.counts()
         cameras = sorted(published_detections(mon.detections))
         plot_data = _plot_data(balls, mon) if args.plot else None
-    return _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data)
+    result = _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data)
+    result['interrupted'] = stop.signal
+    if stop:
+        # the command line's interrupted exit (`pp: interrupted`, 130), the figures so far
+        # written first
+        result['ok'] = False
+        if args.json:
+            from pp_bringup.bench_predict import write_json
+            write_json(args.json, result)
+        print(f'pp demo: interrupted by {stop.signal}; every node stopped', file=sys.stderr,
+              flush=True)
+        raise KeyboardInterrupt
+    return result
 
 
 def _recorded(bag: Path) -> Dict[str, int]:

@@ -279,9 +279,11 @@ def load_graph(path, overrides: Optional[Dict[str, Dict[str, object]]] = None,
         name, module = RECORDER
         if name in names:
             raise graph.error(f'--record: the graph has a node {name!r} already')
+        # not required: a recorder that dies leaves the robot's graph running (its bag
+        # is repaired by `pp bag reindex`)
         specs.append(NodeSpec(name=name, module=module,
                               parameters={'output': os.path.abspath(options.record)},
-                              stop_last=True, origins={'output': '--record'}))
+                              stop_last=True, required=False, origins={'output': '--record'}))
     _apply_options(graph, specs)
     _apply_user_files(graph, specs)
     by_name = {s.name: s for s in specs}

@@ -1,6 +1,6 @@
 """The running loop behind `pp launch`: start a graph's node processes, watch them,
-respawn the crashed ones their specs allow, stop them all on Ctrl-C, SIGTERM or the end
-of `duration`, and report each one's exit code.
+respawn the crashed ones their specs allow, stop them all on Ctrl-C (SIGINT), SIGTERM,
+SIGHUP (the terminal closed) or the end of `duration`, and report each one's exit code.
 
 The nodes run in the caller's environment, so in the user's ROS_DOMAIN_ID beside the
 user's other ROS 2 processes. Output: each node's lines on the console prefixed
@@ -9,7 +9,10 @@ lines are prefixed `[pp launch]` and kept in `LOG_DIR/launch.log`.
 
 Shutdown: SIGINT to every node, after `stop_timeout` SIGTERM to those still running,
 after `term_timeout` more SIGKILL; the recorder (`stop_last`) gets its SIGINT once the
-others have exited, so that its bag holds everything they published and is closed.
+others have exited, so that its bag holds everything they published and is closed. The
+stop is bounded: further signals meanwhile are ignored (a second Ctrl-C does not cut it
+short), and no node outlives the launcher: the nodes started through `pp_common.run_node`
+get SIGTERM from the kernel should the launcher itself be killed (`PP_LAUNCHER_PID`).
 """
 
 import datetime
@@ -25,6 +28,8 @@ from pp_bringup.processes import Console, ManagedProcess, NodeSpec, ProcessGroup
 POLL_PERIOD = 0.05
 #: output lines of a crashed node shown in its report
 TAIL_LINES = 15
+#: the signals that stop the graph
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def default_log_dir() -> Path:
@@ -66,8 +71,7 @@ class Launcher:
     def run(self, duration: Optional[float] = None) -> int:
         """Run until a signal, `duration` seconds, a required node down for good, or no
         node left; 0 if every node stopped cleanly, else 1."""
-        previous = {s: signal.signal(s, self._on_signal)
-                    for s in (signal.SIGINT, signal.SIGTERM)}
+        previous = {s: signal.signal(s, self._on_signal) for s in STOP_SIGNALS}
         try:
             return self._run(duration)
         finally:
@@ -136,7 +140,7 @@ class Launcher:
 
     def _shutdown(self) -> int:
         # a second Ctrl-C must not cut the bounded stop short
-        for s in (signal.SIGINT, signal.SIGTERM):
+        for s in STOP_SIGNALS:
             signal.signal(s, signal.SIG_IGN)
         running = self.group.running()
         self.say(f'stopping ({self._stop_reason}): SIGINT to {len(running)} nodes, SIGTERM '

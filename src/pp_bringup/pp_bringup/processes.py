@@ -9,7 +9,10 @@ pipe, teed to the log (in full) and to the console, each line prefixed `[name]`.
 
 Stopping escalates: SIGINT (as Ctrl-C), after `timeout` SIGTERM, after `term_timeout`
 SIGKILL. Nodes marked `stop_last` (the recorder, whose bag must be closed after the
-last message of the others) get their SIGINT once every other node has exited.
+last message of the others) get their SIGINT once every other node has exited. Each node
+gets `PP_LAUNCHER_PID`, this process's pid: a node run by `pp_common.ros_node.run_node`
+asks the kernel for SIGTERM when its parent dies (a launcher killed with SIGKILL leaves no
+orphan).
 """
 
 import logging
@@ -25,6 +28,8 @@ from typing import Dict, List, Optional, TextIO
 
 _LOG = logging.getLogger(__name__)
 
+#: environment variable naming the pid of the process that started the node
+LAUNCHER_PID = 'PP_LAUNCHER_PID'
 #: ANSI colours of the console prefixes, one per node in start order
 COLOURS = ('36', '33', '32', '35', '34', '31', '96', '93', '92', '95', '94', '91')
 
@@ -113,6 +118,8 @@ class Console:
         self.colour = bool(colour)
         self._lock = threading.Lock()
         self._colours: Dict[str, str] = {}
+        #: the stream could not be written any more (its lines are in the logs only)
+        self.gone = False
 
     def prefix(self, name: str) -> str:
         """`[name] `, coloured when the console is."""
@@ -122,10 +129,17 @@ class Console:
         return f'\033[{code}m[{name}]\033[0m '
 
     def line(self, name: str, text: str) -> None:
-        """Write one line of node `name`."""
+        """Write one line of node `name`. A console that has gone (the terminal closed:
+        SIGHUP, EIO; a closed pipe) is dropped: the logs keep every line, and the tee
+        threads keep draining the nodes' pipes, so that no node blocks on its output."""
         with self._lock:
-            self.stream.write(self.prefix(name) + text.rstrip('\n') + '\n')
-            self.stream.flush()
+            if self.gone:
+                return
+            try:
+                self.stream.write(self.prefix(name) + text.rstrip('\n') + '\n')
+                self.stream.flush()
+            except (OSError, ValueError):
+                self.gone = True
 
 
 @dataclass
@@ -176,6 +190,8 @@ class ProcessGroup:
         env = dict(self.env)
         env.update(spec.env)
         env.setdefault('PYTHONUNBUFFERED', '1')
+        # the node asks the kernel for SIGTERM should this process die (pp_common.ros_node)
+        env[LAUNCHER_PID] = str(os.getpid())
         if self.console is None:
             with open(log_path, 'ab' if append else 'wb') as logf:
                 popen = subprocess.Popen(spec.command(), stdout=logf, stderr=subprocess.STDOUT,
@@ -253,6 +269,29 @@ def _signal(proc: ManagedProcess, signum: int) -> None:
             pass
 
 
+def catches(pid: int, signum: int) -> bool:
+    """Whether process `pid` has a handler for `signum` (its SigCgt mask in /proc)."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            for line in f:
+                if line.startswith('SigCgt:'):
+                    return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
+    except (OSError, ValueError):
+        pass
+    return False
+
+
+def _dump_stacks(proc: ManagedProcess) -> None:
+    """A node that did not stop on SIGINT: its threads' Python stacks into its log
+    (SIGUSR1, which pp_common.run_node hands to faulthandler), if it catches SIGUSR1."""
+    if proc.popen.poll() is None and catches(proc.popen.pid, signal.SIGUSR1):
+        try:
+            os.kill(proc.popen.pid, signal.SIGUSR1)
+        except ProcessLookupError:
+            return
+        time.sleep(0.2)         # the dump before the SIGTERM that follows
+
+
 def _stop_batch(batch: List[ManagedProcess], timeout: float,
                 term_timeout: float) -> Dict[str, int]:
     steps = [(signal.SIGINT, timeout), (signal.SIGTERM, term_timeout),
@@ -261,9 +300,11 @@ def _stop_batch(batch: List[ManagedProcess], timeout: float,
     for signum, wait in steps:
         for p in left:
             if p.popen.poll() is None:
+                if signum == signal.SIGTERM:
+                    _dump_stacks(p)
                 if signum != signal.SIGINT:
-                    _LOG.warning('%s did not stop; sending %s', p.spec.name,
-                                 signal.Signals(signum).name)
+                    _LOG.warning('%s did not stop; sending %s (its stacks: %s)', p.spec.name,
+                                 signal.Signals(signum).name, p.log_path)
                 p.stopped_by = signal.Signals(signum).name
                 _signal(p, signum)
         deadline = time.monotonic() + wait

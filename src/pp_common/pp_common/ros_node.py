@@ -1,6 +1,9 @@
 """The one `main()` of every pp node (ros2/demos talker.py, shared/STYLE.md)."""
 
 import contextlib
+import ctypes
+import faulthandler
+import os
 import signal
 import sys
 import threading
@@ -33,17 +36,56 @@ def start_up_checks(node: Node):
         raise BadConfiguration(line) from exc
 
 
+#: environment variable a launcher sets to its pid (pp_bringup.processes)
+LAUNCHER_PID = 'PP_LAUNCHER_PID'
+#: prctl option: the signal the kernel sends when the parent thread exits (linux/prctl.h)
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_launcher() -> None:
+    """Ask the kernel for SIGTERM when the launcher that started this process dies (it
+    was killed with SIGKILL, say): the node then stops as on SIGTERM, no orphan is left.
+    The launcher gone already (it died before the request): exit 1 at once. A variable
+    inherited from further up (the parent is another process) is ignored."""
+    launcher = os.environ.get(LAUNCHER_PID, '')
+    if not launcher.isdigit() or not sys.platform.startswith('linux'):
+        return
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+        prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == int(launcher):
+        return
+    try:
+        os.kill(int(launcher), 0)
+    except ProcessLookupError:
+        sys.exit(f'{LAUNCHER_PID}={launcher}: the launcher has exited; not starting')
+    except PermissionError:
+        pass
+    prctl(_PR_SET_PDEATHSIG, 0, 0, 0, 0)        # not our launcher: no death signal
+
+
+#: set once the node is being destroyed: a further signal must not cut that short
+_cleaning = threading.Event()
+
+
 def _on_interrupt(signum, frame):
     _interrupted.set()
-    raise KeyboardInterrupt
+    if not _cleaning.is_set():
+        raise KeyboardInterrupt
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None) -> None:
     """Init rclpy, spin the node `make_node()` builds until Ctrl-C or shutdown, clean up.
 
-    SIGTERM (what a launcher or `kill` sends) ends the node as SIGINT does: the node is
-    destroyed, rclpy shut down, and the process exits 0. A node that refuses its
-    configuration with BadConfiguration (after logging why) exits 2.
+    SIGTERM (what a launcher or `kill` sends) and SIGHUP end the node as SIGINT does: the
+    node is destroyed, rclpy shut down, and the process exits 0. A node that refuses its
+    configuration with BadConfiguration (after logging why) exits 2. Started by a pp
+    launcher (`PP_LAUNCHER_PID` set), the node gets SIGTERM when the launcher dies.
+    SIGUSR1 prints every thread's Python stack to the node's output (a hung node).
+    Signals that arrive while the node is being destroyed are recorded, not raised, so
+    that its clean-up (a bag closed) runs to its end.
 
     SIGINT can land inside a message take, where pybind11 turns the KeyboardInterrupt
     into a RuntimeError ("Unable to convert call argument"); rclpy may not yet count as
@@ -51,8 +93,11 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     its own to it, records the interrupt, so that such a RuntimeError ends the node cleanly; any
     other RuntimeError is raised.
     """
-    for signum in (signal.SIGINT, signal.SIGTERM):
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(signum, _on_interrupt)
+    # `kill -USR1 PID`: every thread's Python stack into the node's output (a hung node)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    _die_with_launcher()
     rclpy.init(args=args)
     node = None
     bad = False
@@ -67,6 +112,9 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
         if rclpy.ok() and not _interrupted.is_set():
             raise
     finally:
+        # a second SIGINT/SIGTERM (a launcher's escalation, a parent's death signal after
+        # its SIGINT) must not interrupt the clean-up (a bag being closed); SIGKILL remains
+        _cleaning.set()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

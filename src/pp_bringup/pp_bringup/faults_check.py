@@ -1,0 +1,300 @@
+"""Signals and faults of a running graph, measured on real processes (`pp bench
+reliability` reports these figures).
+
+`signals()`: `pp launch` (or `pp demo`) of a graph with a recorder, sent SIGINT, SIGTERM
+or SIGHUP once the recorder writes: {SIGNAL: {"children_left", "seconds", "bag_readable",
+"messages", "exit_code", "summary", "traceback"}}, where `children_left` counts the
+processes of the run still alive when the launcher has exited (found by a marker in their
+environment, `PP_FAULTS_RUN`, which every child inherits), `seconds` is the time from the
+signal to the launcher's exit, `bag_readable` says that the bag was closed (metadata.yaml
+written, the MCAP summary present) and read whole by the independent `mcap` reader, and
+`messages` is the count it read.
+
+`faults()`: {CASE: {"survived", "recovery_s", "lost", ...}} for a camera's detector
+killed (SIGKILL; the launcher respawns it), the predictor killed (respawned; no stale
+strike goal meanwhile) and the recorder killed (its bag repaired by
+`pp_bringup.bag_recover`); the cases live in `pp_bringup.faults_cases`.
+
+Every run is in a private ROS domain with loopback-only discovery; processes a case
+leaves behind are counted, then killed.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence, Tuple
+
+from pp_bringup.rosutil import claim_domain_id
+
+#: environment variable that marks every process of one run (inherited by its children)
+MARK = 'PP_FAULTS_RUN'
+#: the signals `signals()` sends
+SIGNALS = ('SIGINT', 'SIGTERM', 'SIGHUP')
+#: [s] from SIGINT to SIGTERM to the nodes (`pp launch --stop-timeout`)
+STOP_TIMEOUT = 5.0
+#: [s] the longest a stop may take: SIGINT, SIGTERM after STOP_TIMEOUT, SIGKILL 3 s later,
+#: for the nodes and then for the recorder (stopped last), and slack for a loaded machine
+STOP_BOUND = 2 * (STOP_TIMEOUT + 3.0) + 10.0
+
+
+def run_env(token: str) -> Dict[str, str]:
+    """The environment of a run: a private ROS domain, loopback discovery, the marker."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(claim_domain_id())
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    env[MARK] = token
+    return env
+
+
+def marked_processes(token: str) -> List[int]:
+    """Live (not zombie) processes whose environment carries `MARK=token`."""
+    needle = f'{MARK}={token}'.encode()
+    out = []
+    for name in os.listdir('/proc'):
+        if not name.isdigit():
+            continue
+        try:
+            with open(f'/proc/{name}/environ', 'rb') as f:
+                if needle not in f.read().split(b'\0'):
+                    continue
+            with open(f'/proc/{name}/stat', 'rb') as f:
+                state = f.read().rsplit(b')', 1)[1].split()[0]
+        except OSError:                 # gone meanwhile, or not ours
+            continue
+        if state not in (b'Z', b'X'):
+            out.append(int(name))
+    return out
+
+
+def kill_marked(token: str) -> int:
+    """SIGKILL every live process of the run; how many there were."""
+    pids = marked_processes(token)
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    return len(pids)
+
+
+def bag_summary(bag: Path) -> Tuple[bool, int, Dict[str, int]]:
+    """(closed and readable, messages read, messages per topic) of a bag directory, read
+    with the `mcap` package (not pp's reader): closed means metadata.yaml and the MCAP
+    summary are there and the summary's count equals what was read."""
+    from mcap.reader import make_reader
+    files = sorted(Path(bag).glob('*.mcap'))
+    if not files:
+        return False, 0, {}
+    per_topic: Dict[str, int] = {}
+    try:
+        with open(files[0], 'rb') as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            for _, channel, _ in reader.iter_messages(log_time_order=False):
+                per_topic[channel.topic] = per_topic.get(channel.topic, 0) + 1
+    except Exception:                   # noqa: BLE001 (any reader error: not readable)
+        return False, sum(per_topic.values()), per_topic
+    n = sum(per_topic.values())
+    closed = (summary is not None and summary.statistics is not None
+              and summary.statistics.message_count == n
+              and (Path(bag) / 'metadata.yaml').exists())
+    return closed, n, per_topic
+
+
+def flushed(bag: Path) -> Dict[str, int]:
+    """Messages per topic in the complete chunks of a bag being written."""
+    from pp_bringup.bag_recover import scan_mcap
+    files = sorted(Path(bag).glob('*.mcap'))
+    if not files:
+        return {}
+    try:
+        scan = scan_mcap(files[0])
+    except (OSError, ValueError):
+        return {}
+    return {scan.channels[c].topic: k for c, k in scan.counts().items() if c in scan.channels}
+
+
+class Run:
+    """A `pp launch` / `pp demo` process of one case, its output in a file."""
+
+    def __init__(self, cmd: Sequence[str], work: Path, token: Optional[str] = None):
+        self.token = token or uuid.uuid4().hex
+        self.env = run_env(self.token)
+        self.work = Path(work)
+        self.out_path = self.work / 'out.txt'
+        with open(self.out_path, 'wb') as out:
+            # a session of its own, as a shell starts a job: a signal to its process
+            # group is what a terminal sends
+            self.popen = subprocess.Popen(list(cmd), stdout=out, stderr=subprocess.STDOUT,
+                                          stdin=subprocess.DEVNULL, env=self.env,
+                                          cwd=str(self.work), start_new_session=True)
+
+    def text(self) -> str:
+        """The output so far."""
+        return self.out_path.read_text(errors='replace')
+
+    def wait_output(self, pattern: str, timeout: float) -> Optional[re.Match]:
+        """The first match of `pattern` in the output within `timeout`, else None."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and self.popen.poll() is None:
+            m = re.search(pattern, self.text(), re.M)
+            if m:
+                return m
+            time.sleep(0.05)
+        return re.search(pattern, self.text(), re.M)
+
+    def pid_of(self, node: str, after: int = 0) -> Optional[int]:
+        """The pid the launcher printed for `node` (its last start or restart)."""
+        pids = re.findall(rf'(?:started \S*/{re.escape(node)} \(\S+, |{re.escape(node)}: '
+                          rf'restarted \(respawn \d+ of \d+, )pid (\d+)\)', self.text())
+        pids = [int(p) for p in pids]
+        return pids[-1] if len(pids) > after else None
+
+    def close(self) -> int:
+        """Stop the run if it still goes (SIGINT, then SIGKILL); kill what it left."""
+        if self.popen.poll() is None:
+            os.killpg(self.popen.pid, signal.SIGINT)
+            try:
+                self.popen.wait(STOP_BOUND)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        return kill_marked(self.token)
+
+
+def launch_cmd(graph: str, bag: Optional[Path], duration: float = 300.0,
+               extra: Sequence[str] = ()) -> List[str]:
+    """`pp launch GRAPH` (its module) with a recorder into `bag`."""
+    cmd = [sys.executable, '-m', 'pp_bringup.launch_cli', str(graph), '--no-check',
+           '--duration', f'{duration:g}', '--stop-timeout', f'{STOP_TIMEOUT:g}',
+           '--log-dir', 'logs']
+    if bag is not None:
+        cmd += ['--record', str(bag)]
+    return cmd + list(extra)
+
+
+def demo_cmd(bag: Path, balls: int = 30) -> List[str]:
+    """`pp demo` (its module) with `--record bag`."""
+    return [sys.executable, '-m', 'pp_bringup.cli', 'demo', '--balls', str(balls),
+            '--record', str(bag), '--log-dir', 'logs']
+
+
+def wait_recording(bag: Path, run: Run, topic: str, timeout: float) -> bool:
+    """Whether the bag's complete chunks hold messages of `topic` within `timeout`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and run.popen.poll() is None:
+        if flushed(bag).get(topic, 0) > 0:
+            return True
+        time.sleep(0.2)
+    return flushed(bag).get(topic, 0) > 0
+
+
+#: A small graph for the quick checks: the world alone (truth at 1 kHz, clock) and a
+#: relay, messages to record, two nodes.
+SMALL_GRAPH = '''
+nodes:
+  - name: sim
+    module: pp_sim.sim_node
+    params_files: [sim.yaml]
+    parameters: {max_camera_lag: 0.0}
+  - {name: relay, module: pp_bringup.relay_node}
+'''
+
+
+def write_small_graph(folder: Path) -> Path:
+    """:data:`SMALL_GRAPH` as ``folder/small.yaml``."""
+    path = Path(folder) / 'small.yaml'
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(SMALL_GRAPH)
+    return path
+
+
+def signal_case(signame: str, command: str = 'launch', graph: str = 'graphs/demo.yaml',
+                work: Optional[Path] = None, ready_topic: str = '/ball/state',
+                ready_timeout: float = 90.0, balls: int = 30) -> Dict[str, object]:
+    """Start the graph with a recorder, send `signame` once `ready_topic` is recorded,
+    and measure the stop (the keys of `signals()`)."""
+    work = Path(work or tempfile.mkdtemp(prefix=f'pp-signal-{signame.lower()}-'))
+    work.mkdir(parents=True, exist_ok=True)
+    bag = work / 'bag'
+    cmd = launch_cmd(graph, bag) if command == 'launch' else demo_cmd(bag, balls)
+    run = Run(cmd, work)
+    try:
+        ready = wait_recording(bag, run, ready_topic, ready_timeout)
+        children = len(marked_processes(run.token)) - 1
+        t0 = time.monotonic()
+        os.killpg(run.popen.pid, signal.Signals[signame])
+        try:
+            rc = run.popen.wait(STOP_BOUND)
+        except subprocess.TimeoutExpired:
+            rc = None
+        seconds = time.monotonic() - t0
+        left = marked_processes(run.token)
+    finally:
+        run.close()
+    text = run.text()
+    readable, messages, per_topic = bag_summary(bag)
+    summary = (re.search(r'stopped in [\d.]+ s', text) if command == 'launch'
+               else re.search(r'\d+ balls, \d+ returned', text))
+    return {'children_left': len(left), 'seconds': round(seconds, 2),
+            'bag_readable': readable, 'messages': messages,
+            'topics': per_topic, 'exit_code': rc, 'summary': bool(summary),
+            'traceback': 'Traceback (most recent call last)' in text,
+            'children': children, 'ready': ready, 'work': str(work)}
+
+
+def signals(command: str = 'launch', graph: str = 'graphs/demo.yaml',
+            names: Sequence[str] = SIGNALS, work: Optional[Path] = None,
+            **kwargs) -> Dict[str, Dict[str, object]]:
+    """{SIGNAL: figures} of `signal_case` for each signal name (each a new run)."""
+    base = Path(work or tempfile.mkdtemp(prefix='pp-signals-'))
+    return {name: signal_case(name, command, graph, base / name.lower(), **kwargs)
+            for name in names}
+
+
+def faults(work: Optional[Path] = None, cases: Optional[Sequence[str]] = None,
+           **kwargs) -> Dict[str, Dict[str, object]]:
+    """{CASE: {"survived", "recovery_s", "lost", ...}} of each fault case
+    (`pp_bringup.faults_cases.CASES`), each a new run of its graph."""
+    from pp_bringup.faults_cases import CASES
+    base = Path(work or tempfile.mkdtemp(prefix='pp-faults-'))
+    return {name: CASES[name](base / name, **kwargs)
+            for name in (cases or list(CASES))}
+
+
+def main(argv=None) -> int:
+    """`python -m pp_bringup.faults_check [signals|faults] [--demo] [--json PATH]`."""
+    import argparse
+    import json
+    p = argparse.ArgumentParser(prog='python -m pp_bringup.faults_check',
+                                description=__doc__.split('\n\n')[0])
+    p.add_argument('what', choices=['signals', 'faults', 'both'], nargs='?', default='both')
+    p.add_argument('--demo', action='store_true',
+                   help='signals to `pp demo` instead of `pp launch`')
+    p.add_argument('--graph', default='graphs/demo.yaml', help='graph of the signal runs')
+    p.add_argument('--signal', action='append', choices=SIGNALS, help='only these')
+    p.add_argument('--case', action='append', help='only these fault cases')
+    p.add_argument('--json', metavar='PATH')
+    args = p.parse_args(argv)
+    out: Dict[str, object] = {}
+    if args.what in ('signals', 'both'):
+        out['signals'] = signals('demo' if args.demo else 'launch', args.graph,
+                                 args.signal or SIGNALS)
+        print(json.dumps(out['signals'], indent=1), flush=True)
+    if args.what in ('faults', 'both'):
+        out['faults'] = faults(cases=args.case)
+        print(json.dumps(out['faults'], indent=1), flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
