@@ -10,8 +10,18 @@ Sections, each printed as a table and written to the JSON document:
   cli      the bad command lines of pp_bringup.cli_cases, each run as ``pp ...``:
            ``{"cases", "tracebacks", "failed"}`` (every case, quick or not)
 
-The sections of the issue not measured here (``faults``, ``signals``, ``load``) are in
-the document as ``{"measured": false}``: no figure is made up for them. The command exits
+  load     the demo graph with the three cameras at 200 fps, in-camera detection, recorded
+           (pp_bringup.load_check): ``{"minutes", "topics": {TOPIC: {"published",
+           "received", "recorded", ...}}, "lost_reliable", "rss_growth_mb", "latency_ms",
+           ...}``; 10 simulated minutes (``--quick``: a quarter of a minute), ``--minutes M``
+
+  signals  SIGINT, SIGTERM and SIGHUP to ``pp launch`` of the demo graph with a recorder
+           (pp_bringup.faults_check.signals): ``{SIGNAL: {"children_left", "seconds",
+           "bag_readable", ...}}``; ``signals_demo`` the same for ``pp demo`` (``--quick``:
+           ``pp launch`` of a two-node graph, no ``signals_demo``)
+  faults   a camera's detector, the predictor and the recorder killed in a running graph
+           (pp_bringup.faults_check.faults): ``{CASE: {"survived", "recovery_s", "lost",
+           ...}}`` (``--quick``: the recorder only) The command exits
 1 when a target is missed (a crash or a node not answering after its fuzz, a safety
 violation or crash, a bad command line with a traceback or not ending as it should).
 """
@@ -22,10 +32,13 @@ import time
 from pathlib import Path
 from typing import Callable, Dict, Optional
 
-#: sections of the report this benchmark does not measure (yet)
-NOT_MEASURED = ('faults', 'signals', 'load')
-#: (fuzz messages per node, safety inputs) of the full and the quick run
-SIZES = {False: (10_000, 100_000), True: (2_000, 20_000)}
+#: (fuzz messages per node, safety inputs, simulated minutes of the load run) of the full
+#: and the quick run
+SIZES = {False: (10_000, 100_000, 10.0), True: (2_000, 20_000, 0.25)}
+#: the load run's camera rate [frames/s]
+LOAD_FPS = 200.0
+#: a respawned detector back to tracking within this [s] (the issue's target)
+DETECTOR_RECOVERY_S = 2.0
 
 
 def _say(msg: str) -> None:
@@ -94,10 +107,63 @@ def format_cli(c: Dict[str, object]) -> str:
             f'not as expected: {failed}')
 
 
+def format_load(load: Dict[str, object]) -> str:
+    """The load run's tables: per topic, latency, memory."""
+    lines = [f'Load: {load["minutes"]:.2f} simulated minutes, {load["cameras"]} cameras at '
+             f'{load["fps"]:.0f} frames/s, in-camera detection, recorded ({load["wall_s"]:.0f} '
+             f's of wall time); lost on reliable topics: {load["lost_reliable"]}', '',
+             '| topic | reliable | published | received (recorder) | received (probe) | '
+             'recorded |', '|---|---|---|---|---|---|']
+    for topic, r in load['topics'].items():
+        cells = [r.get(k) for k in ('published', 'received', 'probe_received', 'recorded')]
+        lines.append(f'| {topic} | {"yes" if r["reliable"] else "no"} | '
+                     + ' | '.join('-' if c is None else str(c) for c in cells) + ' |')
+    lines += ['', '| latency from the exposure [ms] | n | p50 | p90 | p99 | max |',
+              '|---|---|---|---|---|---|']
+    for topic, q in load['latency_ms'].items():
+        if q.get('n'):
+            lines.append(f'| {topic} | {q["n"]} | {q["p50"]:.1f} | {q["p90"]:.1f} | '
+                         f'{q["p99"]:.1f} | {q["max"]:.1f} |')
+    lines += ['', '| node | RSS at start [MB] | RSS at end [MB] |', '|---|---|---|']
+    for node, r in load['rss_mb'].items():
+        lines.append(f'| {node} | {_mb(r["start"])} | {_mb(r["end"])} |')
+    lines.append(f'\nlargest RSS growth: {_mb(load["rss_growth_mb"])} MB')
+    return '\n'.join(lines)
+
+
+def format_signals(launch: Dict[str, Dict], demo: Optional[Dict[str, Dict]] = None) -> str:
+    """One row per command and signal."""
+    lines = ['| command | signal | children left | seconds | bag readable | messages | '
+             'summary | traceback |', '|---|---|---|---|---|---|---|---|']
+    for command, rows in (('pp launch', launch), ('pp demo', demo or {})):
+        for name, r in rows.items():
+            lines.append(f'| {command} | {name} | {r["children_left"]} | {r["seconds"]:.1f} | '
+                         f'{"yes" if r["bag_readable"] else "no"} | {r["messages"]} | '
+                         f'{"yes" if r["summary"] else "no"} | '
+                         f'{"yes" if r["traceback"] else "no"} |')
+    return '\n'.join(lines)
+
+
+def format_faults(faults: Dict[str, Dict]) -> str:
+    """One row per fault case."""
+    lines = ['| case | survived | recovery [s] | lost |', '|---|---|---|---|']
+    for name, r in faults.items():
+        rec = r.get('recovery_s')
+        lines.append(f'| {name} | {"yes" if r["survived"] else "no"} | '
+                     f'{"-" if rec is None else f"{rec:.2f}"} | {r.get("lost")} |')
+    return '\n'.join(lines)
+
+
+def _mb(x) -> str:
+    return '-' if x is None else f'{x:.1f}'
+
+
 def run(quick: bool = False, json_path: Optional[str] = None, seed: int = 0,
-        log_dir: Optional[str] = None) -> Dict[str, object]:
+        log_dir: Optional[str] = None, minutes: Optional[float] = None) -> Dict[str, object]:
     """Every section (see the module doc); prints the tables, writes ``json_path``."""
-    n_fuzz, n_safety = SIZES[bool(quick)]
+    n_fuzz, n_safety, n_minutes = SIZES[bool(quick)]
+    if minutes is not None:
+        n_minutes = float(minutes)
     t0 = time.monotonic()
     doc: Dict[str, object] = {'quick': bool(quick)}
     with tempfile.TemporaryDirectory(prefix='pp_reliability_') as tmp:
@@ -112,10 +178,31 @@ def run(quick: bool = False, json_path: Optional[str] = None, seed: int = 0,
         _say('cli: every bad command line')
         doc['cli'] = bench_cli(Path(tmp) / 'cli')
         print(format_cli(doc['cli']))
-    for section in NOT_MEASURED:
-        doc[section] = {'measured': False}
+        print()
+        _say(f'load: {n_minutes:g} simulated minutes at {LOAD_FPS:.0f} frames/s')
+        from pp_bringup.load_check import run_load
+        doc['load'] = run_load(n_minutes, LOAD_FPS, Path(log_dir) / 'load' if log_dir
+                               else None, say=_say)
+        print(format_load(doc['load']))
+        print()
+        from pp_bringup import faults_check as fc
+        work = Path(log_dir) if log_dir else Path(tmp)
+        if quick:
+            _say('signals: pp launch of a two-node graph with a recorder')
+            doc['signals'] = fc.signals(graph=str(fc.write_small_graph(work)),
+                                        work=work / 'signals', ready_topic='/ball/truth',
+                                        ready_timeout=60.0)
+        else:
+            _say('signals: pp launch and pp demo of the demo graph with a recorder')
+            doc['signals'] = fc.signals(work=work / 'signals')
+            doc['signals_demo'] = fc.signals('demo', work=work / 'signals_demo')
+        print(format_signals(doc['signals'], doc.get('signals_demo')))
+        print()
+        _say('faults: nodes killed in a running graph')
+        doc['faults'] = fc.faults(work / 'faults', ['recorder_killed'] if quick else None)
+        print(format_faults(doc['faults']))
     doc['seconds'] = round(time.monotonic() - t0, 1)
-    print(f'\nnot measured here: {", ".join(NOT_MEASURED)}; {doc["seconds"]:.0f} s in all')
+    print(f'\n{doc["seconds"]:.0f} s in all')
     if json_path:
         from pp_bringup.bench_predict import write_json
         write_json(json_path, doc)
@@ -135,12 +222,28 @@ def missed_targets(doc: Dict[str, object]) -> list:
     c = doc.get('cli', {})
     if c.get('tracebacks') or c.get('failed'):
         out.append(f'cli: {c.get("tracebacks")} tracebacks, not as expected: {c.get("failed")}')
+    load = doc.get('load', {})
+    if load.get('lost_reliable'):
+        out.append(f'load: {load["lost_reliable"]} messages lost on reliable topics')
+    for key in ('signals', 'signals_demo'):
+        for name, r in doc.get(key, {}).items():
+            if r['children_left'] or not r['bag_readable']:
+                out.append(f'{key} {name}: {r["children_left"]} children left, bag '
+                           f'readable: {r["bag_readable"]}')
+    for name, r in doc.get('faults', {}).items():
+        if not r['survived']:
+            out.append(f'faults {name}: not survived')
+    det = doc.get('faults', {}).get('detector_killed')
+    if det and (det.get('recovery_s') is None or det['recovery_s'] > DETECTOR_RECOVERY_S):
+        out.append(f'faults detector_killed: back to tracking in {det.get("recovery_s")} s '
+                   f'(target {DETECTOR_RECOVERY_S:g} s)')
     return out
 
 
 def cmd_bench_reliability(args) -> int:
     """`pp bench reliability [--quick] [--json PATH]`: exit 1 when a target is missed."""
-    doc = run(quick=getattr(args, 'quick', False), json_path=args.json)
+    doc = run(quick=getattr(args, 'quick', False), json_path=args.json,
+              minutes=getattr(args, 'minutes', None))
     missed = missed_targets(doc)
     for line in missed:
         print(f'target missed: {line}', file=sys.stderr)

@@ -54,6 +54,8 @@ def check_bench_arguments(args) -> None:
     from pp_bringup.bench_predict import check_writable
     for option in ('accuracy_frames', 'points', 'frames', 'n', 'balls_per_target', 'balls'):
         check_positive(getattr(args, option), '--' + option.replace('_', '-'))
+    if args.minutes is not None:
+        check_positive(args.minutes, '--minutes')
     if args.predictor:
         from pp_predict.registry import predictor_names
         unknown = [n for n in args.predictor if n not in predictor_names()]
@@ -344,6 +346,9 @@ def build_parser():
     bench.add_argument('--log-dir', default=None, help='node logs (e2e; default: a temp dir)')
     bench.add_argument('--json', metavar='PATH', help='write the figures as JSON')
     bench.add_argument('--quick', action='store_true', help='reliability: about 2 minutes')
+    bench.add_argument('--minutes', type=float, default=None,
+                       help='reliability: simulated minutes of the load run (default 10, '
+                            '--quick 0.25)')
 
     tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
                                       'simulated data')
