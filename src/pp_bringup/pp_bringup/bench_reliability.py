@@ -179,12 +179,6 @@ def run(quick: bool = False, json_path: Optional[str] = None, seed: int = 0,
         doc['cli'] = bench_cli(Path(tmp) / 'cli')
         print(format_cli(doc['cli']))
         print()
-        _say(f'load: {n_minutes:g} simulated minutes at {LOAD_FPS:.0f} frames/s')
-        from pp_bringup.load_check import run_load
-        doc['load'] = run_load(n_minutes, LOAD_FPS, Path(log_dir) / 'load' if log_dir
-                               else None, say=_say)
-        print(format_load(doc['load']))
-        print()
         from pp_bringup import faults_check as fc
         work = Path(log_dir) if log_dir else Path(tmp)
         if quick:
@@ -201,6 +195,15 @@ def run(quick: bool = False, json_path: Optional[str] = None, seed: int = 0,
         _say('faults: nodes killed in a running graph')
         doc['faults'] = fc.faults(work / 'faults', ['recorder_killed'] if quick else None)
         print(format_faults(doc['faults']))
+        print()
+        if json_path:       # what is measured so far, should the long load run be cut short
+            from pp_bringup.bench_predict import write_json
+            write_json(json_path, doc)
+        _say(f'load: {n_minutes:g} simulated minutes at {LOAD_FPS:.0f} frames/s')
+        from pp_bringup.load_check import run_load
+        doc['load'] = run_load(n_minutes, LOAD_FPS, Path(log_dir) / 'load' if log_dir
+                               else None, say=_say)
+        print(format_load(doc['load']))
     doc['seconds'] = round(time.monotonic() - t0, 1)
     print(f'\n{doc["seconds"]:.0f} s in all')
     if json_path:
