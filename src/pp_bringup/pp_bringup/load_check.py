@@ -313,3 +313,31 @@ def _read_recording(bag: Path) -> Dict[str, Dict[str, int]]:
         return {}
     doc = json.loads(p.read_text())
     return doc.get('topics', doc) if isinstance(doc, dict) else {}
+
+
+def main(argv=None) -> int:
+    """``python -m pp_bringup.load_check [--minutes M] [--fps F] [--json PATH]``: the load
+    run alone (``pp bench reliability`` runs it after its other sections), its tables."""
+    import argparse
+    from pp_bringup.bench_reliability import format_load
+    from pp_bringup.cli_errors import check_positive, one_line_errors
+    parser = one_line_errors(argparse.ArgumentParser(prog='python -m pp_bringup.load_check'))
+    parser.add_argument('--minutes', type=float, default=10.0, help='simulated minutes')
+    parser.add_argument('--fps', type=float, default=200.0, help='camera frame rate')
+    parser.add_argument('--json', metavar='PATH', help='write the figures as JSON')
+    args = parser.parse_args(argv)
+    try:
+        check_positive(args.minutes, '--minutes')
+        check_positive(args.fps, '--fps')
+    except ValueError as exc:
+        parser.error(str(exc))
+    result = run_load(args.minutes, args.fps)
+    print(format_load(result))
+    if args.json:
+        from pp_bringup.bench_predict import write_json
+        write_json(args.json, result)
+    return 1 if result['lost_reliable'] else 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
