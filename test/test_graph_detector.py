@@ -190,3 +190,21 @@ def test_detector_node_with_a_calibrated_ball(tmp_path):
     text = (tmp_path / 'bad' / 'detector.log').read_text()
     assert 'Traceback' not in text
     assert f'parameter ball: {bad}: expected a mapping with a "ball" key' in text
+
+
+def test_an_oversized_image_is_rejected_before_decoding(tmp_path):
+    params = {'source': 'topic', 'image_topic': 'cam/image_raw', 'max_image_pixels': 1000}
+    with GraphHarness(tmp_path) as g:
+        g.start(NodeSpec('detector', 'pp_vision.detector_node', parameters=params))
+        g.subscribe(BallDetection, 'ball/detections', qos=QOS)
+        pub = g.publisher(Image, 'cam/image_raw', qos=QOS)
+        g.wait_for(lambda: pub.get_subscription_count() > 0, 'detector subscribed')
+        log = tmp_path / 'detector.log'
+        big = image_msg(np.zeros((48, 64, 3), np.uint8), 'bgr8', 1000)
+        g.warm_up(lambda k: pub.publish(big),
+                  lambda: 'is more than max_image_pixels = 1000' in log.read_text(),
+                  'the rejection of a 64 x 48 image')
+        assert not g.received['ball/detections']
+        assert g.stop() == {'detector': 0}
+    assert 'rejected: width, height: 64 x 48 is more than max_image_pixels = 1000' in \
+        log.read_text()

@@ -89,6 +89,9 @@ class DetectorNode(Node):
         self.declare_parameter('image_depth', 20, descriptor(
             'queue depth of the reliable image subscription (image_reliable)',
             int_range=(1, 100), **ro))
+        self.declare_parameter('max_image_pixels', 26_214_400, descriptor(
+            'largest image accepted, width x height [px] (default 5120 x 5120); a larger '
+            'one is rejected before it is decoded', int_range=(4, 1 << 30), **ro))
         self.declare_parameter('video_path', '', descriptor(
             'video file (source=video)', **ro))
         self.declare_parameter('video_fps', 0.0, descriptor(
@@ -195,6 +198,10 @@ class DetectorNode(Node):
     def _on_image(self, msg: Image):
         t0, c0 = time.perf_counter(), time.thread_time()
         try:
+            limit = self.get_parameter('max_image_pixels').value
+            if msg.width * msg.height > limit:
+                raise ValueError(f'width, height: {msg.width} x {msg.height} is more than '
+                                 f'max_image_pixels = {limit}')
             image = check_image(image_from_msg(msg))      # decodable and detectable
         except (TypeError, ValueError) as exc:
             self.rejected += 1
