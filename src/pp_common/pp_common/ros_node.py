@@ -70,7 +70,15 @@ def _die_with_launcher() -> None:
 _cleaning = threading.Event()
 
 
+#: a node still alive this long after its first stop signal dumps its threads' stacks
+#: and exits (faulthandler's own thread, which needs no GIL): signals that come during the
+#: clean-up are not raised, so a clean-up that hangs would otherwise never end
+STOP_WATCHDOG_S = 20.0
+
+
 def _on_interrupt(signum, frame):
+    if not _interrupted.is_set():
+        faulthandler.dump_traceback_later(STOP_WATCHDOG_S, exit=True)
     _interrupted.set()
     if not _cleaning.is_set():
         raise KeyboardInterrupt
@@ -85,7 +93,9 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     launcher (`PP_LAUNCHER_PID` set), the node gets SIGTERM when the launcher dies.
     SIGUSR1 prints every thread's Python stack to the node's output (a hung node).
     Signals that arrive while the node is being destroyed are recorded, not raised, so
-    that its clean-up (a bag closed) runs to its end.
+    that its clean-up (a bag closed) runs to its end; a node still alive
+    `STOP_WATCHDOG_S` after its first stop signal dumps its stacks and exits (a hung
+    clean-up, with no launcher left to escalate, must not leave an orphan).
 
     SIGINT can land inside a message take, where pybind11 turns the KeyboardInterrupt
     into a RuntimeError ("Unable to convert call argument"); rclpy may not yet count as
