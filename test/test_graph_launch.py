@@ -85,6 +85,32 @@ def test_sigterm_stops_every_node_cleanly_within_the_bound(tmp_path):
     assert 'stopping (SIGTERM)' in (tmp_path / 'logs' / 'launch.log').read_text()
 
 
+def test_a_node_with_a_warm_standby_is_respawned_from_it(tmp_path):
+    path = graph(tmp_path, '''
+        nodes:
+          - {name: relay_a, module: pp_bringup.relay_node, respawn: true, respawn_delay: 0,
+             standby: true}
+        ''')
+    proc, _ = launch(tmp_path, path, '--duration', 90)
+    spare = int(wait_output(tmp_path, r'relay_a: standby started \(pid (\d+)\)', proc)[1])
+    wait_output(tmp_path, r'^\[relay_a\] standby: pp_bringup.relay_node imported in', proc)
+    wait_output(tmp_path, r'\[relay_a\] .*relaying', proc)
+    first = pids((tmp_path / 'out.txt').read_text())[0]
+    os.kill(first, signal.SIGKILL)
+    wait_output(tmp_path, rf'relay_a: restarted \(respawn 1 of 3, warm standby, pid {spare}\)',
+                proc)
+    wait_output(tmp_path, r'(?s)warm standby.*\[relay_a\] .*relaying', proc)   # running again
+    # a new spare for the next crash, a while after the respawn
+    again = int(wait_output(tmp_path, r'(?s)warm standby.*relay_a: standby started \(pid (\d+)\)',
+                            proc)[1])
+    assert again != spare
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(20) == 0
+    text = (tmp_path / 'out.txt').read_text()
+    assert 'relay_a: exit code 0 (on SIGINT)' in text and 'Traceback' not in text, text
+    assert all(gone(p) for p in (first, spare, again))
+
+
 STANDIN = '''
 import os, signal, sys, time
 mode = sys.argv[1]

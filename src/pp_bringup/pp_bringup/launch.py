@@ -15,6 +15,7 @@ Graph file (e.g. `config/graphs/demo.yaml`; the format in full in docs/LAUNCH.md
         respawn: true                  # restart after a crash (non-zero exit) ...
         respawn_delay: 1.0             # ... after this many seconds [s]
         max_respawns: 3                # ... at most this many times
+        standby: true                  # respawn from a warm spare (imports done, waiting)
         required: true                 # false: the graph goes on without it
         enabled: true                  # false skips the node
       - name: '{camera}'               # one node per camera of the rig
@@ -44,7 +45,7 @@ _LOG = logging.getLogger(__name__)
 GRAPH_KEYS = {'nodes', 'namespace', 'rig', 'sim'}
 NODE_KEYS = {'name', 'module', 'params_files', 'parameters', 'remappings', 'enabled', 'args',
              'namespace', 'for_each_camera', 'group', 'respawn', 'respawn_delay',
-             'max_respawns', 'required'}
+             'max_respawns', 'standby', 'required'}
 #: the group of the simulated world's nodes (the sim and the simulated cameras)
 SIM_GROUP = 'sim'
 #: the recorder node `--record DIR` adds (pp_bringup.recorder_node, parameter `output`)
@@ -238,7 +239,7 @@ class _Graph:
                                fill(entry.get('namespace', '') or '')),
             group=str(entry.get('group', '')), origins=origins)
         for key, kind in (('respawn', bool), ('required', bool), ('respawn_delay', float),
-                          ('max_respawns', int)):
+                          ('max_respawns', int), ('standby', bool)):
             if key in entry:
                 value = entry[key]
                 ok = isinstance(value, kind) or (kind is float and isinstance(value, int))
@@ -247,6 +248,9 @@ class _Graph:
                     what = 'true or false' if kind is bool else f'a {kind.__name__} >= 0'
                     raise ValueError(f'{where}: `{key}` must be {what}, not {value!r}')
                 setattr(spec, key, kind(value))
+        if spec.standby and not spec.respawn:
+            raise ValueError(f'{where}: `standby: true` needs `respawn: true` (a spare '
+                             f'process only replaces a crashed node that is respawned)')
         for f in spec.params_files:
             for key, values in self.params(f, f).items():
                 if spec.namespace and key.lstrip('/') == spec.name:

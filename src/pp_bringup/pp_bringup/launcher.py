@@ -1,5 +1,6 @@
 """The running loop behind `pp launch`: start a graph's node processes, watch them,
-respawn the crashed ones their specs allow, stop them all on Ctrl-C (SIGINT), SIGTERM,
+respawn the crashed ones their specs allow (from a warm spare process for `standby: true`,
+pp_bringup.standby), stop them all on Ctrl-C (SIGINT), SIGTERM,
 SIGHUP (the terminal closed) or the end of `duration`, and report each one's exit code.
 
 The nodes run in the caller's environment, so in the user's ROS_DOMAIN_ID beside the
@@ -28,6 +29,9 @@ from pp_bringup.processes import Console, ManagedProcess, NodeSpec, ProcessGroup
 POLL_PERIOD = 0.05
 #: output lines of a crashed node shown in its report
 TAIL_LINES = 15
+#: [s] a node's warm spare (`standby: true`) is started this long after the node (its
+#: imports would compete with the graph's start-up, or with the respawned node's)
+STANDBY_DELAY = 3.0
 #: the signals that stop the graph
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
@@ -89,6 +93,9 @@ class Launcher:
             proc = self.group.start(spec)
             self.say(f'started {spec.full_name} ({spec.module}, pid {proc.popen.pid})')
         restart_at: Dict[int, float] = {}
+        #: when to start each node's warm spare; a spare that failed is not tried again
+        standby_at = {i: time.monotonic() + STANDBY_DELAY
+                      for i, p in enumerate(self.group.procs) if p.spec.standby}
         done = set()
         while self._stop_reason is None:
             now = time.monotonic()
@@ -98,12 +105,16 @@ class Launcher:
             for i, proc in enumerate(self.group.procs):
                 if i in done:
                     continue
+                self._keep_standby(i, proc, standby_at, now)
                 if i in restart_at:
                     if now >= restart_at[i]:
                         del restart_at[i]
                         self.group.restart(proc)
+                        how = 'warm standby, ' if proc.warm else ''
                         self.say(f'{proc.spec.name}: restarted (respawn {proc.respawns} of '
-                                 f'{proc.spec.max_respawns}, pid {proc.popen.pid})')
+                                 f'{proc.spec.max_respawns}, {how}pid {proc.popen.pid})')
+                        if i in standby_at:
+                            standby_at[i] = now + STANDBY_DELAY
                     continue
                 rc = proc.popen.poll()
                 if rc is None:
@@ -118,6 +129,26 @@ class Launcher:
                 self._stop_reason = self._stop_reason or 'every node has exited'
             time.sleep(POLL_PERIOD)
         return self._shutdown()
+
+    def _keep_standby(self, i: int, proc: ManagedProcess, standby_at: Dict[int, float],
+                      now: float) -> None:
+        """Start node `i`'s warm spare when due (none once its respawns are spent); a
+        spare that exited by itself is reported and not started again."""
+        spare = proc.standby
+        if spare is not None:
+            rc = spare.poll()
+            if rc is not None:
+                proc.standby = None
+                standby_at.pop(i, None)
+                self.say(f'{proc.spec.name}: its standby exited with code {rc} (its output '
+                         f'in {proc.log_path}); respawns start cold')
+            return
+        if i in standby_at and now >= standby_at[i] and proc.popen.poll() is None:
+            if proc.respawns >= proc.spec.max_respawns:
+                del standby_at[i]
+                return
+            spare = self.group.start_standby(proc)
+            self.say(f'{proc.spec.name}: standby started (pid {spare.pid})')
 
     def _report_crash(self, proc: ManagedProcess, rc: int, then: str) -> None:
         self.say(f'{proc.spec.name}: crashed with exit code {rc}; {then}; its last output '

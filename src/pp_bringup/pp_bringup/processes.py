@@ -30,6 +30,8 @@ _LOG = logging.getLogger(__name__)
 
 #: environment variable naming the pid of the process that started the node
 LAUNCHER_PID = 'PP_LAUNCHER_PID'
+#: the module of a node's warm spare process
+STANDBY_MODULE = 'pp_bringup.standby'
 #: ANSI colours of the console prefixes, one per node in start order
 COLOURS = ('36', '33', '32', '35', '34', '31', '96', '93', '92', '95', '94', '91')
 
@@ -46,9 +48,11 @@ class NodeSpec:
     are set with `-p name:=value`; `params_files` are ROS 2 parameter YAML files;
     `remappings` are `from:=to` pairs; `namespace` is the node's namespace (`__ns`).
     The launcher's own fields: `respawn` a crashed node (non-zero exit) after
-    `respawn_delay` seconds, at most `max_respawns` times; a `required` node that stays
-    down stops the graph; `group` (`sim`: the simulated world); `stop_last` (stopped once
-    every other node has exited); `origins` says where each parameter was set, for errors.
+    `respawn_delay` seconds, at most `max_respawns` times, from a warm spare process if
+    `standby` (pp_bringup.standby: the node's imports done, waiting); a `required` node
+    that stays down stops the graph; `group` (`sim`: the simulated world); `stop_last`
+    (stopped once every other node has exited); `origins` says where each parameter was
+    set, for errors.
     """
 
     name: str
@@ -62,6 +66,7 @@ class NodeSpec:
     respawn: bool = False
     respawn_delay: float = 1.0
     max_respawns: int = 3
+    standby: bool = False
     required: bool = True
     group: str = ''
     stop_last: bool = False
@@ -83,6 +88,12 @@ class NodeSpec:
     def command(self) -> List[str]:
         """The command line that starts this node."""
         return [sys.executable, '-m', self.module] + list(self.args) + self.ros_args()
+
+    def standby_command(self) -> List[str]:
+        """The command line of this node's warm spare (pp_bringup.standby): the node's
+        own arguments, run once the launcher says so."""
+        return [sys.executable, '-m', STANDBY_MODULE, self.module] + list(self.args) + \
+            self.ros_args()
 
     @property
     def full_name(self) -> str:
@@ -153,6 +164,11 @@ class ManagedProcess:
     respawns: int = 0
     #: the signal that ended it at stop (SIGINT, SIGTERM, SIGKILL), None if it had exited
     stopped_by: Optional[str] = None
+    #: the warm spare (`spec.standby`), its output reader, and whether the last respawn
+    #: came from it
+    standby: Optional[subprocess.Popen] = None
+    standby_reader: Optional[threading.Thread] = None
+    warm: bool = False
 
     def tail(self, lines: int = 30) -> str:
         """The last lines the process printed."""
@@ -186,7 +202,9 @@ class ProcessGroup:
         self.console = console
         self.procs: List[ManagedProcess] = []
 
-    def _spawn(self, spec: NodeSpec, log_path: Path, append: bool):
+    def _spawn(self, spec: NodeSpec, log_path: Path, append: bool, standby: bool = False):
+        command = spec.standby_command() if standby else spec.command()
+        stdin = subprocess.PIPE if standby else subprocess.DEVNULL
         env = dict(self.env)
         env.update(spec.env)
         env.setdefault('PYTHONUNBUFFERED', '1')
@@ -194,14 +212,13 @@ class ProcessGroup:
         env[LAUNCHER_PID] = str(os.getpid())
         if self.console is None:
             with open(log_path, 'ab' if append else 'wb') as logf:
-                popen = subprocess.Popen(spec.command(), stdout=logf, stderr=subprocess.STDOUT,
-                                         stdin=subprocess.DEVNULL, env=env,
-                                         start_new_session=True)
+                popen = subprocess.Popen(command, stdout=logf, stderr=subprocess.STDOUT,
+                                         stdin=stdin, env=env, start_new_session=True)
             return popen, None
         if not append:
             log_path.write_bytes(b'')
-        popen = subprocess.Popen(spec.command(), stdout=subprocess.PIPE,
-                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+        popen = subprocess.Popen(command, stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, stdin=stdin, env=env,
                                  start_new_session=True)
         reader = threading.Thread(target=_tee, args=(popen.stdout, log_path, spec.name,
                                                      self.console),
@@ -219,14 +236,48 @@ class ProcessGroup:
         return proc
 
     def restart(self, proc: ManagedProcess) -> ManagedProcess:
-        """Start an exited node again (its log continues in the same file)."""
+        """Start an exited node again (its log continues in the same file): its warm
+        spare made the node, if it has a live one (`proc.warm`), else a new process."""
         if proc.popen.poll() is None:
             raise RuntimeError(f'node {proc.spec.name!r} is still running')
         if proc.reader is not None:
             proc.reader.join(2.0)
-        proc.popen, proc.reader = self._spawn(proc.spec, proc.log_path, append=True)
+        spare, proc.standby = proc.standby, None
+        proc.warm = spare is not None and spare.poll() is None and _go(spare)
+        if proc.warm:
+            proc.popen, proc.reader = spare, proc.standby_reader
+        else:
+            if spare is not None:
+                _end_standby(spare)
+            proc.popen, proc.reader = self._spawn(proc.spec, proc.log_path, append=True)
+        proc.standby_reader = None
         proc.respawns += 1
         return proc
+
+    def start_standby(self, proc: ManagedProcess) -> subprocess.Popen:
+        """Start the warm spare of a node (pp_bringup.standby), its output in the node's
+        log; it waits for `restart` to make it the node."""
+        if proc.standby is not None and proc.standby.poll() is None:
+            raise RuntimeError(f'node {proc.spec.name!r} has a standby already')
+        proc.standby, proc.standby_reader = self._spawn(proc.spec, proc.log_path,
+                                                        append=True, standby=True)
+        _LOG.info('standby of %s (pid %d)', proc.spec.name, proc.standby.pid)
+        return proc.standby
+
+    def stop_standbys(self) -> None:
+        """End every waiting spare (end of its input, then SIGKILL after a second)."""
+        spares = [p.standby for p in self.procs if p.standby is not None]
+        for p in self.procs:
+            p.standby = None
+        for spare in spares:
+            _end_standby(spare, wait=False)
+        deadline = time.monotonic() + 1.0
+        for spare in spares:
+            try:
+                spare.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                spare.kill()
+                spare.wait()
 
     def check(self) -> None:
         """Raise NodeDied naming the first node that has exited."""
@@ -248,6 +299,7 @@ class ProcessGroup:
         Nodes marked `stop_last` are interrupted once the others have exited. Returns the
         exit code of each node by name (negative: the signal that killed it).
         """
+        self.stop_standbys()
         codes: Dict[str, int] = {}
         for last in (False, True):
             batch = [p for p in self.procs if p.spec.stop_last == last]
@@ -256,6 +308,36 @@ class ProcessGroup:
             if p.reader is not None:
                 p.reader.join(2.0)
         return {p.spec.name: codes[p.spec.name] for p in self.procs}
+
+
+def _go(spare: subprocess.Popen) -> bool:
+    """Tell a waiting spare to become its node; False if it is gone already."""
+    try:
+        spare.stdin.write(b'go\n')
+        spare.stdin.close()
+    except (OSError, ValueError):
+        return False
+    return True
+
+
+def _end_standby(spare: subprocess.Popen, wait: bool = True) -> None:
+    """End a spare that is not needed: the end of its input, and SIGTERM (it may be in
+    its imports still); both end it quietly (code 0, or -15 before its handlers are set)."""
+    try:
+        spare.stdin.close()
+    except (OSError, ValueError):
+        pass
+    if spare.poll() is None:
+        try:
+            spare.terminate()
+        except ProcessLookupError:
+            pass
+    if wait:
+        try:
+            spare.wait(1.0)
+        except subprocess.TimeoutExpired:
+            spare.kill()
+            spare.wait()
 
 
 def _signal(proc: ManagedProcess, signum: int) -> None:

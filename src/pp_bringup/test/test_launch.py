@@ -214,10 +214,21 @@ def test_respawn_keys_are_read_and_checked(tmp_path):
         ''')
     (a,) = load_graph(path)
     assert (a.respawn, a.respawn_delay, a.max_respawns, a.required) == (True, 2.0, 5, False)
-    for bad in ('respawn: 1', 'respawn_delay: -1', 'max_respawns: 1.5', 'required: yes2'):
+    assert not a.standby
+    for bad in ('respawn: 1', 'respawn_delay: -1', 'max_respawns: 1.5', 'required: yes2',
+                'standby: 1'):
         path = write(tmp_path, f'nodes: [{{name: a, module: m, {bad}}}]\n')
         with pytest.raises(ValueError, match=rf'nodes\[0\]: `{bad.split(":")[0]}` must be'):
             load_graph(path)
+
+
+def test_a_warm_standby_needs_respawn(tmp_path):
+    (a,) = load_graph(write(tmp_path, 'nodes: [{name: a, module: m, respawn: true, '
+                                      'standby: true}]\n'))
+    assert a.standby and a.standby_command()[2:4] == ['pp_bringup.standby', 'm']
+    assert a.standby_command()[4:] == a.command()[3:]
+    with pytest.raises(ValueError, match=r'nodes\[0\]: `standby: true` needs `respawn: true`'):
+        load_graph(write(tmp_path, 'nodes: [{name: a, module: m, standby: true}]\n'))
 
 
 def test_a_namespaced_node_refuses_a_section_that_rcl_would_not_apply(tmp_path):

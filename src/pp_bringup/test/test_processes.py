@@ -128,3 +128,86 @@ def test_console_colour_follows_no_color(monkeypatch):
     assert not Console(Tty()).colour
     monkeypatch.delenv('NO_COLOR')
     assert Console(Tty()).colour
+
+
+#: a stand-in node module with a slow import and a main(), as the pp nodes have
+SPARE = '''
+import os, signal, sys, time
+time.sleep(0.3)                       # the heavy imports
+IMPORTED_BY = os.getpid()
+
+
+def main():
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    print('main', sys.argv[1:], 'imported by', IMPORTED_BY, 'running as', os.getpid(),
+          flush=True)
+    try:
+        while True:
+            time.sleep(0.01)
+    except KeyboardInterrupt:
+        print('stopped', flush=True)
+
+
+if __name__ == '__main__':
+    main()
+'''
+
+
+def spare_spec(tmp_path, **kw):
+    (tmp_path / 'spare_mod.py').write_text(SPARE)
+    import os
+    path = os.pathsep.join([str(tmp_path), os.environ.get('PYTHONPATH', '')])
+    return NodeSpec('spared', 'spare_mod', args=['x'], parameters={'p': 1},
+                    env={'PYTHONPATH': path}, respawn=True, standby=True, **kw)
+
+
+def wait_text(path, text, timeout=20.0, count=1):
+    import time
+    deadline = time.monotonic() + timeout
+    while path.read_text().count(text) < count:
+        assert time.monotonic() < deadline, path.read_text()
+        time.sleep(0.01)
+
+
+def test_a_warm_spare_becomes_the_node_with_its_command_line(tmp_path):
+    import signal as sig
+    group = ProcessGroup(tmp_path / 'logs')
+    proc = group.start(spare_spec(tmp_path))
+    wait_text(proc.log_path, 'main')
+    spare = group.start_standby(proc)
+    wait_text(proc.log_path, 'standby: spare_mod imported in')
+    first = proc.popen.pid
+    proc.popen.send_signal(sig.SIGKILL)
+    proc.popen.wait(10)
+    group.restart(proc)
+    assert proc.warm and proc.popen is spare and proc.respawns == 1
+    wait_text(proc.log_path, 'main', count=2)
+    lines = [ln for ln in proc.log_path.read_text().splitlines() if ln.startswith('main')]
+    # the same arguments as the cold start, the module imported before the crash
+    assert lines[0].split(' imported')[0] == lines[1].split(' imported')[0]
+    assert f'imported by {spare.pid} running as {spare.pid}' in lines[1]
+    assert str(first) in lines[0]
+    assert group.stop(timeout=5) == {'spared': 0}
+    assert 'Traceback' not in proc.log_path.read_text()
+
+
+def test_a_waiting_spare_ends_quietly_at_the_stop_and_a_dead_one_means_a_cold_start(
+        tmp_path):
+    group = ProcessGroup(tmp_path / 'logs')
+    proc = group.start(spare_spec(tmp_path))
+    spare = group.start_standby(proc)
+    with pytest.raises(RuntimeError, match='has a standby already'):
+        group.start_standby(proc)
+    wait_text(proc.log_path, 'standby: spare_mod imported in')
+    spare.kill()
+    spare.wait(10)
+    proc.popen.kill()
+    proc.popen.wait(10)
+    group.restart(proc)                                # the spare is gone: a new process
+    assert not proc.warm and proc.popen.pid != spare.pid
+    wait_text(proc.log_path, 'main', count=2)
+    spare = group.start_standby(proc)                  # stopped while it imports
+    assert group.stop(timeout=5) == {'spared': 0}
+    # code 0 once its handlers are in place, else SIGTERM's default end: quiet both ways
+    assert spare.poll() in (0, -15) and proc.standby is None
+    assert 'Traceback' not in proc.log_path.read_text()

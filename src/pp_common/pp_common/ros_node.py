@@ -42,7 +42,7 @@ LAUNCHER_PID = 'PP_LAUNCHER_PID'
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_launcher() -> None:
+def die_with_launcher() -> None:
     """Ask the kernel for SIGTERM when the launcher that started this process dies (it
     was killed with SIGKILL, say): the node then stops as on SIGTERM, no orphan is left.
     The launcher gone already (it died before the request): exit 1 at once. A variable
@@ -107,7 +107,7 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
         signal.signal(signum, _on_interrupt)
     # `kill -USR1 PID`: every thread's Python stack into the node's output (a hung node)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    _die_with_launcher()
+    die_with_launcher()
     rclpy.init(args=args)
     node = None
     bad = False
