@@ -106,6 +106,7 @@ DETECTOR_GRAPH = '''
         parameters: {image_topic: {victim}/image_raw, image_reliable: true}
         respawn: true
         respawn_delay: 0.0
+        standby: true
       - name: cam_left
         module: pp_sim.camera_node
         params_files: [sim_cameras.yaml]
@@ -128,7 +129,8 @@ def test_a_killed_detector_is_respawned_and_fusion_goes_on(tmp_path):
     text = (tmp_path / 'run' / 'out.txt').read_text()
     assert r['ready'], text
     assert re.search(rf'{VICTIM}_detector: crashed with exit code -9; respawning', text)
-    assert re.search(rf'{VICTIM}_detector: restarted \(respawn 1 of 3', text)
+    assert re.search(rf'{VICTIM}_detector: restarted \(respawn 1 of 3, warm standby', text)
+    assert r['warm_standby'], r
     # fusion went on with the other two cameras while the detector was down
     assert r['states_while_down'] > 0 and VICTIM not in r['cameras_while_down'], r
     # the respawned detector found the ball again; the parts of the time in order

@@ -3,10 +3,12 @@ graph killed with SIGKILL, and what the rest of the graph does, measured by a pr
 on the run's private ROS domain.
 
 - `detector_killed`: the image-path demo graph (`graphs/demo_images.yaml`, its detector
-  nodes with `respawn: true`); one camera's detector is killed: the fused states that
-  keep coming from the other cameras and their 3D error against the truth, then the
-  respawn, split into process start, node up (its first log line), discovery (the probe
-  sees its publisher) and the first detection with the ball found.
+  nodes with `respawn: true, standby: true`: the respawn from a warm spare process); one
+  camera's detector is killed once its spare is waiting: the fused states that keep
+  coming from the other cameras and their 3D error against the truth, then the respawn,
+  split into process start, node up (its first log line), discovery (the probe sees its
+  publisher) and the first detection with the ball found. `detector_killed_cold`: the
+  same without the spare (a new process imports everything after the crash).
 - `predictor_killed`: the demo graph, the predictor respawned; no accepted strike goal
   planned from a prediction older than the kill may come later than `STALE_GRACE`.
 - `recorder_killed`: the demo graph with `--record`; the graph goes on (the recorder is
@@ -84,16 +86,17 @@ class Probe:
         rclpy.try_shutdown(context=self.context)
 
 
-def _graph(work: Path, source: str, respawn: List[str]) -> Path:
-    """`source` (under config/) with `respawn: true, respawn_delay: 0` on the nodes whose
-    name (before substitution) is in `respawn`; written next to the run."""
+def _graph(work: Path, source: str, respawn: List[str], standby: bool = False) -> Path:
+    """`source` (under config/) with `respawn: true, respawn_delay: 0` (and `standby`) on
+    the nodes whose name (before substitution) is in `respawn`; written next to the run."""
     from ruamel.yaml import YAML
     from pp_common.config import config_path
     yaml = YAML(typ='safe')
     data = yaml.load(config_path(source).read_text())
     for entry in data['nodes']:
         if entry['name'] in respawn:
-            entry.update({'respawn': True, 'respawn_delay': 0.0, 'max_respawns': 3})
+            entry.update({'respawn': True, 'respawn_delay': 0.0, 'max_respawns': 3,
+                          'standby': standby})
     path = work / 'graph.yaml'
     with open(path, 'w') as f:
         yaml.dump(data, f)
@@ -181,16 +184,37 @@ def _finish(run: Run, probe: Probe) -> int:
     return run.close()
 
 
+def _has_standby(graph: Path, node: str) -> bool:
+    """Whether `graph` gives `node` (or its `{camera}` template) a warm spare."""
+    import yaml
+    for entry in (yaml.safe_load(graph.read_text()) or {}).get('nodes', []):
+        if entry.get('name') in (node, node.replace(VICTIM, '{camera}')):
+            return bool(entry.get('standby'))
+    return False
+
+
+def _standby_ready(log: Path) -> bool:
+    """Whether the node's log has its spare's line saying it waits (pp_bringup.standby)."""
+    try:
+        return re.search(r'standby: \S+ imported in', log.read_text(errors='replace')) \
+            is not None
+    except OSError:
+        return False
+
+
 def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: float = 30.0,
-                    sets: Sequence[str] = DETECTOR_SETS,
-                    graph: Optional[Path] = None) -> Dict[str, object]:
+                    sets: Sequence[str] = DETECTOR_SETS, graph: Optional[Path] = None,
+                    standby: bool = True) -> Dict[str, object]:
     """Kill one camera's detector; fusion on the others, respawn, tracking back.
     `sets`: `--set` overrides of the graph's parameters; `graph`: a graph file with the
-    node `VICTIM_detector` (respawn: true), else the image-path demo graph."""
+    node `VICTIM_detector` (respawn: true), else the image-path demo graph, its detectors
+    with a warm spare if `standby`. With a spare the kill waits until it is ready."""
     victim = f'{VICTIM}_detector'
     work.mkdir(parents=True, exist_ok=True)
     if graph is None:
-        graph = _graph(work, 'graphs/demo_images.yaml', ['{camera}_detector'])
+        graph = _graph(work, 'graphs/demo_images.yaml', ['{camera}_detector'], standby)
+    warm = _has_standby(graph, victim)
+    log = work / 'logs' / f'{victim}.log'
     run, probe = _start(work, graph, extra=[a for x in sets for a in ('--set', x)])
     dets, states = probe.got['ball/detections'], probe.got['ball/state']
     frame = f'{VICTIM}_optical'
@@ -199,6 +223,8 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
             return sum(VICTIM in m.cameras for _, m in states) >= 10
         t_start = time.monotonic()
         ready = probe.until(tracking, ready_timeout, run)
+        if warm:
+            ready = ready and probe.until(lambda: _standby_ready(log), ready_timeout, run)
         t_ready = time.monotonic()
         # kill as a camera first sees a new ball (a found detection 0.3 s of world time
         # after the last one): the others see it while the detector is down
@@ -231,6 +257,8 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
                     return False
                 new['pid'], new['seen'] = p, time.monotonic()
                 new['start'] = _process_start(p)
+                # a spare started before the kill: its frames count from the kill on
+                new['after'] = max(new['start'] or t_kill, t_kill)
             if 'discovered' not in new and any(
                     i.node_name == victim and tuple(i.endpoint_gid) not in old_gids
                     for i in endpoints('ball/detections')):
@@ -259,7 +287,7 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
                       and from_time(m.header.stamp) > s_old)
         # not a last frame of the dead detector the probe missed: after the new start
         s_fused = next((u for u in used if (_stream_time(u, stream) or 0.0)
-                        >= new.get('start', t_kill)), s_back)
+                        >= new.get('after', t_kill)), s_back)
         t_fused = _stream_time(s_fused, stream)
         down = [(t, m) for t, m in states if s_old < from_time(m.header.stamp) < s_fused]
         after = [(t, m) for t, m in states if from_time(m.header.stamp) >= s_fused]
@@ -271,7 +299,7 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
     finally:
         left = _finish(run, probe)
     p_start = new.get('start')
-    node_up = _first_log_after(work / 'logs' / f'{victim}.log', wall_kill)
+    node_up = _first_log_after(log, wall_kill)
     lost = None
     if s_fused < float('inf') and len(before) > 2:
         stamps = [from_time(m.header.stamp) for _, m in before]
@@ -279,12 +307,15 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
         lost = max(0, round((s_fused - s_old) / period) - 1) if period > 0 else None
     if t_fused is not None and p_start is not None:
         t_fused = max(t_fused, p_start)
+    launched = run.text()
 
     def since(t):
         return None if t is None else round(t - t_kill, 3)
     return {'survived': bool(ready and recovered and running and down),
             'recovery_s': since(t_fused if t_fused is not None else t_back), 'lost': lost,
             'ready': ready, 'respawned_pid': new.get('pid'),
+            'warm_standby': warm and re.search(
+                rf'{victim}: restarted \(respawn 1 of \d+, warm standby', launched) is not None,
             'parts_s': {'launcher_respawn': since(new.get('seen')),
                         'process_start': since(p_start), 'node_up': since(node_up),
                         'discovered': since(new.get('discovered')),
@@ -403,5 +434,10 @@ def _bag_keys(bag: Path, topics: List[str]) -> Dict[str, set]:
 
 
 #: the cases by name, in the order `faults()` runs them
-CASES = {'detector_killed': detector_killed, 'predictor_killed': predictor_killed,
-         'recorder_killed': recorder_killed}
+def detector_killed_cold(work: Path, **kwargs) -> Dict[str, object]:
+    """`detector_killed` with the detectors respawned cold (no warm spare)."""
+    return detector_killed(work, standby=False, **kwargs)
+
+
+CASES = {'detector_killed': detector_killed, 'detector_killed_cold': detector_killed_cold,
+         'predictor_killed': predictor_killed, 'recorder_killed': recorder_killed}

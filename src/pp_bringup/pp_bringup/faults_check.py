@@ -153,7 +153,8 @@ class Run:
     def pid_of(self, node: str, after: int = 0) -> Optional[int]:
         """The pid the launcher printed for `node` (its last start or restart)."""
         pids = re.findall(rf'(?:started \S*/{re.escape(node)} \(\S+, |{re.escape(node)}: '
-                          rf'restarted \(respawn \d+ of \d+, )pid (\d+)\)', self.text())
+                          rf'restarted \(respawn \d+ of \d+, (?:warm standby, )?)pid (\d+)\)',
+                          self.text())
         pids = [int(p) for p in pids]
         return pids[-1] if len(pids) > after else None
 
