@@ -118,12 +118,19 @@ def format_load(load: Dict[str, object]) -> str:
         cells = [r.get(k) for k in ('published', 'received', 'probe_received', 'recorded')]
         lines.append(f'| {topic} | {"yes" if r["reliable"] else "no"} | '
                      + ' | '.join('-' if c is None else str(c) for c in cells) + ' |')
-    lines += ['', '| latency from the exposure [ms] | n | p50 | p90 | p99 | max |',
-              '|---|---|---|---|---|---|']
-    for topic, q in load['latency_ms'].items():
-        if q.get('n'):
-            lines.append(f'| {topic} | {q["n"]} | {q["p50"]:.1f} | {q["p90"]:.1f} | '
-                         f'{q["p99"]:.1f} | {q["max"]:.1f} |')
+    lines += ['', '| latency from the exposure [ms] | measured at | n | p50 | p90 | p99 | max |',
+              '|---|---|---|---|---|---|---|']
+    ways = (('latency_ms', 'taken by the probe'),
+            ('latency_received_ms', 'received (middleware)'),
+            ('latency_published_ms', 'published'))
+    for key, how in ways:
+        for topic, q in load.get(key, {}).items():
+            if q.get('n'):
+                lines.append(f'| {topic} | {how} | {q["n"]} | {q["p50"]:.1f} | '
+                             f'{q["p90"]:.1f} | {q["p99"]:.1f} | {q["max"]:.1f} |')
+    if load.get('latency_worst'):
+        lines.append('\nlargest received latencies of /ball/state [ms] (stamp [s]): ' + ', '.join(
+            f'{w["ms"]:.0f} ({w["stamp"]:.1f})' for w in load['latency_worst']))
     lines += ['', '| node | RSS at start [MB] | RSS at end [MB] |', '|---|---|---|']
     for node, r in load['rss_mb'].items():
         lines.append(f'| {node} | {_mb(r["start"])} | {_mb(r["end"])} |')

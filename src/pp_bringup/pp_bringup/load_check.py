@@ -15,9 +15,14 @@ passed ``minutes`` of simulated play, then reports:
   counted or any subscriber received, less what the bag holds. A publisher's count is that
   of its last periodic report, so messages after it are counted by the subscribers only.
 * **latency** [ms, wall clock]: from the world's clock reaching a message's stamp (the
-  exposure instant, as ``/clock`` reached the probe) to the probe receiving the fused
-  state, the prediction and the strike goal; percentiles over the whole run. The probe is
-  a Python node on the same machine: its own delays are in the figures.
+  exposure instant) to the fused state, the prediction and the strike goal; percentiles
+  over the whole run, three ways: ``latency_ms`` from the probe taking the ``/clock`` tick
+  to the probe taking the message (a Python node on the same machine: its own backlog is
+  in the figures), ``latency_received_ms`` the same with the middleware's receive times
+  (the probe's backlog left out), ``latency_published_ms`` from the world publishing the
+  tick to the node publishing the message (the messages' source timestamps: the graph's
+  own latency). ``latency_worst`` gives the largest received latencies of the fused
+  states with their stamps (when in the run they came).
 * **rss_mb**: each node process's resident memory shortly after the start (once the first
   ball is served, the warm-up done) and just before the stop, and the largest growth.
 
@@ -112,7 +117,11 @@ class _Probe:
         self.executor.add_node(self.node)
         self.clock_sim: List[float] = []
         self.clock_wall: List[float] = []
+        #: the ticks' middleware receive and source times [s, system clock]
+        self.clock_recv: List[float] = []
+        self.clock_src: List[float] = []
         self.received: Dict[str, int] = {}
+        #: per topic (stamp, taken [monotonic], received, published [system clock]) [s]
         self.stamps: Dict[str, List[tuple]] = {t: [] for t in LATENCY_TOPICS}
         best = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.node.create_subscription(Clock, '/clock', self._on_clock, best)
@@ -136,25 +145,38 @@ class _Probe:
         while not self._stop.is_set():
             self.executor.spin_once(timeout_sec=0.05)
 
-    def _on_clock(self, msg):
+    def _on_clock(self, msg, info):
         self.clock_sim.append(msg.clock.sec + 1e-9 * msg.clock.nanosec)
         self.clock_wall.append(time.monotonic())
+        self.clock_recv.append(1e-9 * info['received_timestamp'])
+        self.clock_src.append(1e-9 * info['source_timestamp'])
 
     def _counter(self, topic):
-        def cb(msg):
+        def cb(msg, info):
             self.received[topic] += 1
             if topic in self.stamps:
                 s = msg.header.stamp
-                self.stamps[topic].append((s.sec + 1e-9 * s.nanosec, time.monotonic()))
+                self.stamps[topic].append((s.sec + 1e-9 * s.nanosec, time.monotonic(),
+                                           1e-9 * info['received_timestamp'],
+                                           1e-9 * info['source_timestamp']))
         return cb
 
     @property
     def sim_time(self) -> float:
         return self.clock_sim[-1] if self.clock_sim else 0.0
 
-    def latencies_ms(self, topic: str) -> np.ndarray:
-        """Wall time from the clock reaching each message's stamp to its receipt [ms]."""
-        return latencies_ms(self.clock_sim, self.clock_wall, self.stamps[topic])
+    def latencies_ms(self, topic: str, how: str = 'taken') -> np.ndarray:
+        """Wall time from the clock reaching each message's stamp to the message [ms]:
+        `how` 'taken' by the probe, 'received' by its middleware, 'published'."""
+        ticks, col = {'taken': (self.clock_wall, 1), 'received': (self.clock_recv, 2),
+                      'published': (self.clock_src, 3)}[how]
+        return latencies_ms(self.clock_sim, ticks,
+                            [(m[0], m[col]) for m in self.stamps[topic]])
+
+    def worst(self, topic: str, n: int = 10) -> List[Dict[str, float]]:
+        """The `n` largest received latencies of `topic` [ms] with their stamps [s]."""
+        return largest_latencies(self.clock_sim, self.clock_recv,
+                                 [(m[0], m[2]) for m in self.stamps[topic]], n)
 
     def close(self):
         self._stop.set()
@@ -179,6 +201,18 @@ def latencies_ms(clock_sim, clock_wall, stamps) -> np.ndarray:
     k = np.searchsorted(cs, st[:, 0] - 1e-9)
     ok = k < len(cs)
     return 1e3 * (st[ok, 1] - cw[k[ok]])
+
+
+def largest_latencies(clock_sim, clock_wall, stamps, n: int = 10) -> List[Dict[str, float]]:
+    """The `n` largest of `latencies_ms(clock_sim, clock_wall, stamps)`, largest first,
+    each {"stamp" [s], "ms"}."""
+    if len(clock_sim) == 0:
+        return []
+    last = max(clock_sim)
+    kept = [m for m in stamps if m[0] - 1e-9 <= last]       # as latencies_ms leaves out
+    lat = latencies_ms(clock_sim, clock_wall, kept)
+    return [{'stamp': round(float(kept[i][0]), 3), 'ms': round(float(lat[i]), 1)}
+            for i in np.argsort(-lat, kind='stable')[:n]]
 
 
 def published_counts(log_dir: Path) -> Dict[str, int]:
@@ -297,6 +331,11 @@ def run_load(minutes: float = 10.0, fps: float = 200.0, workdir: Optional[Path] 
     result = {'minutes': sim_reached / 60.0, 'fps': fps, 'cameras': 3, 'wall_s': wall,
               'domain': domain, 'topics': topics, 'lost_reliable': lost,
               'latency_ms': {t: _percentiles(probe.latencies_ms(t)) for t in LATENCY_TOPICS},
+              'latency_received_ms': {t: _percentiles(probe.latencies_ms(t, 'received'))
+                                      for t in LATENCY_TOPICS},
+              'latency_published_ms': {t: _percentiles(probe.latencies_ms(t, 'published'))
+                                       for t in LATENCY_TOPICS},
+              'latency_worst': probe.worst('/ball/state'),
               'rss_mb': {n: {'start': rss_start.get(n), 'end': rss_end.get(n)}
                          for n in sorted(rss_end)},
               'rss_growth_mb': max(growth) if growth else None}

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pp_bringup.load_check import latencies_ms, published_counts, rig_at
+from pp_bringup.load_check import largest_latencies, latencies_ms, published_counts, rig_at
 from pp_vision.rig import load_rig
 
 
@@ -37,3 +37,12 @@ def test_latency_from_the_clock_tick_at_the_stamp():
     assert lat == pytest.approx([40.0, 10.0])         # the last: after the last tick
     assert latencies_ms([], [], stamps).size == 0
     assert isinstance(lat, np.ndarray)
+
+
+def test_the_largest_latencies_with_their_stamps():
+    clock_sim = [0.0, 0.001, 0.002, 0.003]
+    clock_wall = [10.0, 10.01, 10.02, 10.03]
+    stamps = [(0.001, 10.05), (0.0025, 10.04), (0.009, 10.2), (0.0, 10.5)]
+    assert largest_latencies(clock_sim, clock_wall, stamps, n=2) == [
+        {'stamp': 0.0, 'ms': 500.0}, {'stamp': 0.001, 'ms': 40.0}]
+    assert largest_latencies([], [], stamps) == []
