@@ -2,13 +2,16 @@
 
 A node with `standby: true` in its graph (docs/LAUNCH.md) has a spare process beside it:
 the spare imports the node's module (numpy, OpenCV, rclpy and the node's own code: most
-of a Python node's start-up) and then waits, outside the ROS graph, for one line on its
-standard input. When the node crashes the launcher writes `go`, and the spare becomes the
-node: it runs `MODULE.main()` with `ARGS` as its command line, the arguments a cold start
-would have had (`python -m MODULE ARGS`). End of input (the launcher stopping, or gone)
-ends the spare with exit code 0 and nothing printed, as do SIGINT, SIGTERM and SIGHUP
-while it waits; started by a pp launcher (`PP_LAUNCHER_PID`), it gets SIGTERM from the
-kernel should the launcher die, as a node does (`pp_common.ros_node`).
+of a Python node's start-up) and does the start of `pp_common.ros_node.run_node` but for
+the node (`prepare`: the signal handlers and `rclpy.init` with the node's command line,
+so that its DDS participant is discovered by the other processes while it waits, with no
+node, publisher or subscription of its own). Then it waits for one line on its standard
+input. When the node crashes the launcher writes `go`, and the spare becomes the node: it
+runs `MODULE.main()` with `ARGS` as its command line, the arguments a cold start would
+have had (`python -m MODULE ARGS`). End of input (the launcher stopping, or gone) ends
+the spare with exit code 0 and nothing printed, as do SIGINT, SIGTERM and SIGHUP while
+it waits; started by a pp launcher (`PP_LAUNCHER_PID`), it gets SIGTERM from the kernel
+should the launcher die, as a node does.
 
 Once warm the spare prints one line, `standby: MODULE imported in S s; waiting`, which the
 launcher keeps in the node's log.
@@ -36,10 +39,9 @@ def main(argv=None) -> int:
         print('usage: python -m pp_bringup.standby MODULE [ARGS...]', file=sys.stderr)
         return 2
     module_name, node_args = argv[0], argv[1:]
-    waiting = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-    for s in waiting:
-        signal.signal(s, _quit)
-    from pp_common.ros_node import die_with_launcher
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, _quit)            # quiet until the node's handlers are set
+    from pp_common.ros_node import die_with_launcher, prepare
     die_with_launcher()
     t0 = time.monotonic()
     module = importlib.import_module(module_name)
@@ -47,17 +49,22 @@ def main(argv=None) -> int:
     if not callable(entry):
         print(f'standby: module {module_name} has no main()', file=sys.stderr, flush=True)
         return 2
+    # the node's own start-up but for the node: its handlers, rclpy.init with its command
+    # line (the DDS participant, discovered by the others while the spare waits)
+    sys.argv = [getattr(module, '__file__', None) or module_name] + node_args
+    prepare()
     print(READY.format(module=module_name, seconds=time.monotonic() - t0), flush=True)
-    line = sys.stdin.buffer.readline()
+    import rclpy
+    try:
+        line = sys.stdin.buffer.readline()
+    except KeyboardInterrupt:              # a stop signal while it waits
+        line = b''
     if line.strip() != GO:
+        rclpy.try_shutdown()
         return 0
-    # the node's own handlers from here on (pp_common.ros_node.run_node installs them)
-    for s in waiting:
-        signal.signal(s, signal.SIG_DFL if s != signal.SIGINT else signal.default_int_handler)
     devnull = os.open(os.devnull, os.O_RDONLY)
     os.dup2(devnull, 0)
     os.close(devnull)
-    sys.argv = [getattr(module, '__file__', None) or module_name] + node_args
     result = entry()
     return result if isinstance(result, int) else 0
 

@@ -84,6 +84,25 @@ def _on_interrupt(signum, frame):
         raise KeyboardInterrupt
 
 
+#: set once `prepare` has run in this process (a warm spare prepares before its node)
+_prepared = threading.Event()
+
+
+def prepare(args: Optional[Sequence[str]] = None) -> None:
+    """The start of `run_node`, before the node is built: the stop-signal handlers (before
+    rclpy chains its own to them), SIGUSR1 stack dumps, the launcher's death signal, and
+    `rclpy.init(args)` (the DDS participant, which the other processes then discover).
+    A warm spare (pp_bringup.standby) calls it ahead of its node; `run_node` then skips
+    it. A stop signal meanwhile raises KeyboardInterrupt, as it does in a running node."""
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, _on_interrupt)
+    # `kill -USR1 PID`: every thread's Python stack into the node's output (a hung node)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    die_with_launcher()
+    rclpy.init(args=args)
+    _prepared.set()
+
+
 def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None) -> None:
     """Init rclpy, spin the node `make_node()` builds until Ctrl-C or shutdown, clean up.
 
@@ -103,12 +122,8 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     its own to it, records the interrupt, so that such a RuntimeError ends the node cleanly; any
     other RuntimeError is raised.
     """
-    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(signum, _on_interrupt)
-    # `kill -USR1 PID`: every thread's Python stack into the node's output (a hung node)
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
-    die_with_launcher()
-    rclpy.init(args=args)
+    if not _prepared.is_set():
+        prepare(args)
     node = None
     bad = False
     try:
