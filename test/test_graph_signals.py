@@ -138,5 +138,11 @@ def test_a_killed_detector_is_respawned_and_fusion_goes_on(tmp_path):
     parts = r['parts_s']
     assert parts['launcher_respawn'] < parts['node_up'] < parts['first_found_fused']
     assert parts['process_start'] < parts['node_up']
-    assert r['recovery_s'] == parts['first_found_fused']
+    # back to tracking: the earlier of fusion's first found ball from it and (the probe's
+    # frames) its first detection if it found the ball in the first frame with the ball in
+    # view, else its first found ball
+    assert parts['first_in_view_probe'] is not None, r
+    assert r['recovery_s'] in (parts['first_found_fused'], parts['first_detection_probe'],
+                               parts['first_found_probe']), r
+    assert parts['node_up'] <= r['recovery_s'] <= parts['first_found_fused'], r
     assert r['children_left'] == 0

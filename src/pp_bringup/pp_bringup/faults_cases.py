@@ -28,6 +28,7 @@ from typing import Dict, List, Optional, Sequence
 
 from pp_bringup.faults_check import (bag_summary, launch_cmd, marked_processes, Run,
                                      STOP_BOUND, wait_recording)
+from pp_bringup.faults_measure import back_to_tracking, error_mm, stream_time
 from pp_common.stamps import from_time
 
 #: [s] for a message in flight when the node was killed
@@ -144,44 +145,18 @@ def _first_log_after(log: Path, wall_after: float) -> Optional[float]:
     return None
 
 
-def _error_mm(states, truth) -> Optional[float]:
-    """Mean 3D distance [mm] of fused states to the truth at their stamps (nearest
-    truth sample within 2 ms)."""
-    import numpy as np
-    if not states or not truth:
-        return None
-    t = np.array([from_time(m.header.stamp) for _, m in truth])
-    order = np.argsort(t)
-    t = t[order]
-    p = np.array([[m.position.x, m.position.y, m.position.z] for _, m in truth])[order]
-    errs = []
-    for _, m in states:
-        s = from_time(m.header.stamp)
-        i = int(np.clip(np.searchsorted(t, s), 1, len(t) - 1))
-        j = i if abs(t[i] - s) < abs(t[i - 1] - s) else i - 1
-        if abs(t[j] - s) <= 0.002:
-            errs.append(np.linalg.norm(p[j] - [m.position.x, m.position.y, m.position.z]))
-    return round(1000.0 * float(np.mean(errs)), 1) if errs else None
-
-
-def _stream_time(stamp: float, stream: List[tuple]) -> Optional[float]:
-    """When a camera stream [(receive time, stamp), ...] had, or would have had, the
-    frame `stamp`: the receive time of that frame, else extrapolated back at the pace
-    (world time per second) of the stream's first 100 frames."""
-    if not stream or stamp == float('inf'):
-        return None
-    for t, s in stream:
-        if s == stamp:
-            return t
-    (t0, s0), (t1, s1) = stream[0], stream[:100][-1]
-    if t1 <= t0 or s1 <= s0:
-        return t0
-    return t0 - (s0 - stamp) * (t1 - t0) / (s1 - s0)
-
-
 def _finish(run: Run, probe: Probe) -> int:
     probe.close()
     return run.close()
+
+
+def _victim_camera(graph: Path):
+    """The victim's camera model, from the graph's rig."""
+    import yaml
+    from pp_common.config import config_path
+    from pp_vision.rig import load_rig
+    rig = (yaml.safe_load(graph.read_text()) or {}).get('rig', 'rigs/paper000.yaml')
+    return load_rig(str(config_path(rig)))[VICTIM]
 
 
 def _has_standby(graph: Path, node: str) -> bool:
@@ -208,7 +183,15 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
     """Kill one camera's detector; fusion on the others, respawn, tracking back.
     `sets`: `--set` overrides of the graph's parameters; `graph`: a graph file with the
     node `VICTIM_detector` (respawn: true), else the image-path demo graph, its detectors
-    with a warm spare if `standby`. With a spare the kill waits until it is ready."""
+    with a warm spare if `standby`. With a spare the kill waits until it is ready.
+
+    `recovery_s`: from the kill to the respawned detector back to tracking, the earlier
+    of two proofs: the first found ball of it that fusion used (`first_found_fused`; it
+    waits for the ball to come into the camera's view), and, from the probe's own
+    subscription (which may match the new publisher later than fusion), its first
+    detection if it found the ball in its first frame with the ball in view (the truth
+    projected into the camera), else its first detection with the ball found.
+    `parts_s` has the steps."""
     victim = f'{VICTIM}_detector'
     work.mkdir(parents=True, exist_ok=True)
     if graph is None:
@@ -286,12 +269,15 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
         used = sorted(from_time(m.header.stamp) for _, m in states if VICTIM in m.cameras
                       and from_time(m.header.stamp) > s_old)
         # not a last frame of the dead detector the probe missed: after the new start
-        s_fused = next((u for u in used if (_stream_time(u, stream) or 0.0)
+        s_fused = next((u for u in used if (stream_time(u, stream) or 0.0)
                         >= new.get('after', t_kill)), s_back)
-        t_fused = _stream_time(s_fused, stream)
+        t_fused = stream_time(s_fused, stream)
         down = [(t, m) for t, m in states if s_old < from_time(m.header.stamp) < s_fused]
         after = [(t, m) for t, m in states if from_time(m.header.stamp) >= s_fused]
         truth = probe.got['ball/truth']
+        back = back_to_tracking([(t, m) for t, m in dets if t > new.get('seen', t_kill)
+                                 and m.header.frame_id == frame],
+                                _victim_camera(graph), truth)
         three = [(t, m) for t, m in states if t < t_kill and VICTIM in m.cameras]
         running = run.popen.poll() is None
         timeline = {'ready': t_ready - t_start, 'kill': t_kill - t_start,
@@ -305,14 +291,19 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
         stamps = [from_time(m.header.stamp) for _, m in before]
         period = sorted(b - a for a, b in zip(stamps, stamps[1:]))[len(stamps) // 2]
         lost = max(0, round((s_fused - s_old) / period) - 1) if period > 0 else None
-    if t_fused is not None and p_start is not None:
-        t_fused = max(t_fused, p_start)
+    # the frame fusion used, when the probe lacks it, is timed by the stream's pace: never
+    # before the node was up (its first log line; a warm spare's process is older)
+    lower = node_up if node_up is not None else p_start
+    if t_fused is not None and lower is not None:
+        t_fused = max(t_fused, lower)
+    # back to tracking: the earliest proof, a found ball fusion used or the probe's frames
+    proofs = [t for t in (t_fused, back['tracking']) if t is not None]
     launched = run.text()
 
     def since(t):
         return None if t is None else round(t - t_kill, 3)
     return {'survived': bool(ready and recovered and running and down),
-            'recovery_s': since(t_fused if t_fused is not None else t_back), 'lost': lost,
+            'recovery_s': since(min(proofs) if proofs else None), 'lost': lost,
             'ready': ready, 'respawned_pid': new.get('pid'),
             'warm_standby': warm and re.search(
                 rf'{victim}: restarted \(respawn 1 of \d+, warm standby', launched) is not None,
@@ -321,12 +312,13 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
                         'discovered': since(new.get('discovered')),
                         'first_detection_probe': since(t_first),
                         'first_found_probe': since(t_back),
+                        'first_in_view_probe': since(back['first_in_view']),
                         'first_found_fused': since(t_fused)},
             'states_while_down': len(down),
             'cameras_while_down': sorted({c for _, m in down for c in m.cameras}),
-            'error_mm': {'with_it': _error_mm(three[-200:], truth),
-                         'while_down': _error_mm(down, truth),
-                         'after': _error_mm(after, truth)},
+            'error_mm': {'with_it': error_mm(three[-200:], truth),
+                         'while_down': error_mm(down, truth),
+                         'after': error_mm(after, truth)},
             'timeline_s': {k: round(v, 1) for k, v in timeline.items()},
             'children_left': left, 'work': str(work)}
 
