@@ -236,6 +236,9 @@ class Renderer:
         H, W = cam.height, cam.width
         self._rng = np.random.default_rng(self.seed)
         self._dirs = raycast.pixel_directions(cam)
+        # the widest angle of any pixel's ray from the optical axis [rad]: a ball farther
+        # off the axis than this (less its angular radius) covers no pixel
+        self._max_ray_angle = float(np.arccos(np.clip(np.min(self._dirs[..., 2]), -1.0, 1.0)))
         self.vignette = vignetting_map(W, H, cfg.vignetting)
         self._depth: Optional[np.ndarray] = None
         if cfg.background == BACKGROUND_PLAIN:
@@ -386,6 +389,18 @@ class Renderer:
                             radius_px=radius_px, blur_px=blur_px, occluded=occ_mid == 0.0,
                             info=info)
 
+    def _may_cover(self, c: np.ndarray, r: float) -> np.ndarray:
+        """Per ball centre ``c`` (k, 3), camera frame, in front of the camera: whether the
+        ball (radius ``r``, with the one-pixel antialiasing ramp) can cover a pixel, by its
+        angle from the optical axis against the widest pixel ray. A ball near the camera
+        plane and off to the side projects far outside the image with an enormous bound:
+        drawing it would cost seconds a frame for nothing (the frames then cover no pixel)."""
+        dist = np.linalg.norm(c, axis=1)
+        off_axis = np.arccos(np.clip(c[:, 2] / dist, -1.0, 1.0))
+        alpha = np.arcsin(np.minimum(r / dist, 1.0))
+        # 0.01 rad: more than the ramp (half a pixel) of any camera here, with its distortion
+        return off_axis - alpha <= self._max_ray_angle + 0.01
+
     def _draw_ball(self, img: np.ndarray, sub: np.ndarray, r: float) -> None:
         """Composite the ball at sub-positions ``sub`` (n, 3), table frame, into ``img``."""
         cfg = self.config
@@ -394,6 +409,7 @@ class Renderer:
         weight = self._occlusion(sub)
         c = cam.to_camera(sub)
         ok = (c[:, 2] > r) & (weight > 0.0)
+        ok[ok] = self._may_cover(c[ok], r)
         if not np.any(ok):
             return
         c, weight = c[ok], weight[ok]

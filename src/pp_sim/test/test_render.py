@@ -181,3 +181,34 @@ def test_config_validation_names_field():
         RenderConfig(background='sky')
     with pytest.raises(ValueError, match='positions_over_exposure'):
         Renderer(side_camera(), RenderConfig(**PLAIN)).render(np.zeros((2, 2)))
+
+
+def test_balls_that_cover_no_pixel_are_culled_without_changing_any_image(monkeypatch):
+    """A ball near the camera plane and off to the side projects far outside the image
+    with an enormous bound (seconds a frame to draw, seen in the load run); the cull by
+    angle skips it. Every image, in view, at the edges, near the camera or off to the side,
+    is the same as without the cull."""
+    cam = side_camera()
+    r = Renderer(cam, RenderConfig(**PLAIN))
+    near_plane = cam.center + np.array([0.5, 0.05, 0.0])      # 0.05 m in front, 84 deg off
+    c = cam.to_camera(near_plane[None])
+    assert c[0, 2] > 0.02 and not r._may_cover(c, 0.02)[0]
+    rng = np.random.default_rng(3)
+    border = np.concatenate([np.stack([rng.uniform(0, cam.width, 20),
+                                       rng.choice([-0.5, cam.height - 0.5], 20)], axis=1),
+                             np.stack([rng.choice([-0.5, cam.width - 0.5], 20),
+                                       rng.uniform(0, cam.height, 20)], axis=1)])
+    _, rays = cam.ray(border)
+    edges = (cam.center + rng.uniform(0.3, 3.0, (40, 1)) * rays
+             + rng.uniform(-0.03, 0.03, (40, 3)))                          # at the edges
+    starts = np.concatenate([
+        cam.center + rng.uniform([-1.0, 0.03, -1.0], [1.0, 0.3, 1.0], (40, 3)),   # close
+        rng.uniform([0.0, -1.5, 0.0], [2.5, 1.0, 1.0], (40, 3)),                  # in view
+        edges])
+    velocities = rng.uniform(-15.0, 15.0, (len(starts), 3))
+    paths = [exposure_positions(p, v, cam.exposure, 5) for p, v in zip(starts, velocities)]
+    culled = [r.render(p).image for p in paths]
+    monkeypatch.setattr(Renderer, '_may_cover', lambda self, c, rad: np.ones(len(c), bool))
+    uncut = [Renderer(cam, RenderConfig(**PLAIN)).render(p).image for p in paths]
+    assert sum(not np.array_equal(a, r.background) for a in uncut) >= 30
+    assert all(np.array_equal(a, b) for a, b in zip(culled, uncut))
