@@ -208,3 +208,20 @@ def test_an_oversized_image_is_rejected_before_decoding(tmp_path):
         assert g.stop() == {'detector': 0}
     assert 'rejected: width, height: 64 x 48 is more than max_image_pixels = 1000' in \
         log.read_text()
+
+
+def test_a_matched_publisher_that_sends_nothing_is_reported(tmp_path):
+    """A camera matched but silent (stalled, or a reader that gets no data) is a warning
+    at each report, with a running count."""
+    params = {'source': 'topic', 'image_topic': 'cam/image_raw'}
+    with GraphHarness(tmp_path) as g:
+        g.start(NodeSpec('detector', 'pp_vision.detector_node', parameters=params))
+        pub = g.publisher(Image, 'cam/image_raw', qos=QOS)
+        g.wait_for(lambda: pub.get_subscription_count() > 0, 'detector subscribed')
+        log = tmp_path / 'detector.log'
+        g.wait_for(lambda: '(2 such reports so far)' in log.read_text(),
+                   'two reports of a silent camera', timeout=30.0)
+        assert g.stop() == {'detector': 0}
+    text = log.read_text()
+    assert 'no frame on /cam/image_raw in the last 5 s though 1 publisher(s) are matched ' \
+        '(1 such reports so far)' in text

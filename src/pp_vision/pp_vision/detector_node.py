@@ -122,6 +122,7 @@ class DetectorNode(Node):
         self.detect_time = 0.0          # wall time of decoding and detection [s]
         self.detect_cpu = 0.0           # CPU time of this thread in them [s]
         self._reported = (0, 0.0, 0.0)  # frames, detect time and CPU at the last report
+        self.silent = 0                 # reports with no frame though a publisher matched
         self._encodings = set()
         self._encoding = None           # the encoding of the latest frame detected
         self._last_debug = 0.0
@@ -158,6 +159,14 @@ class DetectorNode(Node):
                 f'{self.frames} frames, ball found in {self.found}, {self.rejected} '
                 f'rejected; decoding and detection {1e3 * t / max(n, 1):.2f} ms per frame '
                 f'({1e3 * cpu / max(n, 1):.2f} ms CPU) over the last {n}')
+        elif hasattr(self, 'sub') and self.sub.get_publisher_count() > 0:
+            # matched but nothing arrives: a stalled camera, or a reader that gets no data
+            # (seen after a cold respawn of a SIGKILLed detector: docs/LAUNCH.md, Faults)
+            self.silent += 1
+            self.get_logger().warning(
+                f'no frame on {self.sub.topic_name} in the last {REPORT_PERIOD:.0f} s though '
+                f'{self.sub.get_publisher_count()} publisher(s) are matched '
+                f'({self.silent} such reports so far)')
         self._reported = (self.frames, self.detect_time, self.detect_cpu)
 
     def _appearance(self, ball):
