@@ -8,29 +8,9 @@ from typing import Dict, List, Optional
 from pp_common.stamps import from_time
 
 
-def error_mm(states, truth) -> Optional[float]:
-    """Mean 3D distance [mm] of fused states to the truth at their stamps (nearest
-    truth sample within 2 ms)."""
-    import numpy as np
-    if not states or not truth:
-        return None
-    t = np.array([from_time(m.header.stamp) for _, m in truth])
-    order = np.argsort(t)
-    t = t[order]
-    p = np.array([[m.position.x, m.position.y, m.position.z] for _, m in truth])[order]
-    errs = []
-    for _, m in states:
-        s = from_time(m.header.stamp)
-        i = int(np.clip(np.searchsorted(t, s), 1, len(t) - 1))
-        j = i if abs(t[i] - s) < abs(t[i - 1] - s) else i - 1
-        if abs(t[j] - s) <= 0.002:
-            errs.append(np.linalg.norm(p[j] - [m.position.x, m.position.y, m.position.z]))
-    return round(1000.0 * float(np.mean(errs)), 1) if errs else None
-
-
-def ball_in_view(camera, truth, stamps) -> List[Optional[bool]]:
-    """Per frame stamp, whether the true ball centre (nearest truth sample within 2 ms) is
-    in the camera's image; None without a truth sample."""
+def _truth_at(truth, stamps) -> List[Optional[object]]:
+    """Per stamp [s], the true position (3,) of the nearest truth sample within 2 ms of
+    it, else None."""
     import numpy as np
     if not truth:
         return [None] * len(stamps)
@@ -38,12 +18,31 @@ def ball_in_view(camera, truth, stamps) -> List[Optional[bool]]:
     order = np.argsort(t)
     t = t[order]
     p = np.array([[m.position.x, m.position.y, m.position.z] for _, m in truth])[order]
-    out: List[Optional[bool]] = []
+    out = []
     for s in stamps:
         i = int(np.clip(np.searchsorted(t, s), 1, max(len(t) - 1, 1)))
         j = i if i < len(t) and abs(t[i] - s) < abs(t[i - 1] - s) else i - 1
-        out.append(bool(camera.in_view(p[j:j + 1])[0]) if abs(t[j] - s) <= 0.002 else None)
+        out.append(p[j] if abs(t[j] - s) <= 0.002 else None)
     return out
+
+
+def error_mm(states, truth) -> Optional[float]:
+    """Mean 3D distance [mm] of fused states to the truth at their stamps (nearest
+    truth sample within 2 ms)."""
+    import numpy as np
+    if not states or not truth:
+        return None
+    at = _truth_at(truth, [from_time(m.header.stamp) for _, m in states])
+    errs = [np.linalg.norm(p - [m.position.x, m.position.y, m.position.z])
+            for p, (_, m) in zip(at, states) if p is not None]
+    return round(1000.0 * float(np.mean(errs)), 1) if errs else None
+
+
+def ball_in_view(camera, truth, stamps) -> List[Optional[bool]]:
+    """Per frame stamp, whether the true ball centre (nearest truth sample within 2 ms) is
+    in the camera's image; None without a truth sample."""
+    return [None if p is None else bool(camera.in_view(p[None])[0])
+            for p in _truth_at(truth, stamps)]
 
 
 def back_to_tracking(stream, camera, truth) -> Dict[str, Optional[float]]:

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from pp_bringup.faults_measure import back_to_tracking, ball_in_view
+from pp_bringup.faults_measure import back_to_tracking, ball_in_view, error_mm
 from pp_common.config import config_path
 from pp_common.stamps import to_time
 from pp_vision.rig import load_rig
@@ -35,6 +35,17 @@ def test_the_ball_in_view_at_each_frame_from_the_truth():
     truth = [(0.0, msg(1.000, outside)), (0.0, msg(1.001, inside))]
     assert ball_in_view(CAM, truth, [1.0, 1.0012, 1.5]) == [False, True, None]
     assert ball_in_view(CAM, [], [1.0]) == [None]
+
+
+def test_the_error_of_fused_states_against_the_nearest_truth():
+    truth = [(0.0, msg(1.002, [1.0, 0.0, 0.3])), (0.0, msg(1.000, [0.0, 0.0, 0.3]))]
+    states = [(0.0, msg(1.0005, [0.003, 0.004, 0.3])),    # 5 mm off the 1.000 sample
+              (0.0, msg(1.0018, [1.0, 0.0, 0.301])),      # 1 mm off the 1.002 sample
+              (0.0, msg(1.5, [9.0, 9.0, 9.0]))]           # no truth within 2 ms
+    assert error_mm(states, truth) == 3.0
+    assert error_mm(states[2:], truth) is None and error_mm(states, []) is None
+    # a single truth sample
+    assert error_mm(states[:1], truth[1:]) == 5.0
 
 
 def test_back_at_its_first_frame_when_it_finds_the_ball_once_in_view():
