@@ -41,7 +41,7 @@ def test_a_bad_command_line_ends_in_one_line(case, fixtures):
 
 def test_a_negative_observation_count_never_reaches_the_predictor(fixtures):
     # the core refuses it too: a slice [:-3] would hand the predictor the future
-    from pp_physics.trajectory_io import read_trajectories
+    from pp_common.trajectory_io import read_trajectories
     from pp_predict.evaluate import evaluate
     from pp_predict.registry import make_predictor
     trajs = read_trajectories(fixtures / 'good.csv')

@@ -9,8 +9,9 @@ import sys
 import pytest
 
 from pp_bringup import cli
-from pp_bringup.bench_predict import eval_document, json_safe
-from pp_physics.trajectory_io import read_trajectories, write_trajectories
+from pp_bringup.bench_predict import eval_document
+from pp_common.jsonio import plain as json_safe
+from pp_common.trajectory_io import read_trajectories, write_trajectories
 
 #: the keys every predictor's figures carry (issue 11's command-line contract)
 KEYS = ('n', 'skipped', 'failed_predictions', 'mean_error_mm', 'sd_error_mm',

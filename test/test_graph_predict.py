@@ -11,7 +11,7 @@ from pp_bringup.ros_testing import GraphHarness
 from pp_msgs.msg import BallState, PredictedTrajectory
 from pp_common.stamps import from_time, to_time
 from pp_sim.dataset import GeneratorConfig, generate, load_meta
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 
 
 def states(traj, traj_id):

@@ -18,7 +18,7 @@ from pp_bringup.rosutil import ensure_private_domain
 from pp_common.config import config_path
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallState, PredictedTrajectory, StrikeGoal
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 from pp_sim.dataset import GeneratorConfig, generate, load_meta
 
 RACKET_YAML = str(config_path('racket.yaml'))

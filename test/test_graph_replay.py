@@ -29,7 +29,7 @@ from pp_bringup.ros_testing import GraphHarness
 from pp_common.ros_qos import best_effort, STREAM_QOS
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, RefereeResult
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 
 N_BALLS = 2
 SESSION_TOPICS = ['ball/detections', 'ball/state', 'ball/prediction', '/clock',

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 from pp_predict.ann_fit import torch_forward
 from pp_predict.ann_model import load_model, save_model
 from pp_predict.ann_poly import bounce_time, poly_position_descending, strike_time

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 from pp_predict.evaluate import usable_reference
 from pp_predict.registry import make_predictor, predictor_names
 

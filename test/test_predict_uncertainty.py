@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 from pp_predict.evaluate import evaluate
 from pp_predict.physics import PHYSICS_PREDICTORS
 from pp_predict.physics.uncertainty import load_uncertainty_model, PHASES

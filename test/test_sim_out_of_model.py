@@ -6,7 +6,8 @@ import json
 import pytest
 
 from pp_bringup import cli
-from pp_bringup.bench_predict import bench_predict, format_comparison, write_json
+from pp_bringup.bench_predict import bench_predict, format_comparison
+from pp_common.jsonio import write_json
 
 PROTOCOL_KEYS = ('n', 'failed_predictions', 'mean_error_mm', 'p95_error_mm', 'success_rate',
                  'covariance_coverage_95')

@@ -146,7 +146,7 @@ COMMANDS = {'info': _info, 'export': _export, 'compare': _compare, 'play': _play
 def check_outputs(args) -> None:
     """ValueError naming an output path (--json, --out) that cannot be written, before the
     bag is read."""
-    from pp_bringup.bench_predict import check_writable
+    from pp_common.jsonio import check_writable
     for option in ('json', 'out'):
         path = getattr(args, option, None)
         if path:

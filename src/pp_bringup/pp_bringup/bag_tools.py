@@ -2,7 +2,7 @@
 
 * :func:`info`: topics, types, counts, time span and rates of a bag;
 * :func:`export`: the ball states (`ball/state`) as the project's trajectory CSV
-  (`pp_physics.trajectory_io`, so `pp eval-predict FILE` scores a recorded session) and the
+  (`pp_common.trajectory_io`, so `pp eval-predict FILE` scores a recorded session) and the
   predictions (`ball/prediction`) as a second CSV beside it;
 * :func:`compare`: two runs over the same session (e.g. two predictors on a replayed bag):
   per ball, the strike-point difference of the predictions after k observations and of the
@@ -119,7 +119,7 @@ def export(path, out_csv, state_topic: str = STATE_TOPIC,
     prediction: the columns ``PREDICTION_COLUMNS``, times [s], points [m]). BagError when
     the bag has no `state_topic`.
     """
-    from pp_physics.trajectory_io import ObservedTrajectory, write_trajectories
+    from pp_common.trajectory_io import ObservedTrajectory, write_trajectories
 
     with open_bag(path) as bag:
         if resolve_topic(state_topic, bag.topics) is None:

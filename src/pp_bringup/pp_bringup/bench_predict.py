@@ -2,13 +2,13 @@
 
 import json
 import math
-import os
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from pp_bringup.paths import repo_root
+from pp_common.jsonio import check_writable, plain
 from pp_common.config import config_path
-from pp_physics.trajectory_io import ObservedTrajectory, read_trajectories
+from pp_common.trajectory_io import ObservedTrajectory, read_trajectories
 from pp_predict.base import check_strike_x
 from pp_predict.evaluate import check_protocol, duplicate_stamps, evaluate, find_reference
 from pp_predict.registry import make_predictor, predictor_names
@@ -97,18 +97,6 @@ def check_eval_arguments(names: Optional[Sequence[str]], use_all: bool = False,
     return names, observations, lead_time
 
 
-def check_writable(path, what: str = 'output') -> None:
-    """ValueError naming `path` unless a file can be written there."""
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path('.')
-    if path.is_dir():
-        raise ValueError(f'{what} {path}: is a directory')
-    if not parent.is_dir():
-        raise ValueError(f'{what} {path}: directory {parent} does not exist')
-    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise ValueError(f'{what} {path}: not writable')
-
-
 def eval_file(path, names: Sequence[str], observations: Optional[int] = None,
               strike_x: float = 0.4, lead_time: Optional[float] = None,
               trajectories: Optional[Sequence[ObservedTrajectory]] = None
@@ -135,25 +123,7 @@ def eval_document(results: Dict[str, Dict[str, object]], path, strike_x: float,
                 else {'observations': observations})
     doc = {'predictors': results, 'file': str(path), 'strike_x': strike_x,
            'protocol': protocol, 'input': stamps, 'figures': TABLE_NOTE}
-    return json_safe(doc)
-
-
-def json_safe(obj):
-    """`obj` with every non-finite float replaced by None (valid JSON)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    return obj
-
-
-def write_json(path, doc) -> None:
-    """Write a document as strict JSON (no NaN/Infinity)."""
-    with open(path, 'w') as f:
-        json.dump(json_safe(doc), f, indent=1, allow_nan=False)
-        f.write('\n')
+    return plain(doc)
 
 
 def protocol_title(observations: Optional[int], lead_time: Optional[float]) -> str:
@@ -225,7 +195,7 @@ def bench_predict(n_test: int = 300, test_seed: int = 2001,
     """Every predictor on the same held-out simulated trajectories (test seeds 2000+;
     the shipped models are trained on seeds 1000+), per observation count and, where
     `lead_times` [s] are given, per lead time (``by_lead_time``, keyed by ms). Figures
-    may be inf or nan: write the result with :func:`write_json` (null for those).
+    may be inf or nan: write the result with :func:`pp_common.jsonio.write_json` (null for those).
 
     With `out_of_model_seed` (2101 in `pp bench predict`) the same protocols run on as
     many out-of-model flights of that seed too (``out_of_model``: the same shape, and

@@ -204,7 +204,7 @@ def run(quick: bool = False, json_path: Optional[str] = None, seed: int = 0,
         print(format_faults(doc['faults']))
         print()
         if json_path:       # what is measured so far, should the long load run be cut short
-            from pp_bringup.bench_predict import write_json
+            from pp_common.jsonio import write_json
             write_json(json_path, doc)
         _say(f'load: {n_minutes:g} simulated minutes at {LOAD_FPS:.0f} frames/s')
         from pp_bringup.load_check import run_load
@@ -214,7 +214,7 @@ def run(quick: bool = False, json_path: Optional[str] = None, seed: int = 0,
     doc['seconds'] = round(time.monotonic() - t0, 1)
     print(f'\n{doc["seconds"]:.0f} s in all')
     if json_path:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(json_path, doc)
     return doc
 

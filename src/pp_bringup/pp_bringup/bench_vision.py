@@ -487,7 +487,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     res = bench_scenes(args.scene, args.frames, args.accuracy_frames)
     if args.json:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(args.json, res)
     return 0
 

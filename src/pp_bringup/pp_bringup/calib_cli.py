@@ -105,7 +105,7 @@ def _write_rig(rig, path) -> None:
 
 
 def _check_outputs(args) -> None:
-    from pp_bringup.bench_predict import check_writable
+    from pp_common.jsonio import check_writable
     for option in ('out', 'json'):
         if getattr(args, option, None):
             check_writable(getattr(args, option), '--' + option)
@@ -166,7 +166,7 @@ def cmd_intrinsics(args) -> int:
         out = args.out or args.rig
         _write_rig(rig.with_camera(new, {'intrinsics': meta}), out)
     if args.json:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(args.json, {
             'camera': args.camera, 'image_size': list(res.image_size),
             'intrinsics': {'fx': K[0, 0], 'fy': K[1, 1], 'cx': K[0, 2], 'cy': K[1, 2]},
@@ -278,7 +278,7 @@ def cmd_extrinsics(args) -> int:
     _write_rig(rig, out)
     report['rig'] = str(out)
     if args.json:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(args.json, report)
     return 0
 
@@ -318,7 +318,7 @@ def cmd_stereo(args) -> int:
         raise ValueError(f'--points {args.points}: no known point is seen by two cameras of '
                          f'rig {rig.name!r}')
     if args.json:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(args.json, check[0])
     return 0
 

@@ -51,7 +51,7 @@ def cmd_test(extra):
 
 def check_bench_arguments(args) -> None:
     """ValueError naming the first bad `pp bench` option, before any measurement."""
-    from pp_bringup.bench_predict import check_writable
+    from pp_common.jsonio import check_writable
     for option in ('accuracy_frames', 'points', 'frames', 'n', 'balls_per_target', 'balls'):
         check_positive(getattr(args, option), '--' + option.replace('_', '-'))
     if args.minutes is not None:
@@ -138,7 +138,7 @@ def cmd_bench(args):
                     print(format_comparison(res, group, k))
                     print()
     if args.json:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(args.json, results)           # inf and nan as null: strict JSON
     return 0
 
@@ -266,7 +266,7 @@ def cmd_train_racket(args):
 
 
 def cmd_demo(args):
-    from pp_bringup.bench_predict import check_writable
+    from pp_common.jsonio import check_writable
     from pp_bringup.demo import run_demo
     # the options are checked here, the graph and its parameters by run_demo, before any
     # node starts (ValueError: one line, exit 2)
@@ -281,7 +281,7 @@ def cmd_demo(args):
         raise ValueError(f'--log-dir {args.log_dir}: not a directory')
     result = run_demo(args)
     if args.json:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(args.json, result)            # nan as null: strict JSON
     return 0 if result['ok'] else 1
 

@@ -192,7 +192,7 @@ CASES: List[Case] = [
 
 def make_fixtures(folder) -> Path:
     """Write the files the cases name into ``folder`` (created); returns it."""
-    from pp_physics.trajectory_io import read_trajectories, write_trajectories
+    from pp_common.trajectory_io import read_trajectories, write_trajectories
     from pp_sim.dataset import GeneratorConfig, generate
     d = Path(folder)
     d.mkdir(parents=True, exist_ok=True)

@@ -6,7 +6,7 @@ argparse errors of every parser in one line (:func:`one_line_errors`,
 :func:`one_line_parsers`), a message that spans lines (a YAML parser's, with its marks)
 folded into one naming the file, the line and the column (:func:`one_line`), and the
 checks of numeric options before any long work starts (:func:`check_positive`); output
-paths are checked with :func:`pp_bringup.bench_predict.check_writable`.
+paths are checked with :func:`pp_common.jsonio.check_writable`.
 """
 
 import argparse

@@ -302,7 +302,7 @@ def _run(args, specs: List[NodeSpec], stop: StopSignals) -> Dict[str, object]:
         # written first
         result['ok'] = False
         if args.json:
-            from pp_bringup.bench_predict import write_json
+            from pp_common.jsonio import write_json
             write_json(args.json, result)
         print(f'pp demo: interrupted by {stop.signal}; every node stopped', file=sys.stderr,
               flush=True)

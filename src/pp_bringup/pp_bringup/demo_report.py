@@ -56,7 +56,7 @@ def _incoming(truth, tr: np.ndarray, strike_x: float):
 
 def ball_report(truth, fused, predictions, strike_x: float = 0.4) -> Dict[str, object]:
     """Vision and prediction figures of one ball against its truth samples."""
-    from pp_physics.trajectory_io import ObservedTrajectory
+    from pp_common.trajectory_io import ObservedTrajectory
     from pp_predict.evaluate import find_reference
 
     out: Dict[str, object] = {'fused': len(fused), 'predictions': len(predictions)}

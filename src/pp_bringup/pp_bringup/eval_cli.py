@@ -31,7 +31,8 @@ def add_eval_parser(subparsers) -> None:
 def cmd_eval_predict(args):
     from pp_bringup.bench_predict import (check_eval_arguments, eval_document, eval_file,
                                           format_table, protocol_title, read_trajectory_file,
-                                          stamp_report, write_json)
+                                          stamp_report)
+    from pp_common.jsonio import write_json
     from pp_predict.evaluate import MIN_OBSERVATIONS
     # every argument and the file are checked before it is scored (ValueError: one line,
     # exit 2)

@@ -254,7 +254,7 @@ def _ping(run: _Run, i: int) -> bool:
 def _good_flight():
     """A generated flight (states up to its strike) for the predictor's good input."""
     from pp_sim.dataset import GeneratorConfig, generate
-    from pp_physics.trajectory_io import read_trajectories
+    from pp_common.trajectory_io import read_trajectories
     import tempfile
     with tempfile.TemporaryDirectory() as d:
         generate(GeneratorConfig(n=1, seed=2101), Path(d) / 'flights.csv')

@@ -373,7 +373,7 @@ def main(argv=None) -> int:
     result = run_load(args.minutes, args.fps)
     print(format_load(result))
     if args.json:
-        from pp_bringup.bench_predict import write_json
+        from pp_common.jsonio import write_json
         write_json(args.json, result)
     return 1 if result['lost_reliable'] else 0
 

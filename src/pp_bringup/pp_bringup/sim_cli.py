@@ -58,7 +58,7 @@ def cmd_sim_stats(args):
 
     check_positive(args.n, '--n', ' serves')
     if args.json:
-        from pp_bringup.bench_predict import check_writable
+        from pp_common.jsonio import check_writable
         check_writable(args.json, '--json')
     rows = summarize(serve_statistics(args.n, args.seed,
                                       LauncherConfig(bounces=args.bounces)))
@@ -78,8 +78,8 @@ def cmd_sim_calibrate_real(args):
     import math
 
     from pp_sim.real_calibration import FitConfig
-    from pp_sim.real_calibration_report import (calibrate_file, format_report, rebound_model,
-                                                write_json)
+    from pp_common.jsonio import write_json
+    from pp_sim.real_calibration_report import calibrate_file, format_report, rebound_model
     if not math.isfinite(args.strike_x):
         raise ValueError(f'--strike-x {args.strike_x}: must be a finite number [m]')
     cfg = FitConfig(strike_x=args.strike_x)

@@ -21,7 +21,7 @@ from pp_bringup.bench_predict import eval_file
 from pp_common.ros_qos import SENSOR_QOS, STREAM_QOS
 from pp_common.stamps import to_time
 from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, StrikeGoal
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 
 T0_NS = 1_700_000_000_000_000_000     # recorded (receive) times: system clock [ns]
 

@@ -9,23 +9,9 @@ from typing import Any, Dict, Iterator, Mapping, Tuple, Union
 
 import numpy as np
 
+from pp_common.jsonio import plain
+
 PathLike = Union[str, Path]
-
-
-def jsonable(obj: Any) -> Any:
-    """`obj` with numpy arrays and scalars (in dicts, lists, tuples) made plain Python,
-    paths made strings."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
 
 
 def save_model_file(path: PathLike, arrays: Mapping[str, np.ndarray],
@@ -35,7 +21,7 @@ def save_model_file(path: PathLike, arrays: Mapping[str, np.ndarray],
     path = Path(path)
     if path.suffix != '.npz':
         raise ValueError(f'path: a model file ends in .npz, got {path}')
-    meta = jsonable(dict(metadata, format=model_format))
+    meta = plain(dict(metadata, format=model_format))
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, 'wb') as f:
         np.savez(f, metadata=np.array(json.dumps(meta)), **arrays)

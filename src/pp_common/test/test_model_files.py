@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from pp_common.model_files import jsonable, open_model_file, save_model_file
+from pp_common.jsonio import plain as jsonable
+from pp_common.model_files import open_model_file, save_model_file
 
 
 def test_round_trip_with_the_metadata_beside(tmp_path):

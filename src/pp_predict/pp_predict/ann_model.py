@@ -17,7 +17,7 @@ from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
-from pp_common.model_files import jsonable
+from pp_common.jsonio import plain as jsonable
 from pp_predict.ann_poly import BOUNCE_Z, check_degrees, DEGREES, n_coefficients
 
 MODEL_FORMAT = 'pp-ann-model/1'

@@ -16,7 +16,7 @@ from typing import Dict, Sequence, Tuple
 
 import numpy as np
 
-from pp_physics.trajectory_io import ObservedTrajectory
+from pp_common.trajectory_io import ObservedTrajectory
 from pp_predict.ann_model import input_features
 from pp_predict.ann_poly import check_degrees, DEGREES, poly_velocity_descending
 from pp_predict.evaluate import usable_reference

@@ -1,6 +1,6 @@
 """The offline evaluation protocols of the predictors (paper 000's, on any trajectory file).
 
-For each trajectory (the project's CSV form, `pp_physics.trajectory_io`) the reference is
+For each trajectory (the project's CSV form, `pp_common.trajectory_io`) the reference is
 the trajectory's own samples interpolated at the strike plane x = strike_x after its bounce
 (:func:`find_reference`: the first crossing of the plane, moving toward the robot, after
 the lowest local minimum of z near the table on the robot's half). The input is chosen by
@@ -39,7 +39,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from pp_physics.geometry import NET_X
-from pp_physics.trajectory_io import ObservedTrajectory
+from pp_common.trajectory_io import ObservedTrajectory
 from pp_predict.base import Predictor
 from pp_predict.bounces import find_recorded_bounce
 

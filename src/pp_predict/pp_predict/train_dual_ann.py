@@ -29,7 +29,7 @@ from typing import Dict, Optional, Tuple, Union
 
 import numpy as np
 
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 from pp_predict.ann_fit import import_torch, ProgressFn, train_net, TrainProgress
 from pp_predict.ann_model import AnnModel, KINDS, save_model, SINGLE_OUTPUTS
 from pp_predict.ann_poly import BOUNCE_Z, check_degrees, coefficient_names, DEGREES

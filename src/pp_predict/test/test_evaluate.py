@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pp_physics.trajectory_io import ObservedTrajectory
+from pp_common.trajectory_io import ObservedTrajectory
 from pp_predict.base import FlightEvent, Prediction, Predictor
 from pp_predict.evaluate import (CHI2_2D_95, check_protocol, covariance_coverage,
                                  duplicate_stamps, error_percentile, evaluate, find_reference,

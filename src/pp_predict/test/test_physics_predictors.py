@@ -11,7 +11,7 @@ import pytest
 from pp_physics.geometry import strike_plane_crossing
 from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import simulate
-from pp_physics.trajectory_io import ObservedTrajectory, write_trajectories
+from pp_common.trajectory_io import ObservedTrajectory, write_trajectories
 from pp_predict import physics
 from pp_predict.base import Prediction
 from pp_predict.filters import BallEkf, EkfConfig, hermite_root

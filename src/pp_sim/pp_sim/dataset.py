@@ -3,7 +3,7 @@
 Writes, deterministically from the seed:
 
 * ``FILE`` (e.g. ``balls.csv``): the noisy observations in the project's trajectory CSV
-  form (``traj_id,t,x,y,z``, see :mod:`pp_physics.trajectory_io`), one row per camera
+  form (``traj_id,t,x,y,z``, see :mod:`pp_common.trajectory_io`), one row per camera
   frame at ``fps`` with a random frame phase per ball, from the first frame after the
   launch until the ball is past the robot (x < ``end_x``) or dead. The noise is
   anisotropic like triangulated camera data: ``noise_along`` [m] RMS along the velocity
@@ -29,7 +29,8 @@ import numpy as np
 
 from pp_physics.geometry import strike_plane_crossing
 from pp_physics.simulate import Trajectory
-from pp_physics.trajectory_io import ObservedTrajectory, write_trajectories
+from pp_common.jsonio import plain
+from pp_common.trajectory_io import ObservedTrajectory, write_trajectories
 from pp_sim.launcher import Launcher, LauncherConfig, Serve
 
 _LOG = logging.getLogger(__name__)
@@ -167,7 +168,7 @@ def generate(cfg: GeneratorConfig, out: Union[str, Path], progress=None) -> Dict
         'format': 'pp-sim-dataset/1',
         'n': cfg.n, 'seed': cfg.seed, 'strike_x': cfg.strike_x, 'truth_rate': cfg.truth_rate,
         'observation': asdict(cfg.observation),
-        'launcher': _jsonable(asdict(cfg.launcher)),
+        'launcher': plain(asdict(cfg.launcher)),
         'trajectories': metas,
     }
     meta_path(out).write_text(json.dumps(meta, indent=1))
@@ -207,13 +208,3 @@ def meta_path(out: Union[str, Path]) -> Path:
 def load_meta(out: Union[str, Path]) -> Dict[str, object]:
     """Read the metadata of a generated data set."""
     return json.loads(meta_path(out).read_text())
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    return obj

@@ -33,8 +33,9 @@ from pp_physics.geometry import side_of
 from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import (EVENT_BOUNCE, EVENT_END, EVENT_FLOOR, EVENT_NET, Event,
                                  MIN_BOUNCE_SPEED, Trajectory)
-from pp_physics.trajectory_io import ObservedTrajectory
-from pp_sim.dataset import (_jsonable, add_dense_truth, anisotropic_noise, meta_path,
+from pp_common.jsonio import plain
+from pp_common.trajectory_io import ObservedTrajectory
+from pp_sim.dataset import (add_dense_truth, anisotropic_noise, meta_path,
                             sample_truth, strike_crossing, write_observations_and_truth)
 from pp_sim.launcher import ballistic_velocity, Launcher, Serve
 
@@ -383,8 +384,8 @@ def generate_out_of_model(gen, out, progress=None) -> Dict[str, object]:
         'observation': {'noise_along': cfg.observation.noise_along,
                         'noise_across': cfg.observation.noise_across,
                         'start_x': o.start_x, 'end_x': o.end_x},
-        'out_of_model': _jsonable(asdict(cfg)),
-        'launcher': _jsonable(asdict(gen.launcher)),
+        'out_of_model': plain(asdict(cfg)),
+        'launcher': plain(asdict(gen.launcher)),
         'serves_drawn': draws,
         'trajectories': metas,
     }

@@ -58,7 +58,7 @@ from pp_physics.contacts import table_rebound_details
 from pp_physics.flight import rk4_stages
 from pp_physics.geometry import BOUNCE_Z_RECORDED
 from pp_physics.params import BallParams, TableParams
-from pp_physics.trajectory_io import ObservedTrajectory
+from pp_common.trajectory_io import ObservedTrajectory
 
 #: Contact settings the fitted (e, mu) are compared with: the library's nominal table (the
 #: predictors' model) and the centre of the simulator's ranges before calibration.

@@ -6,14 +6,13 @@ and gathers per group and for all flights (group ``all``): flights used and skip
 reasons, C_D, the Magnus term across the flight, the fit residual along and across the
 flight, the rebound (e, horizontal speed kept, the fitted (e, mu) of the contact model beside
 reference settings, the linear rebound's leave-one-out residual) and what each rebound costs
-at the strike plane. :func:`format_report` prints it as tables, :func:`write_json` as strict
-JSON, :func:`rebound_model` is the linear rebound file (layout in
-:mod:`pp_sim.real_calibration`).
+at the strike plane. :func:`format_report` prints it as tables
+(:func:`pp_common.jsonio.write_json` writes it as strict JSON), :func:`rebound_model` is
+the linear rebound file (layout in :mod:`pp_sim.real_calibration`).
 """
 
 import csv
 import hashlib
-import json
 import math
 from collections import Counter
 from dataclasses import asdict
@@ -23,7 +22,7 @@ from typing import Dict, Sequence
 import numpy as np
 
 from pp_physics.params import BallParams
-from pp_physics.trajectory_io import ObservedTrajectory, read_trajectories
+from pp_common.trajectory_io import ObservedTrajectory, read_trajectories
 from pp_sim.real_calibration import (REFERENCE_CONTACTS, REGRESSORS, FitConfig, FlightFit,
                                      contact_residual, fit_contact_model, fit_flights,
                                      linear_rebound, regressors, rms_per_axis,
@@ -155,25 +154,6 @@ def rebound_model(doc: Dict, radius: float = BallParams().radius) -> Dict:
             'radius': radius, 'units': 'm/s (r w in m/s)',
             'spin': 'w = m_perp / k_m at the nominal C_M; m = k_m w fitted before the bounce, '
                     'its component along the launch velocity removed'}
-
-
-def _strict(obj):
-    if isinstance(obj, dict):
-        return {k: _strict(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_strict(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
-def write_json(path, doc: Dict) -> None:
-    """Write `doc` as strict JSON (inf and nan as null)."""
-    with open(path, 'w') as f:
-        json.dump(_strict(doc), f, indent=1, allow_nan=False)
-        f.write('\n')
 
 
 def _f(x, fmt='.3f') -> str:

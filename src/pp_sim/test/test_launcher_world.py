@@ -8,7 +8,7 @@ import pytest
 
 from pp_physics.geometry import NET_X, TABLE_LENGTH
 from pp_physics.params import RacketParams
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 from pp_sim.calibration import serve_statistics
 from pp_sim.dataset import GeneratorConfig, generate, load_meta, truth_path
 from pp_sim.launcher import ballistic_velocity, Launcher, LauncherConfig, spin_vector

@@ -18,11 +18,11 @@ import pytest
 
 from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import simulate
-from pp_physics.trajectory_io import ObservedTrajectory, read_trajectories, write_trajectories
+from pp_common.trajectory_io import ObservedTrajectory, read_trajectories, write_trajectories
 from pp_sim.real_calibration import FitConfig, fit_contact_model, fit_flights, split_flight
+from pp_common.jsonio import write_json
 from pp_sim.real_calibration_report import (calibrate, calibrate_file, format_report,
-                                            read_groups, rebound_model, summarize,
-                                            write_json)
+                                            read_groups, rebound_model, summarize)
 
 DATA = (Path(__file__).resolve().parents[3].parent / 'shared' / 'data' / 'real'
         / 'mpi_ball_prediction' / 'mpi_ball_prediction.csv')

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Dict, Optional, Sequence
 
-from pp_physics.trajectory_io import read_trajectories
+from pp_common.trajectory_io import read_trajectories
 from pp_predict.physics.rebound_fit import fit_rebound_model
 from pp_predict.physics.rebound_model import (default_rebound_model_path, REBOUND_MODEL_FILE,
                                               save_rebound_model)

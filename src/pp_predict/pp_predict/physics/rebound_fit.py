@@ -12,7 +12,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from pp_physics.trajectory_io import ObservedTrajectory
+from pp_common.trajectory_io import ObservedTrajectory
 from pp_predict.bounces import find_recorded_bounce
 from pp_predict.physics.paper002 import Paper002Config
 from pp_predict.physics.rebound_model import (REBOUND_EQUATIONS, REBOUND_MODEL_FORMAT,

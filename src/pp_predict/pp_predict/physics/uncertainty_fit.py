@@ -26,7 +26,7 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from pp_physics.trajectory_io import ObservedTrajectory, read_trajectories
+from pp_common.trajectory_io import ObservedTrajectory, read_trajectories
 from pp_predict.base import check_observations
 from pp_predict.evaluate import CHI2_2D_95, find_reference, select_observations
 from pp_predict.physics.base import bounce_lead
