@@ -1,4 +1,4 @@
-# Parameters of the visualization node (pp_bringup.viz_node, docs/VISUALIZATION.md).
+# Parameters of the visualization node (pp_viz.viz_node, docs/VISUALIZATION.md).
 viz:
   ros__parameters:
     # the simulated world's /clock stamps the states; on a robot set this false

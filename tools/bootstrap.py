@@ -32,7 +32,7 @@ VENV = ROOT / '.venv'
 BUILD = ROOT / 'build'
 INSTALL = ROOT / 'install'
 PY_PACKAGES = ['pp_common', 'pp_physics', 'pp_vision', 'pp_sim', 'pp_predict', 'pp_racket',
-               'pp_bringup']
+               'pp_bag', 'pp_viz', 'pp_bringup', 'pp_bench']
 SUPPORTED = ('3.11', '3.12')
 
 

@@ -26,6 +26,6 @@ nodes:
     module: pp_racket.planner_node
     params_files: [racket.yaml]
   - name: viz
-    module: pp_bringup.viz_node
+    module: pp_viz.viz_node
     # markers for RViz / Foxglove on viz/markers (docs/VISUALIZATION.md)
     params_files: [viz.yaml]

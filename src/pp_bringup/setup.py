@@ -1,21 +1,6 @@
-import os
-
 from setuptools import find_packages, setup
 
 package_name = 'pp_bringup'
-
-
-def config_files():
-    """The repository's config/ installed as share/pp_bringup/config (the ament share
-    directory, where pp_common.config looks in an installed workspace)."""
-    root = os.path.join('..', '..', 'config')
-    out = []
-    for folder, _, files in sorted(os.walk(root)):
-        if files:
-            rel = os.path.relpath(folder, root)
-            dest = os.path.normpath(os.path.join('share', package_name, 'config', rel))
-            out.append((dest, sorted(os.path.join(folder, f) for f in files)))
-    return out
 
 
 setup(
@@ -26,23 +11,29 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', ['launch/pp.launch.py']),
-    ] + config_files(),
+    ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='pp team',
     maintainer_email='pp@example.org',
     description=(
-        'Graph launcher (YAML to node processes), the pp command line (demo, benchmarks, '
-        'evaluation, training), the graph test harness and the layer-rule checker.'
+        'Graph files to node processes (launch, its check, process groups, warm spares, the '
+        'ros2 launch twin), the closed-loop demo, the graph harness, the relay node and the '
+        'pp command line, which finds its commands in the pp.commands entry points.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'pp = pp_bringup.cli:main',
             'relay = pp_bringup.relay_node:main',
-            'viz = pp_bringup.viz_node:main',
-            'recorder = pp_bringup.recorder_node:main',
-            'player = pp_bringup.player_node:main',
+        ],
+        'pp.commands': [
+            'demo = pp_bringup.commands.demo:add_demo_parser',
+            'launch = pp_bringup.commands.launch:add_launch_parser',
+            'train = pp_bringup.commands.train:add_train_parser',
+            'sim = pp_bringup.commands.sim:add_sim_parser',
+            'detect = pp_bringup.commands.detect:add_detect_parser',
+            'calibrate = pp_bringup.commands.calibrate:add_calibrate_parser',
         ],
     },
 )

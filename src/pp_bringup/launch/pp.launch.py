@@ -55,7 +55,7 @@ def graph_nodes(context, *args, **kwargs):
         record=conf.get('record') or None)
     specs = load_graph(conf.get('graph', 'graphs/demo.yaml'), None, options)
     if _flag(conf.get('check', 'true')):
-        from pp_bringup.launch_check import check_specs
+        from pp_bringup.graph_check import check_specs
         problems = check_specs(specs, conf.get('graph', ''))
         if problems:
             raise RuntimeError('\n'.join(problems))

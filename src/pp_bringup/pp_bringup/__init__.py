@@ -1,2 +1,2 @@
-"""The graph launcher (YAML to node processes), the pp command line, the graph test harness
-and the layer-rule checker."""
+"""pp_bringup: graph files to node processes (launch, its check, process groups, warm
+spares), the closed-loop demo, the graph harness and the `pp` command line."""

@@ -28,7 +28,7 @@ from pp_bringup.demo_report import (ball_report, frames_seen, goal_report, live_
                                     summary_tables, TAIL, truth_arrays, verdict_report)
 from pp_bringup.launch import load_graph, parse_overrides
 from pp_bringup.processes import NodeSpec
-from pp_bringup.ros_testing import GraphHarness
+from pp_bringup.graph_harness import GraphHarness
 from pp_common.ros_qos import best_effort, reliable
 from pp_common.stamps import from_time
 
@@ -122,8 +122,7 @@ def _plot_data(balls: Dict[int, Dict[str, object]], mon: Monitor) -> List[Dict[s
                 'landing': tuple(b['landing_point']) if 'landing_point' in b else None,
                 'outcome': b.get('outcome', '-')}
         if preds:
-            item['predicted_path'] = np.array([[p.x, p.y, p.z] for p in preds[-1].points]
-                                              ).reshape(-1, 3)
+            item['predicted_path'] = np.array(preds[-1].positions, dtype=float).reshape(-1, 3)
         out.append(item)
     return out
 
@@ -156,12 +155,12 @@ def _graph_specs(args) -> List[NodeSpec]:
         bag = Path(args.record)
         if bag.exists():
             raise ValueError(f'--record {bag}: already exists (give a new directory)')
-        specs.insert(0, NodeSpec('recorder', 'pp_bringup.recorder_node',
+        specs.insert(0, NodeSpec('recorder', 'pp_bag.recorder_node',
                                  parameters={'output': str(bag.resolve())},
                                  stop_last=True))
     # every parameter against the nodes' declarations, as `pp launch` does: a bad --set
     # (an unknown predictor, a value out of range) is refused before anything starts
-    from pp_bringup.launch_check import check_specs
+    from pp_bringup.graph_check import check_specs
     problems = check_specs(specs, graph)
     if problems:
         raise ValueError('; '.join(problems) + '; nothing started')
@@ -210,7 +209,7 @@ def _wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
             g.start(spec)
     count = {m: sum(1 for s in specs if s.module == m) for m in (
         'pp_sim.camera_node', 'pp_vision.fusion_node', 'pp_vision.detector_node',
-        'pp_bringup.recorder_node')}
+        'pp_bag.recorder_node')}
     subs, pubs = g.node.count_subscribers, g.node.count_publishers
     n_truth = count['pp_sim.camera_node'] + monitors
     _wait(g, lambda: subs('ball/truth') >= n_truth, f'{n_truth} subscriber(s) on ball/truth',
@@ -221,7 +220,7 @@ def _wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
     if n_det:
         _wait(g, lambda: pubs('ball/detections') >= n_det,
               f'{n_det} publisher(s) on ball/detections', 60.0, stop)
-    if count['pp_bringup.recorder_node']:
+    if count['pp_bag.recorder_node']:
         # the recorder subscribes to topics as their publishers appear
         _wait(g, lambda: subs('ball/state') >= 3, 'the recorder to subscribe to ball/state',
               60.0, stop)
@@ -255,6 +254,8 @@ def _run(args, specs: List[NodeSpec], stop: StopSignals) -> Dict[str, object]:
         mon = Monitor(g)
         t_start = time.monotonic()
         _wait_for_graph(g, specs, stop=stop)
+        print(f'pp demo: the graph is up ({len(specs)} nodes running and discovered)',
+              flush=True)
         n_cameras = detection_sources(specs)
         shown = 0
 

@@ -10,8 +10,14 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from pp_common.stamps import from_time
+from pp_msgs.msg import RefereeResult, StrikeGoal
 
-OUTCOMES = ['returned', 'missed', 'net', 'out', 'no_goal', 'serve_fault']
+#: every RefereeResult OUTCOME_* code by its name in lower case (``unknown``, ``returned``, ...)
+OUTCOME_NAMES = {getattr(RefereeResult, n): n[len('OUTCOME_'):].lower()
+                 for n in dir(RefereeResult) if n.startswith('OUTCOME_')}
+#: the referee's verdicts, in the order of their codes (OUTCOME_UNKNOWN is none)
+OUTCOMES = [OUTCOME_NAMES[k] for k in sorted(OUTCOME_NAMES)
+            if k != RefereeResult.OUTCOME_UNKNOWN]
 #: fused states and detections this long after the ball's last truth sample still count
 TAIL = 0.05
 
@@ -89,7 +95,7 @@ def goal_report(truth, goals) -> Dict[str, object]:
     at the goal's hit time (the truth of the incoming flight, before the racket touches
     it), i.e. how far the racket was aimed from the ball.
     """
-    ok = [g for g in goals if g.status == 0]
+    ok = [g for g in goals if g.status == StrikeGoal.STATUS_OK]
     out: Dict[str, object] = {'goals': len(goals), 'ok_goals': len(ok)}
     tr = truth_arrays(truth)
     if not ok or tr is None:
@@ -130,14 +136,16 @@ def published_detections(detections: Sequence) -> Dict[str, int]:
 
 
 def verdict_report(r) -> Dict[str, object]:
-    """The referee's verdict of one ball as plain values."""
-    out: Dict[str, object] = {'outcome': OUTCOMES[r.outcome] if r.outcome < len(OUTCOMES)
-                              else str(r.outcome), 'detail': r.detail}
-    if r.hit:                   # a ball the racket never touched had no target
+    """The referee's verdict of one ball as plain values (each point and the landing error
+    only where its *_valid flag is set)."""
+    out: Dict[str, object] = {'outcome': OUTCOME_NAMES.get(r.outcome, str(r.outcome)),
+                              'detail': r.detail}
+    if r.target_valid:          # the target of the goal executed on the ball
         out['target_point'] = [r.target_point.x, r.target_point.y]
     if r.landing_valid:
         out['landing_point'] = [r.landing_point.x, r.landing_point.y]
-        out['landing_error_mm'] = float(r.landing_error * 1e3)
+        if r.target_valid:
+            out['landing_error_mm'] = float(r.landing_error * 1e3)
     return out
 
 

@@ -29,6 +29,7 @@ files (`--params-file`), and `overrides` (`--set node.param=value`). Each spec r
 `origins` where each parameter was set, so that a refusal can say so.
 """
 
+import importlib.metadata
 import logging
 import os
 from dataclasses import dataclass, field
@@ -48,8 +49,8 @@ NODE_KEYS = {'name', 'module', 'params_files', 'parameters', 'remappings', 'enab
              'max_respawns', 'standby', 'required'}
 #: the group of the simulated world's nodes (the sim and the simulated cameras)
 SIM_GROUP = 'sim'
-#: the recorder node `--record DIR` adds (pp_bringup.recorder_node, parameter `output`)
-RECORDER = ('recorder', 'pp_bringup.recorder_node')
+#: the recorder node `--record DIR` adds (pp_bag.recorder_node, parameter `output`)
+RECORDER = ('recorder', 'pp_bag.recorder_node')
 #: params-file keys that apply to every node
 WILDCARDS = ('/**', '**')
 
@@ -66,11 +67,26 @@ class GraphOptions:
     record: Optional[str] = None
 
 
+def console_scripts() -> Dict[str, Tuple[str, str]]:
+    """{module: (package, executable)} of every installed console script `NAME = MODULE:main`
+    (each package's setup.py lists its nodes' executables)."""
+    out = {}
+    for ep in importlib.metadata.entry_points(group='console_scripts'):
+        module, _, func = ep.value.partition(':')
+        if func.strip() == 'main' and ep.dist is not None:
+            out[module.strip()] = (ep.dist.metadata['Name'], ep.name)
+    return out
+
+
 def entry_point(module: str) -> Tuple[str, str]:
-    """(package, console_scripts executable) of a node module: `pp_sim.camera_node` is
-    `ros2 run pp_sim camera` (each package's setup.py lists them)."""
-    leaf = module.rpartition('.')[2]
-    return module.split('.')[0], leaf[:-len('_node')] if leaf.endswith('_node') else leaf
+    """(package, console_scripts executable) of a node module, read from the installed
+    console_scripts table: `pp_sim.camera_node` is `ros2 run pp_sim camera`. ValueError for
+    a module that no package installs as an executable."""
+    table = console_scripts()
+    if module not in table:
+        raise ValueError(f'module {module!r}: no installed package has a console script '
+                         f'for it (NAME = {module}:main in its setup.py)')
+    return table[module]
 
 
 def read_params_file(path: Path, label: str) -> Dict[str, Dict[str, object]]:

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, TextIO
 
+from pp_common.node_args import ros_args
+
 _LOG = logging.getLogger(__name__)
 
 #: environment variable naming the pid of the process that started the node
@@ -74,16 +76,8 @@ class NodeSpec:
 
     def ros_args(self) -> List[str]:
         """The `--ros-args ...` part of the command line."""
-        cmd = ['--ros-args', '-r', f'__node:={self.name}']
-        if self.namespace:
-            cmd += ['-r', f'__ns:={self.namespace}']
-        for f in self.params_files:
-            cmd += ['--params-file', str(f)]
-        for k, v in self.parameters.items():
-            cmd += ['-p', f'{k}:={format_param(v)}']
-        for a, b in self.remappings.items():
-            cmd += ['-r', f'{a}:={b}']
-        return cmd
+        return ros_args(self.name, self.parameters, self.namespace, self.params_files,
+                        self.remappings)
 
     def command(self) -> List[str]:
         """The command line that starts this node."""
@@ -100,19 +94,6 @@ class NodeSpec:
         """`/namespace/name` as the ROS graph shows the node."""
         return f'{self.namespace.rstrip("/")}/{self.name}' if self.namespace else \
             f'/{self.name}'
-
-
-def format_param(value) -> str:
-    """Format a parameter value for `-p name:=value` (YAML syntax)."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value) if ('.' in repr(value) or 'e' in repr(value)) else f'{value}.0'
-    if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(format_param(v) for v in value) + ']'
-    if isinstance(value, str):
-        return "'" + value.replace("'", "''") + "'"
-    return str(value)
 
 
 class Console:

@@ -6,7 +6,7 @@ unchanged, so any message type works and nothing is deserialized.
 
 from rclpy.node import Node
 
-from pp_bringup.rosutil import import_message
+from pp_common.message_types import import_message
 from pp_common.ros_node import run_node
 from pp_common.ros_params import descriptor
 from pp_common.ros_qos import RELIABLE_QOS

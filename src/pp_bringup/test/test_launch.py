@@ -168,7 +168,7 @@ def test_sim_group_predictor_planner_and_record_switches(tmp_path):
     assert by['planner'].origins['planner'] == '--planner'
     rec = specs[-1]
     assert (rec.name, rec.module, rec.parameters) == (
-        'recorder', 'pp_bringup.recorder_node', {'output': os.path.abspath('bags/run1')})
+        'recorder', 'pp_bag.recorder_node', {'output': os.path.abspath('bags/run1')})
     assert rec.stop_last
     only_sim = write(tmp_path, 'sim: false\nnodes: [{name: s, module: m, group: sim}]\n')
     assert load_graph(only_sim) == []

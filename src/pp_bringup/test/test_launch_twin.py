@@ -119,7 +119,7 @@ def test_the_launch_arguments_reach_the_graph_as_pp_launchs_options(launch_file,
     by = {n['name']: n for n in nodes}
     assert by['predictor']['parameters'][-1]['predictor'] == 'dual_ann'
     assert by['planner']['parameters'][-2] == str(mine.resolve())
-    assert (by['recorder']['package'], by['recorder']['executable']) == ('pp_bringup',
+    assert (by['recorder']['package'], by['recorder']['executable']) == ('pp_bag',
                                                                          'recorder')
     # a required node without respawn ends the launch when it exits
     assert isinstance(by['fusion']['on_exit'], Shutdown)
@@ -127,6 +127,7 @@ def test_the_launch_arguments_reach_the_graph_as_pp_launchs_options(launch_file,
 
 def test_every_node_module_has_an_entry_point():
     scripts = set(console_scripts().values())
-    modules = {f'{p.parent.name}.{p.stem}' for p in SRC.glob('*/*/*_node.py')}
+    modules = {f'{p.parent.name}.{p.stem}' for p in SRC.glob('*/*/*_node.py')
+               if p.parent.name == p.parent.parent.name}       # modules, not tests
     modules.discard('pp_common.ros_node')            # the shared main(), not a node
     assert modules <= scripts, sorted(modules - scripts)

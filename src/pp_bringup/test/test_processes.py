@@ -4,7 +4,8 @@ import sys
 
 import pytest
 
-from pp_bringup.processes import Console, format_param, NodeDied, NodeSpec, ProcessGroup
+from pp_bringup.processes import Console, NodeDied, NodeSpec, ProcessGroup
+from pp_common.node_args import format_param
 
 
 @pytest.mark.parametrize('value,text', [
@@ -69,6 +70,17 @@ def wait_ready(group, tmp_path):
             time.sleep(0.01)
 
 
+def spawn_and_kill_s() -> float:
+    """Seconds to start a Python process and kill it here now."""
+    import subprocess
+    import time
+    t0 = time.monotonic()
+    p = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'])
+    p.kill()
+    p.wait()
+    return time.monotonic() - t0
+
+
 def test_stop_escalates_from_sigint_to_sigterm_to_sigkill(tmp_path):
     import time
     group = ProcessGroup(tmp_path / 'logs')
@@ -80,7 +92,10 @@ def test_stop_escalates_from_sigint_to_sigterm_to_sigkill(tmp_path):
     took = time.monotonic() - t0
     assert codes == {'polite': 0, 'deaf': -15, 'stone': -9}
     assert [p.stopped_by for p in group.procs] == ['SIGINT', 'SIGTERM', 'SIGKILL']
-    assert took < 0.5 + 0.5 + 2.0
+    # both escalation steps were waited for; beyond them the stop costs what a process
+    # start and kill costs on this machine now (measured, not a fixed bound)
+    assert took >= 0.5 + 0.5 - 0.05, took
+    assert took < 0.5 + 0.5 + 2.0 + 10.0 * spawn_and_kill_s(), took
     assert group.running() == []
 
 

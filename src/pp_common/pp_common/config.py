@@ -4,7 +4,7 @@ The config directory (rigs, parameter files, graphs, shipped models) is the firs
 1. ``$PP_CONFIG_DIR`` (set by ``./pp``),
 2. ``config/`` of the source tree this module lies in (a checkout, editable and colcon
    symlink installs), so that an edit of config/ counts at once,
-3. ``share/pp_bringup/config`` of an installed workspace (colcon ``install/``, found with
+3. ``share/pp_common/config`` of an installed workspace (colcon ``install/``, found with
    ament_index_python when it is importable).
 When none exists, :class:`ConfigNotFoundError` says where it looked.
 """
@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import List, Optional, Tuple, Union
 
 ENV_VAR = 'PP_CONFIG_DIR'
-SHARE_PACKAGE = 'pp_bringup'    #: the package that installs config/ into its share dir
+SHARE_PACKAGE = 'pp_common'    #: the package that installs config/ into its share dir
 
 PathLike = Union[str, Path]
 

@@ -36,8 +36,8 @@ def plain(obj: Any) -> Any:
 
 
 def dumps(doc: Any, indent: int = 1) -> str:
-    """`doc` as strict JSON text (see :func:`plain`)."""
-    return json.dumps(plain(doc), indent=indent, allow_nan=False)
+    """`doc` as strict JSON text (see :func:`plain`); any other object as its string."""
+    return json.dumps(plain(doc), indent=indent, allow_nan=False, default=str)
 
 
 def write_json(path, doc: Any, indent: int = 1) -> None:

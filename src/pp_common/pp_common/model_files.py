@@ -9,7 +9,7 @@ from typing import Any, Dict, Iterator, Mapping, Tuple, Union
 
 import numpy as np
 
-from pp_common.jsonio import plain
+from pp_common.jsonio import plain, write_json
 
 PathLike = Union[str, Path]
 
@@ -51,3 +51,22 @@ def open_model_file(path: PathLike, model_format: str, what: str = 'model file'
             raise ValueError(f'{path}: {what} lacks the field {exc}') from exc
         except ValueError as exc:
             raise ValueError(f'{path}: {exc}') from exc
+
+
+def save_json_model(path: PathLike, data: Mapping[str, Any]) -> Path:
+    """Write a model that is plain numbers (a rebound model, a covariance model) as strict
+    JSON at `path`, its folder made; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json(path, dict(data))
+    return path
+
+
+def read_json_model(path: PathLike, what: str) -> Dict[str, Any]:
+    """The JSON object of a model file; ValueError naming the file and `what` it should be
+    when it cannot be read or is not JSON."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f'{path}: cannot read {what}: {exc}') from exc

@@ -10,6 +10,7 @@ import threading
 from typing import Callable, Optional, Sequence
 
 import rclpy
+import rclpy.logging
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -19,21 +20,55 @@ _interrupted = threading.Event()
 
 
 class BadConfiguration(ValueError):
-    """A start-up parameter is invalid and the node cannot run: the node logs the one
-    line saying why and raises this; `run_node` then exits with code 2, no traceback."""
+    """A start-up parameter or file is bad and the node cannot run: the one FATAL line
+    saying why has been logged; `run_node` then exits with code 2, no traceback."""
+
+
+#: what building a node raises for a bad parameter value (a ValueError of the node or its
+#: core, an rclpy ParameterException: a value out of its range or of the wrong type) or a
+#: bad or missing file (a ValueError of its reader, an OSError)
+START_UP_ERRORS = (ValueError, ParameterException, OSError)
+#: exit status of a node that refused its configuration (a usage error, as a CLI's 2)
+EXIT_BAD_CONFIGURATION = 2
+
+
+def _fatal(logger, exc: BaseException) -> BadConfiguration:
+    line = f'bad configuration: {exc}'.replace('\n', ' ')
+    logger.fatal(line)
+    return BadConfiguration(line)
 
 
 @contextlib.contextmanager
 def start_up_checks(node: Node):
-    """Declare and check a node's start-up parameters inside this block: a ValueError or
-    an rclpy ParameterException is logged as one FATAL line and becomes BadConfiguration
-    (exit 2 through `run_node`)."""
+    """The start-up check of every node: a START_UP_ERRORS exception raised inside the
+    block (where the node declares its parameters, reads its files and builds its core)
+    is logged as one FATAL line under the node's name and becomes BadConfiguration (exit
+    2 through `run_node`, which applies the same check to the whole building of the node,
+    so that an error outside a node's own block ends the same way)."""
     try:
         yield
-    except (ValueError, ParameterException) as exc:
-        line = f'bad configuration: {exc}'.replace('\n', ' ')
-        node.get_logger().fatal(line)
-        raise BadConfiguration(line) from exc
+    except BadConfiguration:
+        raise
+    except START_UP_ERRORS as exc:
+        raise _fatal(node.get_logger(), exc) from exc
+
+
+def _logger_name(make_node: Callable[[], Node]) -> str:
+    """The name to log under when building `make_node` failed before the node existed:
+    its class name without `Node`, lower case (`SimNode` -> `sim`)."""
+    name = getattr(make_node, '__name__', 'node')
+    return (name[:-len('Node')] if name.endswith('Node') and name != 'Node' else name).lower()
+
+
+def build_node(make_node: Callable[[], Node]) -> Node:
+    """`make_node()` through the start-up check (see `start_up_checks`): a bad parameter
+    or file raises BadConfiguration after its one FATAL line."""
+    try:
+        return make_node()
+    except BadConfiguration:
+        raise
+    except START_UP_ERRORS as exc:
+        raise _fatal(rclpy.logging.get_logger(_logger_name(make_node)), exc) from exc
 
 
 #: environment variable a launcher sets to its pid (pp_bringup.processes)
@@ -107,8 +142,9 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     """Init rclpy, spin the node `make_node()` builds until Ctrl-C or shutdown, clean up.
 
     SIGTERM (what a launcher or `kill` sends) and SIGHUP end the node as SIGINT does: the
-    node is destroyed, rclpy shut down, and the process exits 0. A node that refuses its
-    configuration with BadConfiguration (after logging why) exits 2. Started by a pp
+    node is destroyed, rclpy shut down, and the process exits 0. The node is built through
+    the start-up check (`build_node`): a bad parameter value or a bad or missing file is
+    one FATAL line naming it, and exit 2. Started by a pp
     launcher (`PP_LAUNCHER_PID` set), the node gets SIGTERM when the launcher dies.
     SIGUSR1 prints every thread's Python stack to the node's output (a hung node).
     Signals that arrive while the node is being destroyed are recorded, not raised, so
@@ -127,7 +163,7 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     node = None
     bad = False
     try:
-        node = make_node()
+        node = build_node(make_node)
         rclpy.spin(node)
     except BadConfiguration:
         bad = True             # the node has logged the one line saying why
@@ -144,4 +180,4 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
             node.destroy_node()
         rclpy.try_shutdown()
     if bad:
-        sys.exit(2)
+        sys.exit(EXIT_BAD_CONFIGURATION)

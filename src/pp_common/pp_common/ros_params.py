@@ -3,7 +3,8 @@ updates validated first and applied only once accepted (shared/STYLE.md)."""
 
 import dataclasses
 import typing
-from typing import Any, Callable, Dict, Iterable, Optional, Sequence, Tuple, Type, TypeVar
+from typing import (Any, Callable, Dict, Iterable, Mapping, Optional, Sequence, Tuple, Type,
+                    TypeVar)
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -32,21 +33,47 @@ def _param_value(value):
     return list(value) if isinstance(value, tuple) else value
 
 
-def declare_dataclass_parameters(node: Node, cls: Type[C], prefix: str,
-                                 read_only: bool = False) -> C:
-    """Declare `<prefix><field>` for each field of the dataclass `cls` (default = the
-    field's default, description = the field's metadata `doc`, else name and type) and
-    return the configuration built from the values the node was started with.
+def _default_of(f: dataclasses.Field):
+    return f.default if f.default is not dataclasses.MISSING else f.default_factory()
 
-    `read_only` for a node that builds its core once and cannot apply a change.
+
+def field_descriptor(f: dataclasses.Field, text: str, read_only: bool = False,
+                     bounds: Optional[Tuple[float, float]] = None) -> ParameterDescriptor:
+    """The descriptor of the dataclass field `f` as a parameter: `text`, `read_only`, and
+    the closed range `bounds` (low, high) when given: an IntegerRange for an int default,
+    a FloatingPointRange for any other (a float, or a tuple of floats, whose elements
+    then keep the bounds)."""
+    if bounds is None:
+        return descriptor(text, read_only=read_only)
+    default = _default_of(f)
+    if isinstance(default, int) and not isinstance(default, bool):
+        return descriptor(text, read_only=read_only, int_range=bounds)
+    return descriptor(text, read_only=read_only, float_range=bounds)
+
+
+def declare_dataclass_parameters(node: Node, cls: Type[C], prefix: str,
+                                 read_only: bool = False,
+                                 ranges: Optional[Mapping[str, Tuple[float, float]]] = None,
+                                 docs: Optional[Mapping[str, str]] = None) -> C:
+    """Declare `<prefix><field>` for each field of the dataclass `cls` and return the
+    configuration built from the values the node was started with (ValueError, naming the
+    field, if the dataclass refuses them).
+
+    Each parameter's default is the field's default; its description `docs[field]`, else
+    the field's metadata `doc`, else its name and type; its range (low, high) `ranges[field]`,
+    else the field's metadata `range`, else none (rclpy then refuses a value outside the
+    range, at start and at run time). `read_only` for a node that builds its core once and
+    cannot apply a change; a field's metadata `read_only` overrides it for that field.
     """
     hints = typing.get_type_hints(cls)
+    ranges, docs = dict(ranges or {}), dict(docs or {})
     values = {}
     for f in dataclasses.fields(cls):
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        text = f.metadata.get('doc', f'{prefix.rstrip(".")} {f.name} ({hints[f.name]})')
-        node.declare_parameter(prefix + f.name, _param_value(default),
-                               ParameterDescriptor(description=text, read_only=read_only))
+        text = docs.get(f.name) or f.metadata.get(
+            'doc', f'{prefix.rstrip(".")} {f.name} ({hints[f.name]})')
+        bounds = ranges.get(f.name, f.metadata.get('range'))
+        desc = field_descriptor(f, text, f.metadata.get('read_only', read_only), bounds)
+        node.declare_parameter(prefix + f.name, _param_value(_default_of(f)), desc)
         values[f.name] = node.get_parameter(prefix + f.name).value
     return dataclass_from_values(cls, values)
 

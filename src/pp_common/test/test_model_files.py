@@ -33,3 +33,12 @@ def test_bad_files_are_value_errors_naming_the_file(tmp_path):
     with pytest.raises(ValueError, match='ends in .npz'):
         save_model_file(tmp_path / 'm.txt', {}, {}, 'fmt/1')
     assert jsonable({'a': np.float32(0.5), 'b': [np.bool_(True)]}) == {'a': 0.5, 'b': [True]}
+
+
+def test_a_json_model_round_trips_strict_and_a_bad_file_names_itself(tmp_path):
+    from pp_common.model_files import read_json_model, save_json_model
+    path = save_json_model(tmp_path / 'sub' / 'm.json', {'e': 0.9, 'bad': float('nan')})
+    assert read_json_model(path, 'a rebound model') == {'e': 0.9, 'bad': None}
+    (tmp_path / 'broken.json').write_text('{"e": ')
+    with pytest.raises(ValueError, match=r'broken.json: cannot read a rebound model'):
+        read_json_model(tmp_path / 'broken.json', 'a rebound model')

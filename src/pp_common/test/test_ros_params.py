@@ -6,6 +6,7 @@ from typing import Tuple
 
 import pytest
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -22,6 +23,14 @@ class Cfg:
     def __post_init__(self):
         if self.gain <= 0.0:
             raise ValueError('gain: must be > 0')
+
+
+@dataclass(frozen=True)
+class Ranged:
+    rate: float = field(default=1.0, metadata={'doc': 'rate [Hz]', 'range': (0.5, 2.0)})
+    depth: int = field(default=3, metadata={'range': (1, 9), 'read_only': False})
+    box: Tuple[float, float] = field(default=(0.0, 1.0), metadata={'range': (-5.0, 5.0)})
+    free: float = 0.25
 
 
 @pytest.fixture
@@ -58,6 +67,33 @@ def test_a_dataclass_becomes_parameters(node):
     with pytest.raises(ValueError, match='not supported'):
         dataclass_from_values(Cfg, {'gain': 'high'})
     assert dataclass_from_values(Cfg, {'box': [4, 5], 'unknown': 1}) == Cfg(box=(4, 5))
+
+
+def test_a_dataclass_with_ranges_becomes_parameters_with_ranges(node):
+    cfg = declare_dataclass_parameters(node, Ranged, 'r.', read_only=True,
+                                       ranges={'free': (0.0, 1.0)}, docs={'free': 'a share'})
+    assert cfg == Ranged()
+    rate, depth, box, free = node.describe_parameters(['r.rate', 'r.depth', 'r.box', 'r.free'])
+    r = rate.floating_point_range[0]
+    assert (r.from_value, r.to_value, r.step) == (0.5, 2.0, 0.0) and not rate.integer_range
+    i = depth.integer_range[0]
+    assert (i.from_value, i.to_value, i.step) == (1, 9, 1) and not depth.floating_point_range
+    assert box.floating_point_range[0].to_value == 5.0
+    assert free.description == 'a share' and free.floating_point_range[0].to_value == 1.0
+    assert rate.read_only and box.read_only and free.read_only and not depth.read_only
+    assert not node.set_parameters([Parameter('r.depth', value=10)])[0].successful
+    assert node.set_parameters([Parameter('r.depth', value=9)])[0].successful
+
+
+def test_a_value_out_of_a_dataclass_range_is_refused_at_start():
+    rclpy.init()
+    try:
+        n = Node('ranged_test', parameter_overrides=[Parameter('r.rate', value=3.0)])
+        with pytest.raises(InvalidParameterValueException, match='r.rate'):
+            declare_dataclass_parameters(n, Ranged, 'r.')
+        n.destroy_node()
+    finally:
+        rclpy.try_shutdown()
 
 
 def test_updates_are_applied_only_after_acceptance(node):

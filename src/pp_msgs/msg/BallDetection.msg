@@ -1,5 +1,9 @@
 # One camera's ball detection for one frame; published for every frame, found or not.
 #
+# pp_msgs message contract v2 (docs/MESSAGES.md: every field, the migration from v1).
+# A field that may be unset has a flag that says so (here `found`); no NaN or zero value
+# stands for "not given".
+#
 # header.stamp is the exposure time of the frame (middle of the exposure).
 # header.frame_id is the camera's optical frame (REP 103: z forward, x right, y down),
 # the same frame_id the camera rig YAML gives the camera.
@@ -8,7 +12,8 @@ std_msgs/Header header
 # Index of the frame in the camera's stream (counts up from 0 per camera process).
 uint64 frame_index
 
-# True when a ball was found in this frame; the fields below are then valid.
+# True when a ball was found in this frame: u, v, radius and score are then valid (all
+# zero otherwise).
 bool found
 
 # Centre of the ball in the raw (distorted) image [px], subpixel, origin at the
@@ -25,5 +30,7 @@ float32 score
 # True when the detection came from the ROI tracker, false for a full-frame search.
 bool tracked
 
-# Processing time of the detector for this frame [s].
-float32 processing_time
+# Compute time of this message [s]: the detector's time on this frame (wall clock, from
+# the frame in hand to the detection; 0 when no detector ran). The same field, name and
+# type in every pp_msgs message that carries one.
+float64 processing_time

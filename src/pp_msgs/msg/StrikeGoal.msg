@@ -1,5 +1,9 @@
 # A racket command for a robot driver: the racket's pose and velocity at the hit.
 #
+# pp_msgs message contract v2 (docs/MESSAGES.md: every field, the migration from v1).
+# A field that may be unset has a *_valid flag beside it (or, for the racket, the status);
+# no NaN or zero value stands for "not given". Fields declared unset are zero.
+#
 # header.stamp is the stamp of the prediction the goal was planned from.
 # header.frame_id is the world frame of every position and vector (normally `table`).
 #
@@ -21,39 +25,50 @@
 # is not STATUS_OK is never to be executed; `reason` says why.
 std_msgs/Header header
 
+# The ball the goal is for: the trajectory_id of the prediction it was planned from (see
+# BallState).
 uint32 trajectory_id
 uint32 goal_id
 
 # Name of the planner, e.g. `cascade`, `physics`, `lwr`.
 string planner
 
-uint8 STATUS_OK = 0
-uint8 STATUS_REJECTED_WORKSPACE = 1
-uint8 STATUS_REJECTED_LIMITS = 2
-uint8 STATUS_NO_SOLUTION = 3
-uint8 STATUS_TOO_LATE = 4
-uint8 STATUS_CANCELLED = 5
+# Status of the goal. STATUS_UNSET (0) is never sent and never executed: a
+# default-constructed goal is no order.
+uint8 STATUS_UNSET = 0
+uint8 STATUS_OK = 1
+uint8 STATUS_REJECTED_WORKSPACE = 2
+uint8 STATUS_REJECTED_LIMITS = 3
+uint8 STATUS_NO_SOLUTION = 4
+uint8 STATUS_TOO_LATE = 5
+uint8 STATUS_CANCELLED = 6
 uint8 status
 # Human-readable reason when status is not STATUS_OK (which limit, by how much); empty
 # otherwise.
 string reason
 
-# Time of the hit, and the time by which the driver must have this goal to make it.
+# The strike the goal was planned for, valid when strike_valid (always for STATUS_OK; a
+# STATUS_CANCELLED goal of a ball never planned has none): the time of the hit, the time by
+# which the driver must have this goal to make it, the ball centre at the hit [m], the ball
+# velocity just before it [m/s] (predicted), and where the return should land on the
+# opponent's half [m] (table surface, z = 0).
+bool strike_valid
 builtin_interfaces/Time hit_time
 builtin_interfaces/Time deadline
+geometry_msgs/Point hit_point
+geometry_msgs/Vector3 ball_velocity
+geometry_msgs/Point target_point
 
-# Racket pose at the hit: position of the racket centre [m], orientation of the racket frame.
-geometry_msgs/Pose racket_pose
-# Velocity of the racket centre at the hit [m/s], and the racket's angular velocity [rad/s]
+# Racket at the hit, given only for STATUS_OK (otherwise the identity pose at the origin
+# and zero velocities): position of the racket centre [m] and orientation of the racket
+# frame; velocity of the racket centre [m/s] and the racket's angular velocity [rad/s]
 # (all zeros: the planner asks for none).
+geometry_msgs/Pose racket_pose
 geometry_msgs/Vector3 racket_velocity
 geometry_msgs/Vector3 racket_angular_velocity
 
-# Ball centre at the hit [m] and the ball velocity just before it [m/s] (predicted).
-geometry_msgs/Point hit_point
-geometry_msgs/Vector3 ball_velocity
-
-# Where the return should land on the opponent's half [m] (table surface, z = 0) and where
-# the planner expects it to land [m].
-geometry_msgs/Point target_point
+# Where the planner expects the return to land [m] (table surface), valid when
+# predicted_landing_valid (false when the planner gives none, and for every status but
+# STATUS_OK).
+bool predicted_landing_valid
 geometry_msgs/Point predicted_landing_point

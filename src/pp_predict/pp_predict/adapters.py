@@ -12,6 +12,7 @@ from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import Point, Vector3
+from numpy.typing import ArrayLike
 
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallState, PredictedTrajectory
@@ -35,7 +36,8 @@ def state_from_msg(msg: BallState):
     velocity = _vector(msg.velocity) if msg.velocity_valid else None
     for name, value in (('velocity', velocity),
                         ('spin', _vector(msg.spin) if msg.spin_valid else None),
-                        ('reprojection_error', msg.reprojection_error)):
+                        ('reprojection_error', msg.reprojection_error
+                         if msg.reprojection_error_valid else None)):
         if value is not None and not np.all(np.isfinite(value)):
             raise ValueError(f'{name} is not finite: {np.asarray(value).tolist()}')
     return int(msg.trajectory_id), from_time(msg.header.stamp), p, velocity
@@ -61,7 +63,9 @@ def prediction_problem(pred: Prediction) -> Optional[str]:
     """None if every number a PredictedTrajectory would carry from ``pred`` is finite, else
     which is not (a prediction that overflowed is not published)."""
     parts = [('points', pred.points), ('sample_times', pred.sample_times),
-             ('velocities', pred.velocities), ('strike_covariance', pred.strike_covariance)]
+             ('velocities', pred.velocities), ('strike_covariance', pred.strike_covariance),
+             ('strike_spin', pred.strike_spin),
+             ('strike_spin_covariance', pred.strike_spin_covariance)]
     for name, event in (('bounce', pred.bounce), ('strike', pred.strike)):
         if event is not None:
             parts += [(f'{name}.t', event.t), (f'{name}.point', event.point),
@@ -69,22 +73,39 @@ def prediction_problem(pred: Prediction) -> Optional[str]:
     for name, value in parts:
         if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
             return f'{name} is not finite'
+    if pred.strike is not None and pred.strike.velocity is None:
+        return 'strike.velocity is missing'
     return None
 
 
+def flat(values: ArrayLike) -> np.ndarray:
+    """An (N, 3) array (or anything of 3 N numbers) as the flat float64 array x0 y0 z0
+    x1 ... of a PredictedTrajectory's ``positions`` / ``velocities``."""
+    return np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+
+
+def samples(values, name: str = 'positions') -> np.ndarray:
+    """A flat ``positions`` / ``velocities`` array (x0 y0 z0 x1 ...) as (N, 3); ValueError
+    names the field when its length is not a multiple of 3."""
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.ndim != 1 or arr.size % 3:
+        raise ValueError(f'{name} must hold 3 N values (x0 y0 z0 x1 ...), got {arr.size}')
+    return arr.reshape(-1, 3)
+
+
 def prediction_to_msg(pred: Prediction, header, trajectory_id: int, strike_x: float,
-                      latency: float) -> PredictedTrajectory:
-    """A Prediction as a PredictedTrajectory, stamped like the latest state used."""
+                      processing_time: float) -> PredictedTrajectory:
+    """A Prediction as a PredictedTrajectory, stamped like the latest state used;
+    ``processing_time`` [s] is the predictor's compute time."""
     msg = PredictedTrajectory()
     msg.header = header
     msg.trajectory_id = int(trajectory_id)
     msg.predictor = pred.predictor
     msg.observations_used = int(pred.observations_used)
-    msg.sample_times = [float(t - pred.t_ref) for t in pred.sample_times]
-    msg.points = [Point(x=float(a), y=float(b), z=float(c)) for a, b, c in pred.points]
+    msg.sample_times = np.asarray(pred.sample_times, dtype=np.float64) - float(pred.t_ref)
+    msg.positions = flat(pred.points)
     if pred.velocities is not None:
-        msg.velocities = [Vector3(x=float(a), y=float(b), z=float(c))
-                          for a, b, c in pred.velocities]
+        msg.velocities = flat(pred.velocities)
     msg.strike_plane_x = float(strike_x)
     if pred.bounce is not None:
         msg.bounce_valid = True
@@ -100,7 +121,12 @@ def prediction_to_msg(pred: Prediction, header, trajectory_id: int, strike_x: fl
             v = pred.strike.velocity
             msg.strike_velocity = Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
     if pred.strike_covariance is not None:
-        msg.strike_point_covariance = [float(x) for x in
-                                       np.asarray(pred.strike_covariance).reshape(9)]
-    msg.latency = float(latency)
+        msg.strike_point_covariance = flat(pred.strike_covariance)
+    if pred.strike is not None and pred.strike_spin is not None:
+        w = pred.strike_spin
+        msg.strike_spin_valid = True
+        msg.strike_spin = Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2]))
+        if pred.strike_spin_covariance is not None:
+            msg.strike_spin_covariance = flat(pred.strike_spin_covariance)
+    msg.processing_time = float(processing_time)
     return msg

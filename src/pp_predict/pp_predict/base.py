@@ -46,6 +46,10 @@ class Prediction:
     bounce: Optional[FlightEvent] = None         #: bounce on the robot's half
     strike: Optional[FlightEvent] = None         #: strike-plane crossing after the bounce
     strike_covariance: Optional[np.ndarray] = None   #: (3, 3) [m^2] or None (unknown)
+    #: spin at the strike (3,) [rad/s], table frame, or None (a predictor that does not
+    #: estimate it); its covariance (3, 3) [rad^2/s^2] or None (unknown)
+    strike_spin: Optional[np.ndarray] = None
+    strike_spin_covariance: Optional[np.ndarray] = None
     #: why there is no strike when the predictor declined (e.g. inputs outside a network's
     #: training range), else None
     reason: Optional[str] = None

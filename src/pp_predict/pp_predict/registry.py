@@ -6,7 +6,7 @@ from pp_predict.base import Predictor
 
 
 def _registry() -> Dict[str, Callable[..., Predictor]]:
-    from pp_predict.dual_ann import ANN_PREDICTORS
+    from pp_predict.ann.predictor import ANN_PREDICTORS
     from pp_predict.physics import PHYSICS_PREDICTORS
     reg: Dict[str, Callable[..., Predictor]] = {}
     reg.update(PHYSICS_PREDICTORS)

@@ -40,7 +40,7 @@ def poly_fit_ascending(t: np.ndarray, p: np.ndarray, order: int, tc: float) -> n
     Returns the coefficients ``c`` (order + 1, 3) in ascending powers, with
     ``p(t) = sum_i c[i] (t - tc)^i``: ``c[0]`` is the position and ``c[1]`` the velocity at
     ``tc``. (The ANN predictors' coefficient sets are the other way round, highest power
-    first: :mod:`pp_predict.ann_poly`.)
+    first: :mod:`pp_predict.ann.poly`.)
     """
     dt = np.asarray(t, dtype=float) - tc
     vander = np.vander(dt, order + 1, increasing=True)

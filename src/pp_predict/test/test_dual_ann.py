@@ -1,7 +1,7 @@
 """Tests of the ANN predictors' numpy inference (paper 000): polynomials, models, files.
 
 No torch and no simulator here: the training tests and those on simulated flights are in
-the root test/test_predict_ann.py. A shipped model file that is missing fails these tests.
+the root test/data/test_predict_ann.py. A shipped model file that is missing fails these tests.
 """
 
 import shutil
@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pp_predict.ann_model import AnnModel, input_features, load_model, Mlp, save_model
-from pp_predict.ann_poly import bounce_time, poly_position_descending, strike_time
-from pp_predict.ann_training_set import build_training_set, fit_segment
-from pp_predict.dual_ann import (ANN_PREDICTORS, AnnPredictor, default_model_path,
-                                 PREDICTOR_MODELS)
-from pp_predict.train_dual_ann import PRESETS, TrainConfig
+from pp_predict.ann.model import AnnModel, input_features, load_model, Mlp, save_model
+from pp_predict.ann.poly import bounce_time, poly_position_descending, strike_time
+from pp_predict.ann.predictor import (ANN_PREDICTORS, AnnPredictor, default_model_path,
+                                      PREDICTOR_MODELS)
+from pp_predict.ann.train_config import PRESETS, TrainConfig
+from pp_predict.ann.training_set import build_training_set, fit_segment
 
 HERE = Path(__file__).resolve()
 
@@ -159,9 +159,7 @@ def test_flake8():
     if shutil.which('flake8') is None and subprocess.run(
             [sys.executable, '-m', 'flake8', '--version'], capture_output=True).returncode:
         pytest.skip('flake8 not installed')
-    pkg = HERE.parents[1] / 'pp_predict'
-    files = [pkg / f'{m}.py' for m in ('ann_fit', 'ann_model', 'ann_poly', 'ann_training_set',
-                                       'dual_ann', 'train_dual_ann')] + [HERE]
+    files = sorted((HERE.parents[1] / 'pp_predict' / 'ann').glob('*.py')) + [HERE]
     res = subprocess.run([sys.executable, '-m', 'flake8', '--max-line-length', '99',
                           *map(str, files)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr

@@ -1,4 +1,4 @@
-"""Bad ball states into the predictor node's flight book and adapters (issue 13): each
+"""Bad ball states into the predictor node's flight book and adapters: each
 kind refused and counted, none blocks a flight; a sender that really jumped is followed."""
 
 import numpy as np
@@ -130,7 +130,8 @@ def msg(**fields):
     (dict(position__z=float('inf')), 'position'),
     (dict(velocity_valid=True, velocity__x=float('nan')), 'velocity'),
     (dict(spin_valid=True, spin__y=float('inf')), 'spin'),
-    (dict(reprojection_error=float('nan')), 'reprojection_error'),
+    (dict(reprojection_error_valid=True, reprojection_error=float('nan')),
+     'reprojection_error'),
 ])
 def test_adapter_refuses_non_finite_fields(fields, problem):
     with pytest.raises(ValueError, match=problem):
@@ -142,6 +143,7 @@ def test_adapter_reads_a_good_state_and_ignores_invalid_fields():
     assert (traj_id, t, v) == (1, 100.0, None) and p.tolist() == [1.0, 0.0, 0.3]
     *_, v = state_from_msg(msg(velocity_valid=True, velocity__x=-5.0))
     assert v.tolist() == [-5.0, 0.0, 0.0]
+    state_from_msg(msg(reprojection_error=float('nan')))     # not reprojection_error_valid
 
 
 def test_prediction_problem_finds_a_non_finite_number():
@@ -150,6 +152,11 @@ def test_prediction_problem_finds_a_non_finite_number():
     assert prediction_problem(pred) is None
     pred.strike = FlightEvent(t=0.1, point=np.array([0.4, np.inf, 0.2]))
     assert prediction_problem(pred) == 'strike.point is not finite'
+    pred.strike = FlightEvent(t=0.1, point=np.array([0.4, 0.1, 0.2]))
+    assert prediction_problem(pred) == 'strike.velocity is missing'
+    pred.strike.velocity = np.array([-5.0, 0.0, 1.0])
+    pred.strike_spin = np.array([0.0, np.nan, 0.0])
+    assert prediction_problem(pred) == 'strike_spin is not finite'
 
 
 def test_random_states_never_raise_more_than_bad_input_and_a_flight_resumes():

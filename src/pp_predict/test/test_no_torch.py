@@ -12,7 +12,7 @@ from pp_predict.registry import make_predictor, predictor_names
 names = predictor_names()
 for name in names:
     make_predictor(name)
-import pp_predict.train_dual_ann     # importable too; only training itself needs torch
+import pp_predict.ann.train     # importable too; only training itself needs torch
 try:
     import torch
 except ImportError:

@@ -10,7 +10,7 @@ import pytest
 
 from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import simulate
-from pp_predict.dual_ann import ANN_PREDICTORS
+from pp_predict.ann.predictor import ANN_PREDICTORS
 from pp_predict.observations import clean_observations, GAP_LIMIT, Refusal, resample
 from pp_predict.physics.base import (bound_restitution, bound_spin, MAX_SPIN,
                                      RESTITUTION_RANGE, shrink_spin)

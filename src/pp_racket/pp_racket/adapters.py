@@ -6,13 +6,18 @@ pair a driver can use without pp_msgs, geometry_msgs/PoseStamped (the racket pos
 stamped with the hit time) and geometry_msgs/TwistStamped (the racket velocity, angular
 part zero, stamped with the hit time).
 
-PredictedTrajectory carries no spin; the strike request gets the incoming ball's vertical
-acceleration (paper 004's a_iz) and, by default, the spin perpendicular to the velocity
-that the predictor's own flight model implies at the strike: both from the finite
-difference of its predicted velocities there, the spin by inverting the flight model
-(gravity, drag, Magnus) with the planner's nominal ball. The spin matters: the launcher's
+The strike request gets the incoming ball's vertical acceleration (paper 004's a_iz) and,
+by default, the spin perpendicular to the velocity that the predictor's own flight model
+implies at the strike: both from the finite difference of its predicted velocities there,
+the spin by inverting the flight model (gravity, drag, Magnus) with the planner's nominal
+ball. That works for every predictor; the prediction's own ``strike_spin`` (given only by
+``physics/ekf``, when ``strike_spin_valid``) is not read. The spin matters: the launcher's
 strokes carry 100-400 rad/s, and r w (2-8 m/s) is of the order of the ball's speed in
 the racket's tangential impact.
+
+Goal statuses: pp_racket.workspace names them (``STATUSES``); :data:`STATUS_CODES` maps
+each name onto pp_msgs/StrikeGoal's STATUS_* constant, :data:`STATUS_NAMES` back (every
+code by its constant's name, ``STATUS_UNSET`` included).
 """
 
 import math
@@ -26,6 +31,7 @@ from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_physics.params import BallParams, GRAVITY
 from pp_physics.racket_pose import racket_centre, racket_quaternion
 from pp_racket.base import RacketPlan, StrikeRequest
+from pp_racket.workspace import STATUSES
 
 #: [s] a finite-difference pair of predicted velocities must lie this close to the strike
 A_Z_WINDOW = 0.05
@@ -34,6 +40,12 @@ A_Z_WINDOW = 0.05
 A_Z_PLAUSIBLE = 3.0 * GRAVITY
 
 _BALL = BallParams()
+
+#: pp_racket.workspace's status names -> pp_msgs/StrikeGoal STATUS_* codes
+STATUS_CODES = {name: getattr(StrikeGoal, f'STATUS_{name.upper()}') for name in STATUSES}
+#: every StrikeGoal STATUS_* code -> its name in lower case (``unset``, ``ok``, ...)
+STATUS_NAMES = {getattr(StrikeGoal, n): n[len('STATUS_'):].lower()
+                for n in dir(StrikeGoal) if n.startswith('STATUS_')}
 
 
 def _vec(v) -> np.ndarray:
@@ -50,14 +62,15 @@ def _vector(v) -> Vector3:
 
 def strike_acceleration(msg: PredictedTrajectory) -> Optional[Tuple[np.ndarray, np.ndarray]]:
     """(acceleration (3,) [m/s^2], velocity (3,) [m/s]) of the ball at the strike, from
-    the predicted velocities: the finite difference of ``velocities`` over
-    ``sample_times`` of the consecutive pair nearest the strike time after the bounce, and
-    the mean velocity of that pair. None when there is no pair within ``A_Z_WINDOW`` whose
-    vertical acceleration lies within ``A_Z_PLAUSIBLE`` of -g (a pair across a bounce)."""
+    the predicted velocities: the finite difference of ``velocities`` (flat, x0 y0 z0 x1
+    ...) over ``sample_times`` of the consecutive pair nearest the strike time after the
+    bounce, and the mean velocity of that pair. None when the velocities are not 3 values
+    per sample time, or there is no pair within ``A_Z_WINDOW`` whose vertical acceleration
+    lies within ``A_Z_PLAUSIBLE`` of -g (a pair across a bounce)."""
     times = np.asarray(msg.sample_times, dtype=float)
-    if len(msg.velocities) != len(times) or len(times) < 2:
+    if len(msg.velocities) != 3 * len(times) or len(times) < 2:
         return None
-    vel = np.array([[v.x, v.y, v.z] for v in msg.velocities], dtype=float)
+    vel = np.asarray(msg.velocities, dtype=float).reshape(-1, 3)
     t0 = from_time(msg.header.stamp)
     t_strike = from_time(msg.strike_time) - t0
     t_bounce = from_time(msg.bounce_time) - t0 if msg.bounce_valid else -math.inf
@@ -111,7 +124,7 @@ def request_from_prediction(msg: PredictedTrajectory, target, ball: BallParams =
     if not np.all(np.isfinite(vel)):
         raise ValueError(f'strike_velocity is not finite: {vel.tolist()}')
     if not np.any(vel):
-        raise ValueError('strike_velocity is missing (all zeros)')
+        raise ValueError('strike_velocity is zero')
     t_hit = from_time(msg.strike_time)
     if not t_hit > 0.0:
         raise ValueError('strike_time is zero')
@@ -138,11 +151,15 @@ def goal_to_msg(stamp: float, frame_id: str, trajectory_id: int, goal_id: int,
                 request: Optional[StrikeRequest] = None, plan: Optional[RacketPlan] = None,
                 lead_time: float = 0.0, ball_radius: float = 0.02) -> StrikeGoal:
     """A StrikeGoal. `stamp` [s] is that of the prediction planned from (the node's clock
-    for a cancel). With `request`: hit time, deadline (hit time - `lead_time`), hit point,
-    ball velocity and target. With `plan`: the racket pose (centre = hit point - r n,
-    orientation of the racket frame of normal n), velocity and predicted landing (NaN
-    where the planner has none). Without a plan the pose is the identity at the origin and
-    the velocities zero; such a goal is never STATUS_OK."""
+    for a cancel). With `request` (strike_valid): hit time, deadline (hit time -
+    `lead_time`), hit point, ball velocity and target. With `plan`: the racket pose (centre
+    = hit point - r n, orientation of the racket frame of normal n), velocity and the
+    predicted landing (predicted_landing_valid when the planner gives a finite one).
+    Without a plan the pose is the identity at the origin and the velocities zero; such a
+    goal is never STATUS_OK. `status` is a StrikeGoal STATUS_* constant other than
+    STATUS_UNSET."""
+    if status not in STATUS_NAMES or status == StrikeGoal.STATUS_UNSET:
+        raise ValueError(f'status {status!r} is not a StrikeGoal STATUS_* constant to send')
     if status == StrikeGoal.STATUS_OK and (plan is None or request is None):
         raise ValueError('status: a STATUS_OK goal needs a request and a plan')
     msg = StrikeGoal()
@@ -154,9 +171,8 @@ def goal_to_msg(stamp: float, frame_id: str, trajectory_id: int, goal_id: int,
     msg.status = int(status)
     msg.reason = reason
     msg.racket_pose.orientation.w = 1.0
-    nan3 = (math.nan, math.nan, math.nan)
-    msg.predicted_landing_point = _point(nan3)
     if request is not None:
+        msg.strike_valid = True
         msg.hit_time = to_time(request.t_hit)
         msg.deadline = to_time(max(0.0, request.t_hit - lead_time))
         msg.hit_point = _point(request.hit_point)
@@ -169,7 +185,10 @@ def goal_to_msg(stamp: float, frame_id: str, trajectory_id: int, goal_id: int,
         o = msg.racket_pose.orientation
         o.x, o.y, o.z, o.w = (float(c) for c in q)
         msg.racket_velocity = _vector(plan.racket_velocity)
-        msg.predicted_landing_point = _point(plan.predicted_landing)
+        landing = np.asarray(plan.predicted_landing, dtype=float)
+        if landing.shape == (3,) and np.all(np.isfinite(landing)):
+            msg.predicted_landing_valid = True
+            msg.predicted_landing_point = _point(landing)
     return msg
 
 

@@ -16,10 +16,11 @@ test or a bench can drive it with any input sequence and a clock of its own:
    (pp_racket.safety.gate) on the clock read again: a refused STATUS_OK goal goes out
    with the gate's status and reason instead, a stale one not at all.
 
-Refusals are counted in ``counts`` and reported through ``on_refusal(what, reason)`` (the
-node logs them, throttled); so are numpy's floating-point warnings inside a planner (the
-plan itself then goes through the checks and the gate as any other). Time comes from
-``clock()`` [s], the node's clock.
+Refusals are counted in ``counts`` and in ``faults`` (a pp_common.faults.FaultLog by kind,
+:data:`PLANNER_FAULTS`, with the latest reason of each: the node logs its throttled lines)
+and reported through ``on_refusal(what, reason)``; so are numpy's floating-point warnings
+inside a planner (the plan itself then goes through the checks and the gate as any
+other). Time comes from ``clock()`` [s], the node's clock.
 """
 
 import time
@@ -27,15 +28,16 @@ import warnings
 from collections import Counter
 from typing import Callable, List
 
+from pp_common.faults import FaultLog
 from pp_common.stamps import from_time
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
-from pp_racket.adapters import cancel_goal, goal_to_msg, request_from_prediction
+from pp_racket.adapters import cancel_goal, goal_to_msg, request_from_prediction, STATUS_CODES
 from pp_racket.base import NoSolution, Planner, PlannerConfig
 from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook
 from pp_racket.safety import gate
 from pp_racket.targets import TargetSelector
 from pp_racket.workspace import (STATUS_NO_SOLUTION, STATUS_OK, STATUS_REJECTED_LIMITS,
-                                 STATUS_STALE, STATUSES)
+                                 STATUS_STALE)
 from pp_racket.workspace import Workspace
 
 #: [s] a prediction stamped further than this from the clock means the two clocks differ
@@ -43,6 +45,11 @@ from pp_racket.workspace import Workspace
 CLOCK_SKEW_WARNING = 5.0
 #: stands in for the target of a prediction without a strike (which plans nothing)
 NO_TARGET = (0.0, 0.0, 0.0)
+
+#: the kinds of refusal counted (the node adds its own: unreadable messages, targets)
+PLANNER_FAULTS = ('prediction rejected', 'prediction stale', 'prediction from the future',
+                  'planner numeric warning', 'planner failed', 'goal stale',
+                  'goal refused by the safety gate')
 
 Refusal = Callable[[str, str], None]
 
@@ -67,11 +74,13 @@ class PlannerCore:
         self.on_refusal = on_refusal
         self.radius = planner_config.ball.radius
         self.counts = Counter()
+        self.faults = FaultLog(PLANNER_FAULTS)
         self._source = None     # the stamp (builtin_interfaces/Time) of the prediction in hand
 
     def refuse(self, what: str, reason: str) -> None:
-        """Count a refusal and report it."""
+        """Count a refusal (``counts``, ``faults``) and report it."""
         self.counts[what] += 1
+        self.faults.add(what, reason)
         self.on_refusal(what, f'{reason} ({self.counts[what]} so far)')
 
     def on_prediction(self, msg: PredictedTrajectory) -> List[StrikeGoal]:
@@ -169,7 +178,7 @@ class PlannerCore:
         t0 = time.perf_counter()
         status, reason, plan = self._solve(tid, req, now)
         self.counts['plan_seconds'] += time.perf_counter() - t0
-        code = STATUSES.index(status)
+        code = STATUS_CODES[status]
         if code == StrikeGoal.STATUS_OK:
             try:
                 goal = self._goal(stamp, code, reason, req, plan)
@@ -182,7 +191,7 @@ class PlannerCore:
                 return []
             if status != STATUS_OK:
                 self.refuse('goal refused by the safety gate', reason)
-                code, reason, plan = STATUSES.index(status), f'safety gate: {reason}', None
+                code, reason, plan = STATUS_CODES[status], f'safety gate: {reason}', None
         if code != StrikeGoal.STATUS_OK:
             goal = self._goal(stamp, code, reason, req, None)
         goal.trajectory_id = int(tid)

@@ -21,12 +21,14 @@ that it follows the world's /clock like the predictions' stamps.
 
 `planner`, `target_pattern`, `default_target` and the re-plan parameters may change at
 run time (validated first, refused with the reason); the speed mode and the workspace
-limits (`workspace.*`, with ranges) are read-only and checked at start: a bad or
-inconsistent value stops the node with one line saying which.
+limits (`workspace.*`: the fields of pp_racket.workspace.Workspace with their ranges) are
+read-only and checked at start: a bad or inconsistent value stops the node with one line
+saying which (exit 2). Refusals (an unreadable message, a prediction refused or stale, a
+target refused, a planner failure, a goal the gate refuses) are counted by kind in the
+core's FaultLog (pp_common.faults) and warned about at most once a second per kind, with
+the running count; the counts are in the report every 5 s.
 """
 
-import dataclasses
-import math
 import time
 
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
@@ -34,7 +36,7 @@ from rclpy.node import Node
 
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
-from pp_common.ros_params import dataclass_from_values, descriptor, ValidatedParameters
+from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
 from pp_common.ros_qos import reliable, RELIABLE_QOS
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_racket.adapters import pose_pair, target_from_msg
@@ -50,8 +52,6 @@ from pp_racket.workspace import Workspace
 PREDICTION_QOS = reliable(1)
 #: [s] how often lost balls are looked for
 POLL_PERIOD = 0.01
-#: [s] fewest seconds between two log lines of one kind of refusal
-WARN_PERIOD = 1.0
 #: [s] between two reports of what the node received and sent
 REPORT_PERIOD = 5.0
 _GOAL_PARAMS = ('replan_period', 'replan_distance', 'lost_timeout')
@@ -99,7 +99,6 @@ class PlannerNode(Node):
             ('pose_topic', 'racket/pose', descriptor('PoseStamped output', **ro)),
             ('twist_topic', 'racket/twist', descriptor('TwistStamped output', **ro)),
         ]
-        self._warned = {}
         with start_up_checks(self):
             for name, default, desc in params:
                 self.declare_parameter(name, default, desc)
@@ -128,7 +127,10 @@ class PlannerNode(Node):
     def _configure(self):
         """Build the cores from the start-up parameters; ValueError names a bad one."""
         g = self.get_parameter
-        self.workspace = self._declare_workspace()
+        # the read-only `workspace.*` parameters, with their ranges (ValueError names a bad
+        # or inconsistent one)
+        self.workspace = declare_dataclass_parameters(self, Workspace, 'workspace.',
+                                                      read_only=True)
         try:
             self.planner_config = PlannerConfig(
                 speed_mode=g('speed_mode').value, racket_speed=g('racket_speed').value,
@@ -142,20 +144,7 @@ class PlannerNode(Node):
         self.core = PlannerCore(
             make_planner(name, self.planner_config), name, self.planner_config,
             self.workspace, GoalBook(self._goal_config({})), self._make_targets({}),
-            self._now, frame_id=self.frame_id, spin_estimate=g('spin_estimate').value,
-            on_refusal=self._warn)
-
-    def _declare_workspace(self) -> Workspace:
-        """The read-only `workspace.*` parameters (the fields of Workspace, with their
-        ranges) and the Workspace they make (ValueError names a bad or inconsistent one)."""
-        values = {}
-        for f in dataclasses.fields(Workspace):
-            name = 'workspace.' + f.name
-            default = list(f.default) if isinstance(f.default, tuple) else f.default
-            self.declare_parameter(name, default, descriptor(
-                f.metadata['doc'], read_only=True, float_range=f.metadata.get('range')))
-            values[f.name] = self.get_parameter(name).value
-        return dataclass_from_values(Workspace, values)
+            self._now, frame_id=self.frame_id, spin_estimate=g('spin_estimate').value)
 
     def _goal_config(self, new) -> GoalConfig:
         v = {k: new.get(k, self.get_parameter(k).value) for k in _GOAL_PARAMS}
@@ -203,13 +192,11 @@ class PlannerNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _warn(self, what: str, reason: str) -> None:
-        """A refusal's log line, at most one a second for each kind (a flood of one kind
-        does not hide another)."""
-        now = time.monotonic()
-        if now - self._warned.get(what, -math.inf) >= WARN_PERIOD:
-            self._warned[what] = now
-            self.get_logger().warning(f'{what}: {reason}')
+    def _log_faults(self) -> None:
+        """The refusals' log lines due (pp_common.faults.FaultLog: at most one a second for
+        each kind, so that a flood of one kind does not hide another, with its count)."""
+        for line in self.core.faults.due(time.monotonic()):
+            self.get_logger().warning(line)
 
     def _report(self):
         counts = {k: n for k, n in self.counts.items() if k != 'plan_seconds'}
@@ -224,6 +211,7 @@ class PlannerNode(Node):
         self.received[what] += 1
         self.core.refuse('message malformed', f'a message of the {what} is not readable: '
                          f'{exc}')
+        self._log_faults()
 
     def _on_target(self, msg: PointStamped):
         self.received['targets'] += 1
@@ -237,15 +225,18 @@ class PlannerNode(Node):
                 self.get_logger().info(f'target override {point.round(3).tolist()}')
         except ValueError as exc:
             self.core.refuse('target refused', str(exc))
+        self._log_faults()
 
     def _on_prediction(self, msg: PredictedTrajectory):
         self.received['predictions'] += 1
         for goal in self.core.on_prediction(msg):
             self._publish(goal)
+        self._log_faults()
 
     def _poll(self):
         for goal in self.core.poll():
             self._publish(goal)
+        self._log_faults()
 
     def _publish(self, goal: StrikeGoal):
         self.goal_pub.publish(goal)

@@ -28,8 +28,8 @@ import numpy as np
 from pp_common.stamps import from_time
 from pp_msgs.msg import StrikeGoal
 from pp_physics.racket_pose import racket_angles_from_quaternion, racket_normal_from_quaternion
-from pp_racket.workspace import (STATUS_OK, STATUS_REJECTED_LIMITS, STATUS_TOO_LATE,
-                                 STATUSES, Workspace)
+from pp_racket.adapters import STATUS_NAMES
+from pp_racket.workspace import STATUS_OK, STATUS_REJECTED_LIMITS, STATUS_TOO_LATE, Workspace
 
 #: [-] how far from 1 the orientation quaternion's norm may be
 QUATERNION_TOLERANCE = 1e-6
@@ -52,7 +52,7 @@ def gate(goal: StrikeGoal, workspace: Workspace, now: float, frame_id: str = 'ta
     ``rejected_workspace``, ``rejected_limits`` or ``too_late`` (see the module doc). A goal
     of any other status passes with its own status name and reason."""
     if goal.status != StrikeGoal.STATUS_OK:
-        name = STATUSES[goal.status] if goal.status < len(STATUSES) else str(goal.status)
+        name = STATUS_NAMES.get(goal.status, str(goal.status))
         return name, goal.reason
     if not (isinstance(now, (int, float)) and math.isfinite(now)):
         raise ValueError(f'now must be a finite number, got {now!r}')

@@ -4,14 +4,14 @@ goal is checked against, from configuration (the planner node's ``workspace.*``
 parameters), validated when built (ValueError naming the field).
 
 A strike is checked against the workspace before it goes out as a goal
-(:meth:`Workspace.check`); the answer is one of the status names below, which map 1:1,
-in this order, onto pp_msgs/StrikeGoal's STATUS_* constants (``STATUSES.index(name)`` is
-the constant), and a reason that says which limit is broken and by how much. The last
-gate before a goal is published (pp_racket.safety) checks the goal message itself with the
-same per-limit checks (:meth:`check_point`, :meth:`check_angles`, :meth:`check_speed`,
-:meth:`check_time`, :meth:`check_age`): one home for every limit. ``STATUS_STALE`` (no
-message constant) marks a goal from a prediction older than ``max_prediction_age``: it is
-never published.
+(:meth:`Workspace.check`); the answer is one of the status names below, which map 1:1
+onto pp_msgs/StrikeGoal's STATUS_* constants of the same name
+(``pp_racket.adapters.STATUS_CODES``), and a reason that says which limit is broken and
+by how much. The last gate before a goal is published (pp_racket.safety) checks the goal
+message itself with the same per-limit checks (:meth:`check_point`, :meth:`check_angles`,
+:meth:`check_speed`, :meth:`check_time`, :meth:`check_age`): one home for every limit.
+``STATUS_STALE`` (no message constant) marks a goal from a prediction older than
+``max_prediction_age``: it is never published.
 
 The defaults describe a plausible arm, not a measured one: paper 004 states its three
 workspace constraints (an orientation range, no racket/arm contact with the table, joint
@@ -43,7 +43,7 @@ STATUS_REJECTED_LIMITS = 'rejected_limits'
 STATUS_NO_SOLUTION = 'no_solution'
 STATUS_TOO_LATE = 'too_late'
 STATUS_CANCELLED = 'cancelled'
-#: In the order of pp_msgs/StrikeGoal's STATUS_* values (0 .. 5).
+#: Every status a goal is sent with: pp_msgs/StrikeGoal's STATUS_* constants but STATUS_UNSET.
 STATUSES = (STATUS_OK, STATUS_REJECTED_WORKSPACE, STATUS_REJECTED_LIMITS, STATUS_NO_SOLUTION,
             STATUS_TOO_LATE, STATUS_CANCELLED)
 #: a goal from a stale prediction: not one of STATUSES, such a goal is never published

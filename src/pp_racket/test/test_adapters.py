@@ -29,10 +29,11 @@ def prediction(velocities=True, strike_valid=True, t_strike=T_STRIKE):
     msg.header.frame_id = 'table'
     times = np.arange(0.0, 0.30, 0.005)
     vz = np.where(times < T_BOUNCE, -1.0 - 9.81 * times, 2.5 + A_Z * (times - T_BOUNCE))
-    msg.sample_times = [float(t) for t in times]
-    msg.points = [Point(x=2.0 - 5.0 * t, y=0.0, z=0.2) for t in times]
+    msg.sample_times = times
+    msg.positions = np.column_stack([2.0 - 5.0 * times, 0.0 * times, 0.2 + 0.0 * times]
+                                    ).reshape(-1)
     if velocities:
-        msg.velocities = [Vector3(x=-5.0, y=0.1, z=float(v)) for v in vz]
+        msg.velocities = np.column_stack([-5.0 + 0.0 * vz, 0.1 + 0.0 * vz, vz]).reshape(-1)
     msg.bounce_valid = True
     msg.bounce_time = to_time(T0 + T_BOUNCE)
     msg.strike_valid = strike_valid
@@ -78,9 +79,9 @@ def test_request_from_a_sampled_true_flight_recovers_its_spin():
     for _ in times:
         samples.append(v)
         p, v, w = rk4_step(p, v, w, 0.002, ball)
-    msg.sample_times = [float(t) for t in times]
-    msg.points = [Point() for _ in times]
-    msg.velocities = [Vector3(x=float(a), y=float(b), z=float(c)) for a, b, c in samples]
+    msg.sample_times = times
+    msg.positions = np.zeros(3 * len(times))
+    msg.velocities = np.array(samples).reshape(-1)
     msg.strike_valid = True
     msg.strike_time = to_time(T0 + 0.101)
     msg.strike_point = Point(x=0.4, y=0.1, z=0.2)
@@ -95,6 +96,9 @@ def test_request_from_a_sampled_true_flight_recovers_its_spin():
 
 def test_a_z_falls_back_to_minus_g_without_usable_velocities():
     assert strike_acceleration_z(prediction(velocities=False)) == -9.81
+    short = prediction()
+    short.velocities = short.velocities[:-3]            # not 3 values per sample time
+    assert strike_acceleration_z(short) == -9.81
     assert strike_acceleration_z(prediction(t_strike=0.9)) == -9.81       # no samples near
     # the pair across the bounce is never taken: skipped when the bounce is known,
     # implausible when it is not
@@ -125,7 +129,8 @@ PLAN = RacketPlan(normal=(0.9, 0.1, 0.3), racket_velocity=(1.5, 0.0, 0.0),
 def test_goal_to_msg_puts_the_racket_centre_one_radius_behind_the_ball():
     g = goal_to_msg(12.2, 'table', 4, 17, 'physics', StrikeGoal.STATUS_OK, '', REQ, PLAN,
                     lead_time=0.1, ball_radius=0.02)
-    assert (g.trajectory_id, g.goal_id, g.planner, g.status) == (4, 17, 'physics', 0)
+    assert (g.trajectory_id, g.goal_id, g.planner) == (4, 17, 'physics')
+    assert g.status == StrikeGoal.STATUS_OK and g.strike_valid and g.predicted_landing_valid
     assert g.header.frame_id == 'table' and from_time(g.header.stamp) == pytest.approx(12.2)
     assert from_time(g.hit_time) == pytest.approx(12.5)
     assert from_time(g.deadline) == pytest.approx(12.4)
@@ -149,15 +154,24 @@ def test_goal_without_a_plan_is_never_ok_and_has_no_pose():
                     'no orientation', REQ, None, lead_time=0.1)
     assert g.reason == 'no orientation' and from_time(g.hit_time) == pytest.approx(12.5)
     assert g.racket_pose.orientation.w == 1.0 and g.racket_pose.position.x == 0.0
-    assert math.isnan(g.predicted_landing_point.x)
+    assert g.strike_valid and not g.predicted_landing_valid
+    assert g.predicted_landing_point.x == 0.0          # unset: zero, never NaN
+    nan_landing = RacketPlan(normal=PLAN.normal, racket_velocity=PLAN.racket_velocity)
+    g = goal_to_msg(12.2, 'table', 4, 18, 'physics', StrikeGoal.STATUS_OK, '', REQ,
+                    nan_landing)
+    assert not g.predicted_landing_valid and g.predicted_landing_point.x == 0.0
+    for status in (StrikeGoal.STATUS_UNSET, 7):
+        with pytest.raises(ValueError, match='STATUS_'):
+            goal_to_msg(1.0, 'table', 0, 1, 'physics', status, '', REQ, None)
 
 
 def test_cancel_goal_withdraws():
     g = cancel_goal(12.3, 'table', 4, 19, 'physics', 'ball lost', REQ, lead_time=0.1)
     assert g.status == StrikeGoal.STATUS_CANCELLED and g.reason == 'ball lost'
     assert g.goal_id == 19 and from_time(g.deadline) == pytest.approx(12.4)
+    assert g.strike_valid
     g = cancel_goal(12.3, 'table', 4, 20, 'physics', 'withdrawn')
-    assert g.hit_time.sec == 0
+    assert g.hit_time.sec == 0 and not g.strike_valid
 
 
 def test_pose_pair_is_stamped_with_the_hit_time():

@@ -8,6 +8,7 @@ import pytest
 from pp_msgs.msg import StrikeGoal
 from pp_physics.contacts import racket_normal_from_angles
 from pp_racket import workspace
+from pp_racket.adapters import STATUS_CODES, STATUS_NAMES
 from pp_racket.base import RacketPlan, StrikeRequest
 from pp_racket.workspace import (STATUS_NO_SOLUTION, STATUS_OK, STATUS_REJECTED_LIMITS,
                                  STATUS_REJECTED_WORKSPACE, STATUS_TOO_LATE, STATUSES,
@@ -28,8 +29,12 @@ def _plan(alpha_deg=5.0, beta_deg=-10.0, speed=2.0) -> RacketPlan:
 
 def test_statuses_map_one_to_one_onto_the_strike_goal_constants():
     for name in STATUSES:
-        assert STATUSES.index(name) == getattr(StrikeGoal, f'STATUS_{name.upper()}')
-    assert len(set(STATUSES)) == 6 and workspace.STATUS_CANCELLED == 'cancelled'
+        assert STATUS_CODES[name] == getattr(StrikeGoal, f'STATUS_{name.upper()}')
+        assert STATUS_NAMES[STATUS_CODES[name]] == name
+    assert len(set(STATUS_CODES.values())) == 6 and workspace.STATUS_CANCELLED == 'cancelled'
+    # every constant but STATUS_UNSET is a status a goal is sent with
+    assert set(STATUS_NAMES) - set(STATUS_CODES.values()) == {StrikeGoal.STATUS_UNSET}
+    assert StrikeGoal().status == StrikeGoal.STATUS_UNSET == 0
 
 
 def test_a_strike_inside_every_limit_is_ok():

@@ -1,4 +1,13 @@
-"""Conversions between pp_sim's core types and pp_msgs messages (no rclpy needed)."""
+"""Conversions between pp_sim's core types and pp_msgs messages (no rclpy needed).
+
+Statuses and outcomes are mapped by the names of the messages' constants, never by their
+numbers: :data:`GOAL_STATUS` (StrikeGoal STATUS_* -> the world's status names; STATUS_UNSET
+is no status: such a goal is refused) and :data:`OUTCOME_CODES` (the referee's outcomes ->
+RefereeResult OUTCOME_*). A verdict's unknown numbers (NaN in the core) go out as unset
+fields with their *_valid flag false.
+"""
+
+import math
 
 import numpy as np
 from geometry_msgs.msg import Point, Vector3
@@ -7,7 +16,7 @@ from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallState, RefereeResult, StrikeGoal
 from pp_physics.params import BallParams
 from pp_physics.racket_pose import hit_point_of, racket_normal_from_quaternion
-from pp_sim.referee import StrikeCommand, Verdict
+from pp_sim.referee import OUTCOME_NAMES, StrikeCommand, Verdict
 from pp_sim.world import Goal, GOAL_CANCELLED, GOAL_OK, TruthSample
 
 #: pp_msgs/StrikeGoal status codes as the world's status names
@@ -19,6 +28,15 @@ GOAL_STATUS = {
     StrikeGoal.STATUS_TOO_LATE: 'too_late',
     StrikeGoal.STATUS_CANCELLED: GOAL_CANCELLED,
 }
+
+
+#: the referee's outcomes as pp_msgs/RefereeResult OUTCOME_* codes (by name)
+OUTCOME_CODES = {code: getattr(RefereeResult, f'OUTCOME_{name.upper()}')
+                 for code, name in OUTCOME_NAMES.items()}
+
+
+def _all_finite(values) -> bool:
+    return values is not None and bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
 
 
 def point(p) -> Point:
@@ -44,23 +62,29 @@ def truth_to_msg(s: TruthSample, frame_id: str) -> BallState:
 
 
 def verdict_to_msg(v: Verdict, frame_id: str) -> RefereeResult:
-    """The referee's verdict as a RefereeResult."""
+    """The referee's verdict as a RefereeResult: hit_distance, the landing point, the
+    target and the landing error each set (with its flag) only where the verdict has a
+    finite one."""
     msg = RefereeResult()
     msg.header.stamp = to_time(v.t)
     msg.header.frame_id = frame_id
     msg.trajectory_id = int(v.traj_id)
-    msg.outcome = int(v.outcome)
+    msg.outcome = OUTCOME_CODES[v.outcome]
     msg.detail = v.detail
     msg.hit = bool(v.hit)
-    msg.hit_distance = float(v.hit_distance)
+    if math.isfinite(v.hit_distance):
+        msg.hit_distance_valid = True
+        msg.hit_distance = float(v.hit_distance)
     msg.cleared_net = bool(v.cleared_net)
     msg.landed_on_opponent_half = bool(v.landed_on_opponent_half)
-    msg.landing_valid = v.landing_point is not None
-    if v.landing_point is not None:
+    if _all_finite(v.landing_point):
+        msg.landing_valid = True
         msg.landing_point = point(v.landing_point)
-    if v.target is not None:
+    if _all_finite(v.target):
+        msg.target_valid = True
         msg.target_point = point(v.target)
-    msg.landing_error = float(v.landing_error)
+    if msg.landing_valid and msg.target_valid and math.isfinite(v.landing_error):
+        msg.landing_error = float(v.landing_error)
     return msg
 
 
@@ -69,6 +93,17 @@ def _finite(name: str, values) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f'{name} is not finite: {tuple(float(x) for x in arr)}')
     return arr
+
+
+def truth_from_msg(msg: BallState) -> TruthSample:
+    """A true ball state (the sim's ``ball/truth``) as a TruthSample: stamp [s], trajectory
+    id, position [m], velocity [m/s] and spin [rad/s] (zero unless ``spin_valid``);
+    ValueError names a field that is not finite."""
+    p, v, w = msg.position, msg.velocity, msg.spin
+    spin = (w.x, w.y, w.z) if msg.spin_valid else (0.0, 0.0, 0.0)
+    return TruthSample(t=from_time(msg.header.stamp), traj_id=int(msg.trajectory_id),
+                       p=_finite('position', (p.x, p.y, p.z)),
+                       v=_finite('velocity', (v.x, v.y, v.z)), w=_finite('spin', spin))
 
 
 def goal_to_command(msg: StrikeGoal, ball_radius: float = BallParams().radius
@@ -81,6 +116,9 @@ def goal_to_command(msg: StrikeGoal, ball_radius: float = BallParams().radius
     """
     if msg.status != StrikeGoal.STATUS_OK:
         raise ValueError(f'status is {msg.status}, not STATUS_OK ({msg.reason})')
+    if not msg.strike_valid:
+        raise ValueError('strike_valid is false: a STATUS_OK goal names its hit time, hit '
+                         'point and target')
     pose = msg.racket_pose
     centre = _finite('racket_pose.position', (pose.position.x, pose.position.y,
                                               pose.position.z))
@@ -110,6 +148,8 @@ def goal_to_command(msg: StrikeGoal, ball_radius: float = BallParams().radius
 def goal_from_msg(msg: StrikeGoal, ball_radius: float = BallParams().radius) -> Goal:
     """A StrikeGoal as the world's Goal (the command only for STATUS_OK); ValueError names
     a bad field."""
+    if msg.status == StrikeGoal.STATUS_UNSET:
+        raise ValueError('status is STATUS_UNSET (a goal nobody set): never executed')
     if msg.status not in GOAL_STATUS:
         raise ValueError(f'status {msg.status} is not a StrikeGoal STATUS_* constant')
     status = GOAL_STATUS[msg.status]

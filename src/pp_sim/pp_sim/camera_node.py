@@ -13,18 +13,26 @@ Renders the camera's frames from the true ball state (`ball/truth`, world time f
 
 Images are rendered in colour and sent in `image_encoding` (bgr8, rgb8, mono8 or a Bayer
 mosaic such as bayer_rggb8: pp_vision.images.from_bgr), reliable, keep last `image_depth`.
+
+Truth messages come in through pp_sim.adapters.truth_from_msg; a truth sample that is not
+finite or goes back in time is dropped and counted (pp_common.faults.FaultLog, warned about
+throttled, with its count).
 """
+
+import time
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
 from pp_common.config import find_config_file
-from pp_common.ros_node import run_node
+from pp_common.faults import FaultLog
+from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor
 from pp_common.ros_qos import reliable, SENSOR_QOS
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallState
+from pp_sim.adapters import truth_from_msg
 from pp_sim.camera_sim import SimCamera
 from pp_sim.render import RenderConfig
 from pp_vision.adapters import bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg
@@ -43,6 +51,12 @@ TRUTH_QOS = reliable(1000)
 #: detector that falls behind gets the newest frames. Best-effort subscribers match too.
 IMAGE_DEPTH = 20
 OUTPUTS = ('detections', 'images')
+#: history of the /clock subscription [messages]
+CLOCK_DEPTH = 10
+#: [s] between two reports of the frames rendered
+REPORT_PERIOD = 5.0
+#: the kinds of bad input counted: a truth sample not finite or back in time
+CAMERA_FAULTS = ('bad_truth',)
 
 
 class CameraNode(Node):
@@ -50,6 +64,11 @@ class CameraNode(Node):
 
     def __init__(self):
         super().__init__('camera')
+        with start_up_checks(self):
+            self._start_up()
+
+    def _start_up(self):
+        """Parameters, the rig's camera, the renderer and detector, the topics."""
         ro = dict(read_only=True)
         for key, default, desc in [
             ('rig', 'rigs/paper000.yaml', 'camera rig YAML (relative to config/)'),
@@ -107,9 +126,10 @@ class CameraNode(Node):
         self.frames = 0
         self.found = 0
         self.visible = 0
-        self.create_timer(5.0, self._report)
+        self.faults = FaultLog(CAMERA_FAULTS)
+        self.create_timer(REPORT_PERIOD, self._report)
         self.create_subscription(BallState, 'ball/truth', self._on_truth, TRUTH_QOS)
-        self.create_subscription(Clock, '/clock', self._on_clock, 10)
+        self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_DEPTH)
         out = (f'{self.image_pub.topic_name} ({self.encoding})' if images else
                self.pub.topic_name)
         self.get_logger().info(
@@ -121,8 +141,11 @@ class CameraNode(Node):
             detected = ('' if self.output == 'images' else
                         f', detected in {self.found}')
             sent = f', {self.images} images published' if self.image_pub else ''
+            bad = f', bad input {self.faults.counts}' if self.faults.total else ''
             self.get_logger().info(f'{self.frames} frames, ball visible in {self.visible}'
-                                   f'{detected}{sent}')
+                                   f'{detected}{sent}{bad}')
+        for line in self.faults.due(time.monotonic()):
+            self.get_logger().warning(line)
 
     def _start(self, t: float):
         if self.now is None:
@@ -130,10 +153,15 @@ class CameraNode(Node):
         self.now = t if self.now is None else max(self.now, t)
 
     def _on_truth(self, msg: BallState):
-        t = from_time(msg.header.stamp)
-        self._start(t)
-        p, v = msg.position, msg.velocity
-        self.sim.add_truth(t, msg.trajectory_id, (p.x, p.y, p.z), (v.x, v.y, v.z))
+        try:
+            truth = truth_from_msg(msg)
+            self._start(truth.t)
+            self.sim.add_truth(truth.t, truth.traj_id, truth.p, truth.v)
+        except ValueError as exc:
+            self.faults.add('bad_truth', f'truth of ball {msg.trajectory_id} dropped: {exc}')
+            for line in self.faults.due(time.monotonic()):
+                self.get_logger().warning(line)
+            return
         self._emit()
 
     def _on_clock(self, msg: Clock):

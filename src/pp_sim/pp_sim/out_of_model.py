@@ -35,8 +35,9 @@ from pp_physics.simulate import (EVENT_BOUNCE, EVENT_END, EVENT_FLOOR, EVENT_NET
                                  MIN_BOUNCE_SPEED, Trajectory)
 from pp_common.jsonio import plain
 from pp_common.trajectory_io import ObservedTrajectory
-from pp_sim.dataset import (add_dense_truth, anisotropic_noise, meta_path,
-                            sample_truth, strike_crossing, write_observations_and_truth)
+from pp_sim.flight_samples import (add_dense_truth, anisotropic_noise, meta_path,
+                                   sample_truth, strike_crossing,
+                                   write_observations_and_truth)
 from pp_sim.launcher import ballistic_velocity, Launcher, Serve
 
 State = Tuple[float, ...]   # (px, py, pz, vx, vy, vz, wx, wy, wz)
@@ -343,7 +344,7 @@ def observe(traj: Trajectory, effects: ObservationEffects, noise_along: float,
 
 
 def generate_out_of_model(gen, out, progress=None) -> Dict[str, object]:
-    """`pp sim generate --truth out-of-model`: `gen` (a dataset.GeneratorConfig) into
+    """`pp sim generate --truth out-of-model`: `gen` (a pp_sim.dataset.GeneratorConfig) into
     `out` with the in-model layout (CSV, .truth.npz, .meta.json); returns the meta."""
     cfg = gen.out_of_model or OutOfModelConfig()
     out = Path(out)

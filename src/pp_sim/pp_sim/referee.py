@@ -19,12 +19,14 @@ from pp_physics.params import BallParams, RacketParams, TableParams
 from pp_physics.contacts import racket_rebound
 from pp_physics.simulate import simulate, Trajectory
 
-OUTCOME_RETURNED = 0
-OUTCOME_MISSED = 1
-OUTCOME_NET = 2
-OUTCOME_OUT = 3
-OUTCOME_NO_GOAL = 4
-OUTCOME_SERVE_FAULT = 5
+#: the outcomes, numbered as pp_msgs/RefereeResult's OUTCOME_* constants (0 is that
+#: message's OUTCOME_UNKNOWN, never a verdict); pp_sim.adapters maps them by name
+OUTCOME_RETURNED = 1
+OUTCOME_MISSED = 2
+OUTCOME_NET = 3
+OUTCOME_OUT = 4
+OUTCOME_NO_GOAL = 5
+OUTCOME_SERVE_FAULT = 6
 OUTCOME_NAMES = {OUTCOME_RETURNED: 'returned', OUTCOME_MISSED: 'missed', OUTCOME_NET: 'net',
                  OUTCOME_OUT: 'out', OUTCOME_NO_GOAL: 'no_goal',
                  OUTCOME_SERVE_FAULT: 'serve_fault'}

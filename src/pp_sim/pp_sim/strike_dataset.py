@@ -30,8 +30,8 @@ difference of the true velocity, ``accel_step``) and spin, the spin class, the r
 normal, angles, velocity and speed, the outgoing velocity and spin, the landing (ball
 centre at the first bounce), the flight time t0, the reverse z trajectory
 z(t0 (10 - T) / 10) - z(hit) for T = 0..9, the landing cell and the ball's own
-coefficients. Everything is deterministic from the seed; the shipped models use seeds
-3000 (training), 3001 (validation) and 3002 (test).
+coefficients. Everything is deterministic from the seed; the shipped models use the seeds
+``pp_common.seeds.RACKET_SEEDS`` (training 3000, validation 3001, test 3002).
 """
 
 import json
@@ -49,7 +49,7 @@ from pp_physics.contacts import racket_angles_from_normal, racket_normal_from_an
 from pp_physics.flight import rk4_step
 from pp_physics.params import BallParams, RacketParams, TableParams
 from pp_physics.simulate import simulate, Trajectory
-from pp_sim.dataset import strike_crossing
+from pp_sim.flight_samples import strike_crossing
 from pp_physics.randomize import CoefficientSpread
 from pp_sim.launcher import Launcher, LauncherConfig, PRESETS, Serve
 
@@ -66,7 +66,6 @@ FORMAT = 'pp-strike-data/1'         #: defined by pp_racket.strike_data
 SPEED_MODES = ('fixed', 'free')     #: pp_racket.base.SPEED_FIXED, SPEED_FREE
 REVERSE_STEPS = 10
 GRID = 3
-TRAIN_SEED, VALIDATION_SEED, TEST_SEED = 3000, 3001, 3002  #: the shipped models' data
 
 ProgressFn = Callable[[str], None]
 

@@ -32,7 +32,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from pp_sim.dataset import sample_truth
+from pp_sim.flight_samples import sample_truth
 from pp_sim.launcher import Launcher, LauncherConfig, Serve
 from pp_sim.referee import (judge_incoming, judge_strike, OUTCOME_MISSED, OUTCOME_NO_GOAL,
                             StrikeCommand, Verdict)

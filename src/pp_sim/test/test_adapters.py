@@ -1,4 +1,5 @@
-"""StrikeGoal messages into the world's goals and the referee's commands (no rclpy.init)."""
+"""StrikeGoal messages into the world's goals and the referee's commands, truth messages
+both ways (no rclpy.init)."""
 
 import math
 
@@ -6,12 +7,14 @@ import numpy as np
 import pytest
 
 from pp_common.stamps import to_time
-from pp_msgs.msg import StrikeGoal
+from pp_msgs.msg import RefereeResult, StrikeGoal
 from pp_physics.contacts import racket_normal_from_angles
 from pp_physics.params import BallParams
 from pp_physics.racket_pose import racket_centre, racket_quaternion
-from pp_sim.adapters import goal_from_msg, goal_to_command, GOAL_STATUS
-from pp_sim.world import GOAL_CANCELLED, GOAL_OK
+from pp_sim.adapters import (goal_from_msg, goal_to_command, GOAL_STATUS, OUTCOME_CODES,
+                             truth_from_msg, truth_to_msg, verdict_to_msg)
+from pp_sim.referee import OUTCOME_NAMES, OUTCOME_NO_GOAL, OUTCOME_RETURNED, Verdict
+from pp_sim.world import GOAL_CANCELLED, GOAL_OK, TruthSample
 
 R = BallParams().radius
 
@@ -19,7 +22,8 @@ R = BallParams().radius
 def strike_goal(hit=(0.4, 0.1, 0.2), normal=(0.9, 0.1, 0.3), velocity=(1.5, 0.0, 0.2),
                 t_hit=3.25, deadline=3.1, status=StrikeGoal.STATUS_OK, goal_id=7):
     """A goal as a planner node builds it: racket centre and quaternion from the normal."""
-    msg = StrikeGoal(trajectory_id=4, goal_id=goal_id, planner='physics', status=status)
+    msg = StrikeGoal(trajectory_id=4, goal_id=goal_id, planner='physics', status=status,
+                     strike_valid=True)
     n = np.asarray(normal) / np.linalg.norm(normal)
     centre = racket_centre(hit, n, R)
     msg.racket_pose.position.x, msg.racket_pose.position.y, msg.racket_pose.position.z = (
@@ -75,6 +79,8 @@ def _with(msg, path, value):
     ('racket_velocity.x', math.nan, 'racket_velocity'),
     ('racket_angular_velocity.y', math.inf, 'racket_angular_velocity'),
     ('status', 9, 'status'),
+    ('status', StrikeGoal.STATUS_UNSET, 'STATUS_UNSET'),
+    ('strike_valid', False, 'strike_valid'),
 ])
 def test_bad_goals_name_the_field(path, value, field):
     with pytest.raises(ValueError, match=field):
@@ -82,7 +88,7 @@ def test_bad_goals_name_the_field(path, value, field):
 
 
 def test_a_zero_quaternion_and_a_deadline_after_the_hit_are_refused():
-    zero = StrikeGoal(trajectory_id=0)
+    zero = StrikeGoal(trajectory_id=0, status=StrikeGoal.STATUS_OK, strike_valid=True)
     assert zero.racket_pose.orientation.w == 1.0      # a default Pose is the identity
     zero.racket_pose.orientation.w = 0.0
     with pytest.raises(ValueError, match='racket_pose.orientation.*unit'):
@@ -91,3 +97,48 @@ def test_a_zero_quaternion_and_a_deadline_after_the_hit_are_refused():
         goal_to_command(strike_goal(deadline=3.3))
     with pytest.raises(ValueError, match='status'):
         goal_to_command(strike_goal(status=StrikeGoal.STATUS_NO_SOLUTION))
+
+
+def test_truth_round_trip_and_bad_truth_named():
+    sample = TruthSample(t=12.345, traj_id=3, p=np.array([0.5, -0.2, 0.3]),
+                         v=np.array([-5.0, 0.1, 1.0]), w=np.array([0.0, 150.0, 0.0]))
+    back = truth_from_msg(truth_to_msg(sample, 'table'))
+    assert back.traj_id == 3 and abs(back.t - 12.345) < 1e-9
+    for a, b in ((back.p, sample.p), (back.v, sample.v), (back.w, sample.w)):
+        np.testing.assert_array_equal(a, b)
+    msg = truth_to_msg(sample, 'table')
+    msg.spin_valid = False
+    np.testing.assert_array_equal(truth_from_msg(msg).w, np.zeros(3))
+    msg.position.y = math.nan
+    with pytest.raises(ValueError, match='position is not finite'):
+        truth_from_msg(msg)
+    msg = truth_to_msg(sample, 'table')
+    msg.velocity.z = math.inf
+    with pytest.raises(ValueError, match='velocity is not finite'):
+        truth_from_msg(msg)
+
+
+def test_a_default_goal_is_never_executed():
+    with pytest.raises(ValueError, match='STATUS_UNSET'):
+        goal_from_msg(StrikeGoal())
+
+
+def test_outcomes_map_by_name_onto_the_referee_result_constants():
+    names = {n[len('OUTCOME_'):].lower(): getattr(RefereeResult, n)
+             for n in dir(RefereeResult) if n.startswith('OUTCOME_')}
+    assert names.pop('unknown') == 0 == RefereeResult().outcome
+    assert {OUTCOME_NAMES[c]: m for c, m in OUTCOME_CODES.items()} == names
+
+
+def test_a_verdict_s_unknown_numbers_go_out_as_unset_fields():
+    returned = Verdict(OUTCOME_RETURNED, 'landed', 5.0, hit=True, hit_distance=0.01,
+                       landing_point=np.array([2.0, 0.1, 0.0]),
+                       target=np.array([2.1, 0.0, 0.0]), landing_error=0.14, traj_id=3)
+    msg = verdict_to_msg(returned, 'table')
+    assert msg.outcome == RefereeResult.OUTCOME_RETURNED and msg.trajectory_id == 3
+    assert msg.hit_distance_valid and msg.landing_valid and msg.target_valid
+    assert (msg.hit_distance, msg.landing_error, msg.target_point.x) == (0.01, 0.14, 2.1)
+    none = verdict_to_msg(Verdict(OUTCOME_NO_GOAL, 'no goal', 6.0, traj_id=4), 'table')
+    assert none.outcome == RefereeResult.OUTCOME_NO_GOAL
+    assert not (none.hit_distance_valid or none.landing_valid or none.target_valid)
+    assert (none.hit_distance, none.landing_error) == (0.0, 0.0)     # never NaN

@@ -10,7 +10,8 @@ from pp_physics.geometry import NET_X, TABLE_LENGTH
 from pp_physics.params import RacketParams
 from pp_common.trajectory_io import read_trajectories
 from pp_sim.calibration import serve_statistics
-from pp_sim.dataset import GeneratorConfig, generate, load_meta, truth_path
+from pp_sim.dataset import GeneratorConfig, generate
+from pp_sim.flight_samples import load_meta, truth_path
 from pp_sim.launcher import ballistic_velocity, Launcher, LauncherConfig, spin_vector
 from pp_sim.referee import (judge_strike, OUTCOME_MISSED, OUTCOME_NO_GOAL, OUTCOME_RETURNED,
                             StrikeCommand, search_return_stroke)

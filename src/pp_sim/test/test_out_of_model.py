@@ -11,7 +11,8 @@ import pytest
 from pp_physics.contacts import table_rebound
 from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import simulate, Trajectory
-from pp_sim.dataset import GeneratorConfig, generate, load_meta, strike_crossing
+from pp_sim.dataset import GeneratorConfig, generate
+from pp_sim.flight_samples import load_meta, strike_crossing
 from pp_sim.launcher import Launcher
 from pp_sim.out_of_model import (BallCoefficients, drag_coefficient, FlightLaw,
                                  lift_coefficient, ObservationEffects, observe,

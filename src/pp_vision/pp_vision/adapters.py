@@ -10,6 +10,7 @@ from sensor_msgs.msg import Image
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallState
 from pp_vision.detector import Detection
+from pp_vision.detector_core import RawFrame
 from pp_vision.images import ENCODINGS, from_bgr, to_bgr
 
 #: The detector's settings are the ROS parameters `detector.<field>`, one for each field of
@@ -57,6 +58,7 @@ def state_to_msg(state, frame_id: str) -> BallState:
         msg.velocity_valid = True
     msg.position_covariance = [float(x) for x in np.asarray(state.covariance).reshape(9)]
     msg.cameras = list(state.cameras)
+    msg.reprojection_error_valid = True
     msg.reprojection_error = float(state.reprojection_error)
     return msg
 
@@ -86,3 +88,10 @@ def image_from_msg(msg: Image) -> np.ndarray:
     ValueError names the malformed field (unsupported encoding, data not step x height).
     """
     return to_bgr(msg.data, msg.width, msg.height, msg.encoding, msg.step)
+
+
+def raw_frame_from_msg(msg: Image) -> RawFrame:
+    """The fields of a sensor_msgs/Image as the detector core's RawFrame (not decoded: the
+    core checks the size first)."""
+    return RawFrame(frame_id=msg.header.frame_id, width=msg.width, height=msg.height,
+                    encoding=msg.encoding, step=msg.step, data=msg.data)

@@ -5,8 +5,7 @@ camera's frames in order and returns one :class:`Detection` per frame. This modu
 the pieces, each in its own module:
 
 * :mod:`pp_vision.detector_config`: the settings, :class:`DetectorConfig`;
-* :mod:`pp_vision.images`: decoding ``sensor_msgs/Image`` fields, the input check, the
-  annotated debug image;
+* :mod:`pp_vision.images`: decoding ``sensor_msgs/Image`` fields, the input check;
 * :mod:`pp_vision.colour`: the HSV box, the coarse mask and the per-pixel ball weight
   (colour ramp or background unmixing);
 * :mod:`pp_vision.background`: the background image of the static camera;

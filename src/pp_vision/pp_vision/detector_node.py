@@ -8,7 +8,8 @@ Sources (parameter `source`):
           (`detector.mono_threshold`, `detector.mono_ramp`): no colour, no background
           model, so the ball must be brighter than everything else the camera sees
   video   a video file `video_path`, played at `video_fps` (0 = the file's rate), stamped
-          with the node clock at each frame and `frame_id`
+          with the node clock at each frame and `frame_id`; with `video_wait_for` N the
+          first frame waits until N readers of the detections are matched
 The simulated rig runs the same detector core inside pp_sim's camera processes.
 
 Detectors (parameter `ball`, read-only):
@@ -26,23 +27,27 @@ Detectors (parameter `ball`, read-only):
 Both sets of parameters may change at run time (validated; a bad value is refused with
 the reason and the old configuration stays); a change resets the detector.
 
-Bad frames are rejected and counted (the count is in the report every 5 s, the warning
-throttled): a message that is no Image, an image that does not decode, a frame the
-detector cannot search (smaller than its coarse grid: the detector is reset). A change
-of encoding resets the detector: another camera mode, whose background is not the one
-it kept.
+The node declares the parameters, converts the messages and calls the core
+(pp_vision.detector_core.DetectorCore), which chooses the detector for the parameters,
+admits each frame and detects in it. Bad frames are rejected and counted by kind
+(pp_common.faults.FaultLog; the total and the kinds are in the report every 5 s, the
+warning throttled per kind with its running count): a message that is no Image, an image
+over `max_image_pixels` (refused before it is decoded), one that does not decode, a mono
+frame for the cluttered-frame search, a frame the detector cannot search (smaller than
+its coarse grid: the detector is reset). A change of encoding resets the detector:
+another camera mode, whose background is not the one it kept.
 
 Publishes `detection_topic` (pp_msgs/BallDetection, sensor-data QoS) and, when
 `debug_image_rate` > 0, an annotated `debug_image` (sensor_msgs/Image) at that rate.
 """
 
+import logging
 import time
 
 import cv2
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 
-from pp_common.config import find_config_file
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor, updated_dataclass,
@@ -50,19 +55,18 @@ from pp_common.ros_params import (declare_dataclass_parameters, descriptor, upda
 from pp_common.ros_qos import reliable, SENSOR_QOS
 from pp_msgs.msg import BallDetection
 from pp_vision.adapters import (bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg,
-                                image_from_msg)
-from pp_vision.detector import BallDetector
-from pp_vision.ball_calibration import load_config
+                                raw_frame_from_msg)
 from pp_vision.detector_config import DetectorConfig
-from pp_vision.images import annotate, check_image
-from pp_vision.presets import PRESETS
-from pp_vision.stream_search import StreamSearch, StreamSettings
+from pp_vision.detector_core import annotate, DetectorCore, MAX_IMAGE_PIXELS
+from pp_vision.stream_search import StreamSettings
 
 #: Prefix of the StreamSettings parameters.
 STREAM_PARAM_PREFIX = 'stream.'
 
 #: seconds between the node's frame-count reports
 REPORT_PERIOD = 5.0
+#: [s] fewest seconds between two notes of a detector reset on a new encoding
+NOTE_THROTTLE = 1.0
 
 
 class DetectorNode(Node):
@@ -89,7 +93,7 @@ class DetectorNode(Node):
         self.declare_parameter('image_depth', 20, descriptor(
             'queue depth of the reliable image subscription (image_reliable)',
             int_range=(1, 100), **ro))
-        self.declare_parameter('max_image_pixels', 26_214_400, descriptor(
+        self.declare_parameter('max_image_pixels', MAX_IMAGE_PIXELS, descriptor(
             'largest image accepted, width x height [px] (default 5120 x 5120); a larger '
             'one is rejected before it is decoded', int_range=(4, 1 << 30), **ro))
         self.declare_parameter('video_path', '', descriptor(
@@ -98,6 +102,9 @@ class DetectorNode(Node):
             "playback rate [Hz], 0 = the file's own (source=video)", **ro))
         self.declare_parameter('video_loop', False, descriptor(
             'restart the video at its end', **ro))
+        self.declare_parameter('video_wait_for', 0, descriptor(
+            'subscribers of the detection topic to wait for before the first video frame '
+            '(0: play at once; like `pp bag play --wait-for`)', int_range=(0, 100), **ro))
         self.declare_parameter('frame_id', 'camera_optical', descriptor(
             'camera frame id for video frames (topic frames keep theirs)', **ro))
         self.declare_parameter('detection_topic', 'ball/detections', descriptor(
@@ -108,23 +115,18 @@ class DetectorNode(Node):
             "the ball's appearance for the cluttered-frame search: white, orange or a "
             '`pp calibrate ball` YAML file (relative to config/); empty = the tracking '
             'colour detector (detector.*)', **ro))
-        self.config = declare_dataclass_parameters(self, DetectorConfig, DETECTOR_PARAM_PREFIX)
-        self.stream = declare_dataclass_parameters(self, StreamSettings, STREAM_PARAM_PREFIX)
-        self.appearance = self._appearance(g('ball').value)
-        self.detector = self._make_detector()
+        config = declare_dataclass_parameters(self, DetectorConfig, DETECTOR_PARAM_PREFIX)
+        stream = declare_dataclass_parameters(self, StreamSettings, STREAM_PARAM_PREFIX)
+        self.core = DetectorCore(config, stream, g('ball').value,
+                                 g('max_image_pixels').value, self._note)
         ValidatedParameters(self, self._validate, self._apply)
         self.pub = self.create_publisher(BallDetection, g('detection_topic').value,
                                          SENSOR_QOS)
         self.debug_pub = self.create_publisher(Image, 'debug_image', SENSOR_QOS)
-        self.frames = 0
-        self.found = 0
-        self.rejected = 0
         self.detect_time = 0.0          # wall time of decoding and detection [s]
         self.detect_cpu = 0.0           # CPU time of this thread in them [s]
         self._reported = (0, 0.0, 0.0)  # frames, detect time and CPU at the last report
         self.silent = 0                 # reports with no frame though a publisher matched
-        self._encodings = set()
-        self._encoding = None           # the encoding of the latest frame detected
         self._last_debug = 0.0
         source = g('source').value
         if source == 'topic':
@@ -144,21 +146,32 @@ class DetectorNode(Node):
         else:
             raise ValueError(f'parameter source: {source!r} is not one of topic, video')
         self.create_timer(REPORT_PERIOD, self._report)
-        what = ('the tracking colour detector' if self.appearance is None else
-                f'the cluttered-frame search for the {self.appearance.name} ball '
-                f'({g("ball").value})')
         self.get_logger().info(f'detecting the ball in {where} -> {self.pub.topic_name} '
-                               f'with {what}')
+                               f'with {self.core.description}')
+
+    def _note(self, level: int, text: str) -> None:
+        """A note of the core (no fault) in the node's log."""
+        if level >= logging.WARNING:
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text, throttle_duration_sec=NOTE_THROTTLE)
+
+    def _log_faults(self) -> None:
+        for line in self.core.faults.due(time.monotonic()):
+            self.get_logger().warning(line)
 
     def _report(self):
-        n = self.frames - self._reported[0]
+        core, faults = self.core, self.core.faults
+        n = core.frames - self._reported[0]
         t = self.detect_time - self._reported[1]
         cpu = self.detect_cpu - self._reported[2]
-        if n or self.rejected:
+        if n or faults.total:
+            kinds = {k: c for k, c in faults.counts.items() if c}
             self.get_logger().info(
-                f'{self.frames} frames, ball found in {self.found}, {self.rejected} '
-                f'rejected; decoding and detection {1e3 * t / max(n, 1):.2f} ms per frame '
-                f'({1e3 * cpu / max(n, 1):.2f} ms CPU) over the last {n}')
+                f'{core.frames} frames, ball found in {core.found}, {faults.total} '
+                f'rejected{f" {kinds}" if kinds else ""}; decoding and detection '
+                f'{1e3 * t / max(n, 1):.2f} ms per frame ({1e3 * cpu / max(n, 1):.2f} ms '
+                f'CPU) over the last {n}')
         elif hasattr(self, 'sub') and self.sub.get_publisher_count() > 0:
             # matched but nothing arrives: a stalled camera, or a reader that gets no data
             # (seen after a cold respawn of a SIGKILLed detector: docs/LAUNCH.md, Faults)
@@ -167,94 +180,44 @@ class DetectorNode(Node):
                 f'no frame on {self.sub.topic_name} in the last {REPORT_PERIOD:.0f} s though '
                 f'{self.sub.get_publisher_count()} publisher(s) are matched '
                 f'({self.silent} such reports so far)')
-        self._reported = (self.frames, self.detect_time, self.detect_cpu)
-
-    def _appearance(self, ball):
-        """The BallAppearance of the `ball` parameter (None: the colour detector)."""
-        if not ball:
-            return None
-        if ball in PRESETS:
-            return PRESETS[ball]
-        try:
-            return load_config(find_config_file(ball))
-        except (FileNotFoundError, ValueError) as exc:
-            raise ValueError(f'parameter ball: {exc}') from None
-
-    def _make_detector(self):
-        if self.appearance is None:
-            return BallDetector(self.config)
-        return StreamSearch(self.appearance, self.stream)
+        self._reported = (core.frames, self.detect_time, self.detect_cpu)
+        self._log_faults()
 
     def _validate(self, params):
         """The (detector, stream) settings `params` make; ValueError if they are invalid."""
         try:
-            return (updated_dataclass(self.config, params, DETECTOR_PARAM_PREFIX),
-                    updated_dataclass(self.stream, params, STREAM_PARAM_PREFIX))
+            return (updated_dataclass(self.core.config, params, DETECTOR_PARAM_PREFIX),
+                    updated_dataclass(self.core.stream, params, STREAM_PARAM_PREFIX))
         except ValueError as exc:
             raise ValueError(f'detector parameters: {exc}') from exc
 
     def _apply(self, settings):
-        if settings != (self.config, self.stream):
-            self.config, self.stream = settings
-            self.detector = self._make_detector()
+        self.core.configure(*settings)
 
     def _on_malformed(self, exc: Exception):
-        self.rejected += 1
-        self.get_logger().warning(f'a message on {self.sub.topic_name} is no Image: {exc} '
-                                  f'({self.rejected} rejected so far)',
-                                  throttle_duration_sec=1.0)
+        self.core.faults.add('malformed', f'a message on {self.sub.topic_name} is no Image: '
+                             f'{exc}')
+        self._log_faults()
 
     def _on_image(self, msg: Image):
         t0, c0 = time.perf_counter(), time.thread_time()
-        try:
-            limit = self.get_parameter('max_image_pixels').value
-            if msg.width * msg.height > limit:
-                raise ValueError(f'width, height: {msg.width} x {msg.height} is more than '
-                                 f'max_image_pixels = {limit}')
-            image = check_image(image_from_msg(msg))      # decodable and detectable
-        except (TypeError, ValueError) as exc:
-            self.rejected += 1
-            self.get_logger().warning(f'image {msg.header.frame_id} rejected: {exc} '
-                                      f'({self.rejected} rejected so far)',
-                                      throttle_duration_sec=1.0)
+        image = self.core.admit(raw_frame_from_msg(msg))
+        if image is None:
+            self._log_faults()
             return
-        if image.ndim == 2 and self.appearance is not None:
-            self.rejected += 1
-            self.get_logger().warning(
-                f'image {msg.header.frame_id} rejected: {msg.encoding} frames carry no '
-                f'colour, and parameter ball = {self.get_parameter("ball").value!r} needs '
-                f'colour or Bayer frames ({self.rejected} rejected so far)',
-                throttle_duration_sec=1.0)
-            return
-        if msg.encoding not in self._encodings:
-            self._encodings.add(msg.encoding)
-            if image.ndim == 2:
-                c = self.config
-                self.get_logger().warning(
-                    f'{msg.encoding} frames from {msg.header.frame_id}: brightness model '
-                    f'only (ball brighter than detector.mono_threshold = '
-                    f'{c.mono_threshold} DN, ramp {c.mono_ramp} DN; no colour, no '
-                    f'background): send colour or Bayer frames unless the ball is the '
-                    f'brightest thing in view')
-        if msg.encoding != self._encoding:
-            # another encoding is another camera mode: the background and the track were
-            # of the frames before (the detector resets itself on a new frame size)
-            if self._encoding is not None:
-                self.detector.reset()
-                self.get_logger().info(
-                    f'frames from {msg.header.frame_id} now in {msg.encoding} (were '
-                    f'{self._encoding}): detector reset', throttle_duration_sec=1.0)
-            self._encoding = msg.encoding
         self._process(image, msg.header, t0, c0)
 
     def _on_video_timer(self):
+        if self.core.frames == 0 and \
+                self.pub.get_subscription_count() < self.get_parameter('video_wait_for').value:
+            return                              # the reader is not matched yet
         ok, image = self.cap.read()
         if not ok:
             if self.get_parameter('video_loop').value:
                 self.cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
-                self.detector.reset()
+                self.core.reset()
                 return
-            self.get_logger().info(f'video ended after {self.frames} frames')
+            self.get_logger().info(f'video ended after {self.core.frames} frames')
             self.timer.cancel()
             return
         msg = Image()
@@ -267,21 +230,14 @@ class DetectorNode(Node):
         began (default now)."""
         t0 = time.perf_counter() if t0 is None else t0
         c0 = time.thread_time() if c0 is None else c0
-        try:
-            det = self.detector.detect(image)
-        except (cv2.error, ValueError) as exc:   # a frame the detector cannot search
-            self.rejected += 1                   # (smaller than its coarse grid, say)
-            self.detector.reset()
-            self.get_logger().warning(
-                f'image {header.frame_id} rejected: {image.shape[1]}x{image.shape[0]} '
-                f'frame: the detector failed on it ({str(exc).strip()[-120:]}); detector '
-                f'reset ({self.rejected} rejected so far)', throttle_duration_sec=1.0)
+        index = self.core.frames
+        det = self.core.detect(image, header.frame_id)
+        if det is None:                         # counted by the core
+            self._log_faults()
             return
         dt = time.perf_counter() - t0
         self.detect_cpu += time.thread_time() - c0
-        self.pub.publish(detection_to_msg(det, header.stamp, header.frame_id, self.frames, dt))
-        self.frames += 1
-        self.found += bool(det.found)
+        self.pub.publish(detection_to_msg(det, header.stamp, header.frame_id, index, dt))
         self.detect_time += dt
         rate = self.get_parameter('debug_image_rate').value
         now = time.monotonic()

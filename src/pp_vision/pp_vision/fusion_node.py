@@ -22,7 +22,7 @@ from pp_common.config import find_config_file
 from pp_common.faults import BadInput
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
-from pp_common.ros_params import descriptor
+from pp_common.ros_params import declare_dataclass_parameters, descriptor
 from pp_common.ros_qos import best_effort, STREAM_QOS
 from pp_msgs.msg import BallDetection, BallState
 from pp_physics.envelope import Envelope, ENVELOPE_PARAMETERS
@@ -79,9 +79,11 @@ class FusionNode(Node):
             'a detection whose stamp is further than this from the rig clock (the median '
             'of the latest stamps of the cameras) is not fused; its camera restarts at its next '
             'frame on the clock [s] (> max_delay)', float_range=(0.1, 3600.0), **ro))
-        for name, text, bounds in ENVELOPE_PARAMETERS:
-            self.declare_parameter(f'envelope.{name}', getattr(Envelope(), name), descriptor(
-                f'{text}; a fused point outside is not published', float_range=bounds, **ro))
+        envelope = declare_dataclass_parameters(
+            self, Envelope, 'envelope.', read_only=True,
+            ranges={name: bounds for name, _, bounds in ENVELOPE_PARAMETERS},
+            docs={name: f'{text}; a fused point outside is not published'
+                  for name, text, _ in ENVELOPE_PARAMETERS})
         self.declare_parameter('velocity_window', 7, descriptor(
             'points in the sliding velocity fit', int_range=(4, 50), **ro))
         self.declare_parameter('detection_topic', 'ball/detections', descriptor(
@@ -103,8 +105,6 @@ class FusionNode(Node):
         if not g('max_stamp_jump').value > g('max_delay').value:
             raise ValueError(f'parameter max_stamp_jump: {g("max_stamp_jump").value} must '
                              f'exceed max_delay {g("max_delay").value}')
-        envelope = Envelope(**{name: g(f'envelope.{name}').value
-                               for name, _, _ in ENVELOPE_PARAMETERS})
         self.core = FusionCore(self.rig, tri, tolerance=g('sync_tolerance').value,
                                velocity_window=g('velocity_window').value,
                                max_delay=g('max_delay').value,

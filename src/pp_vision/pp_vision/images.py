@@ -1,6 +1,6 @@
 """Images in and out of the detector: decoding ``sensor_msgs/Image`` fields (colour, mono and
-Bayer mosaics), encoding a rendered BGR frame as a camera would send it, the input check, the
-annotated debug image.
+Bayer mosaics), encoding a rendered BGR frame as a camera would send it, the input check (the
+annotated debug image is pp_vision.detector_core's).
 
 Pure core (numpy and OpenCV, no rclpy). Pixel convention (as :mod:`pp_vision.camera` and
 ``pp_sim.render``): the centre of the top-left pixel is (0, 0), ``u`` to the right, ``v`` down.
@@ -12,13 +12,10 @@ second and third pixels of its second row, so its constants are offset from ROS'
 the four, checked by a mosaic-then-demosaic round trip in the tests.
 """
 
-from typing import TYPE_CHECKING, Union
+from typing import Union
 
 import cv2
 import numpy as np
-
-if TYPE_CHECKING:
-    from pp_vision.detector import Detection
 
 #: ROS Bayer encodings -> the OpenCV demosaicing code (bilinear) that gives BGR.
 BAYER_TO_BGR = {
@@ -130,15 +127,4 @@ def from_bgr(image: np.ndarray, encoding: str) -> np.ndarray:
     (rr, rc), (br, bc) = BAYER_RB[encoding]
     out[rr::2, rc::2] = img[rr::2, rc::2, 2]
     out[br::2, bc::2] = img[br::2, bc::2, 0]
-    return out
-
-
-def annotate(image: np.ndarray, det: 'Detection') -> np.ndarray:
-    """A BGR copy of ``image`` (BGR or mono) with the detection ``det`` drawn on it."""
-    out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
-    if det.found:
-        c = (int(round(det.u)), int(round(det.v)))
-        cv2.circle(out, c, max(3, int(round(det.radius * 2))), (0, 255, 0), 1)
-        cv2.putText(out, f'{det.score:.2f}{" T" if det.tracked else ""}', (c[0] + 8, c[1] - 8),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 255, 0), 1)
     return out

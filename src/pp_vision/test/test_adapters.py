@@ -1,4 +1,4 @@
-"""Tests of the message adapters and the debug image, built without rclpy.init."""
+"""Tests of the message adapters, built without rclpy.init."""
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -6,7 +6,7 @@ from builtin_interfaces.msg import Time
 from pp_vision.adapters import (bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_from_msg,
                                 detection_to_msg)
 from pp_vision.detector import Detection
-from pp_vision.images import annotate, to_bgr
+from pp_vision.images import to_bgr
 
 
 def test_bgr_image_message_round_trip():
@@ -25,14 +25,6 @@ def test_detection_message_round_trip():
     assert detection_from_msg(msg) == ('cam', 1.5, True, 10.5, 20.25)
     empty = detection_to_msg(Detection(), Time(), 'cam', 8, 0.001)
     assert not empty.found and empty.u == 0.0
-
-
-def test_annotate_draws_on_a_copy():
-    det = Detection(found=True, u=20.0, v=15.0, radius=3.0, score=0.8)
-    for img in (np.zeros((40, 50, 3), np.uint8), np.zeros((40, 50), np.uint8)):
-        out = annotate(img, det)
-        assert out.shape == (40, 50, 3) and out.any() and not img.any()
-    assert not annotate(np.zeros((40, 50, 3), np.uint8), Detection()).any()
 
 
 def test_parameter_prefix():

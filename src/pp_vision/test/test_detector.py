@@ -1,6 +1,6 @@
 """Tests of the ball detector core: decoding, synthetic balls, tracking, the naive baseline.
 
-The test on frames rendered by pp_sim is test/test_vision_rendered.py (pp_sim depends on
+The test on frames rendered by pp_sim is test/data/test_vision_rendered.py (pp_sim depends on
 pp_vision, so pp_vision's own tests do not import it)."""
 
 import array

@@ -1,4 +1,4 @@
-"""Bad input into the fusion core (issue 13): each kind counted, none stops a camera or
+"""Bad input into the fusion core: each kind counted, none stops a camera or
 poisons the state; good input after it is fused again."""
 
 from pathlib import Path

@@ -1,6 +1,6 @@
 """Tests of the rig calibration cores (pp_vision.rig_calibration, table_calibration) and the
 rig file's calibration metadata, on boards drawn here with OpenCV and on exact projections
-(the rendered end-to-end check is test/test_calibrate_cli.py and `pp bench calibration`)."""
+(the rendered end-to-end check is test/cli/test_calibrate_cli.py and `pp bench calibration`)."""
 
 import math
 from pathlib import Path

@@ -3,7 +3,8 @@
 The filter (spin prior, drag estimated from its prior, full model, spin-aware bounce) runs
 through the observations, incrementally over a growing flight; its state is rolled out with
 the full model at the estimated drag (:mod:`pp_predict.physics.rollout`) and its covariance
-carried to the strike plane.
+carried to the strike plane. The only predictor that estimates the spin, it also gives the
+spin at the strike (``Prediction.strike_spin``) and its covariance block.
 
 Measurement noise: :meth:`EkfPredictor.predict` uses the configured default
 (``EkfConfig.noise_along`` / ``noise_across``, anisotropic about the flight direction) for
@@ -136,13 +137,18 @@ class EkfPredictor(Predictor):
         ro = rollout(state, ekf.t, ekf.t, sx, step, self._rebound, f.table,
                      f.ball.radius, c.rollout, bounce is not None)
         pred = prediction_from_rollout(self.name, ekf.t, ekf.n, ro, bounce)
-        if c.covariance and ro.strike is not None:
-            pred.strike_covariance = self._strike_covariance(ekf, ro, k_d)
+        if ro.strike is not None:
+            pred.strike_spin = strike_spin(ro, step)
+            if c.covariance:
+                pred.strike_covariance, pred.strike_spin_covariance = \
+                    self._strike_covariance(ekf, ro, k_d)
         return pred
 
-    def _strike_covariance(self, ekf: BallEkf, ro: Rollout, k_d: float) -> np.ndarray:
-        """Filter covariance carried along the rollout (at its drag ``k_d`` [1/m]) and
-        projected on the strike plane."""
+    def _strike_covariance(self, ekf: BallEkf, ro: Rollout, k_d: float
+                           ) -> Tuple[np.ndarray, np.ndarray]:
+        """Filter covariance carried along the rollout (at its drag ``k_d`` [1/m]) to the
+        strike: (position block projected on the strike plane [m^2], spin block
+        [rad^2/s^2])."""
         f = self.config.filter
         ball = f.ball
         cov = ekf.P.copy()
@@ -182,7 +188,20 @@ class EkfPredictor(Predictor):
         j = np.eye(3)
         if abs(v[0]) > 1e-6:
             j[:, 0] -= v / v[0]          # slide each perturbed point along v to the plane
-        return j @ cov[0:3, 0:3] @ j.T
+        return j @ cov[0:3, 0:3] @ j.T, cov[6:9, 6:9].copy()
+
+
+def strike_spin(ro: Rollout, step) -> np.ndarray:
+    """The spin of a rollout's state at its strike [rad/s]: the last state at or before
+    the strike time (after a contact there, the state just after it), stepped to it."""
+    t_s = ro.strike.t
+    t_k, s_k = ro.times[0], ro.states[0]
+    for tk, sk in zip(ro.times, ro.states):
+        if tk > t_s:
+            break
+        t_k, s_k = tk, sk
+    h = t_s - t_k
+    return np.array((step(s_k, h) if h > 0.0 else s_k)[6:9], dtype=float)
 
 
 def observation_covariances(covariances, t_in, k: int) -> np.ndarray:

@@ -12,13 +12,13 @@ tag ``REBOUND_MODEL_FORMAT``; :mod:`pp_predict.physics.rebound_fit` fits it on t
 flights.
 """
 
-import json
 from pathlib import Path
 from typing import Dict, Optional, Tuple, Union
 
 import numpy as np
 
 from pp_common.config import config_path
+from pp_common.model_files import read_json_model, save_json_model
 
 REBOUND_MODEL_FORMAT = 'pp-paper002-rebound/1'
 REBOUND_MODEL_FILE = 'paper002_rebound.json'
@@ -92,19 +92,13 @@ def save_rebound_model(model: Dict[str, object], path: Union[str, Path],
     data = dict(model)
     if source:
         data['source'] = dict(source)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=1) + '\n')
-    return path
+    return save_json_model(path, data)
 
 
 def load_rebound_model(path: Union[str, Path]) -> Dict[str, object]:
     """Read a rebound model written by :func:`save_rebound_model`."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ValueError(f'{path}: cannot read a rebound model: {exc}') from exc
+    data = read_json_model(path, 'a rebound model')
     if data.get('format') != REBOUND_MODEL_FORMAT:
         raise ValueError(f'{path}: format must be {REBOUND_MODEL_FORMAT!r}, got '
                          f'{data.get("format")!r}')

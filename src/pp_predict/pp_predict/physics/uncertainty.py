@@ -28,7 +28,6 @@ and stored as JSON with the format tag
 quadratic least-squares fit of the window and a few flops (about 40 us).
 """
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +36,7 @@ from typing import Dict, Optional, Union
 import numpy as np
 
 from pp_common.config import config_path
+from pp_common.model_files import read_json_model, save_json_model
 
 UNCERTAINTY_MODEL_FORMAT = 'pp-physics-uncertainty/1'
 UNCERTAINTY_MODEL_FILE = 'physics_uncertainty.json'
@@ -186,19 +186,13 @@ def validate_uncertainty_model(model: Dict[str, object]) -> Dict[str, object]:
 def save_uncertainty_model(model: Dict[str, object], path: Union[str, Path]) -> Path:
     """Write a model (``format``, ``predictors``, bookkeeping) as JSON."""
     validate_uncertainty_model(model)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(model, indent=1) + '\n')
-    return path
+    return save_json_model(path, model)
 
 
 def load_uncertainty_model(path: Union[str, Path]) -> Dict[str, object]:
     """Read a model written by :func:`save_uncertainty_model`; ValueError naming the file."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ValueError(f'{path}: cannot read an uncertainty model: {exc}') from exc
+    data = read_json_model(path, 'an uncertainty model')
     try:
         return validate_uncertainty_model(data)
     except ValueError as exc:

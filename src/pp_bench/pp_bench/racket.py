@@ -1,0 +1,400 @@
+"""`pp bench racket`: the racket planners on paper 004's landing protocol, side by side.
+
+Incoming balls come from the simulated launcher (pp_sim.launcher: per-ball randomized drag,
+Magnus, restitution and friction) in four spin classes (topspin, backspin, nospin,
+sidespin); each is hit where its true flight crosses the strike plane x = 0.4 m after its
+bounce (paper 004's hit plane). For every target of a layout (paper 004's 3x3 grid of the
+opponent's half, or the 6-target layout) the same `balls_per_target` incoming balls (a
+quarter per spin class) are planned by each planner and executed by the simulator's
+referee (pp_sim.referee.judge_strike: the racket at the plan's pose and velocity at the
+hit time, paper 003's impact with racket coefficients drawn per ball around the nominal
+ones the planners assume, then the ball's own flight). Two feeds:
+
+* ``true``: the planner gets the true incoming state at the hit (hit point, velocity, spin
+  and vertical acceleration);
+* ``predicted``: the end-to-end case: noisy observations of the incoming flight (169 Hz,
+  3 mm / 1 mm, as `pp sim generate`) up to the moment the goal must be sent (the hit time
+  minus the lead time) go to a predictor (`physics/ekf` by default), whose strike-plane
+  crossing is the planner's request, made exactly as the planner node makes it from the
+  published PredictedTrajectory (pp_racket.adapters.request_from_prediction: hit point,
+  time and velocity, and the vertical acceleration and spin that the predicted velocities
+  imply); the racket then goes to that predicted point at that time.
+
+A ball counts as landed when its return first touches the opponent's half; the landing
+error is the distance in the table plane from the target. Balls that do not land there
+(net, out, missed by the racket, no plan) count against every success rate and the
+returned rate, and are left out of the error statistics, which the table says with `n`
+landed.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from std_msgs.msg import Header
+
+from pp_common import seeds
+from pp_common.stamps import to_time
+from pp_physics.flight import acceleration
+from pp_physics.params import RacketParams
+from pp_physics.simulate import Trajectory
+from pp_predict.adapters import prediction_to_msg
+from pp_racket.adapters import request_from_prediction
+from pp_racket.base import NoSolution, PlannerConfig, StrikeRequest
+from pp_racket.registry import make_planner
+from pp_sim.dataset import ObservationConfig, observe
+from pp_sim.flight_samples import strike_crossing
+from pp_sim.launcher import Launcher, LauncherConfig, Serve
+from pp_sim.strike_dataset import PRE_CALIBRATION_SPREAD
+from pp_sim.referee import judge_strike, OUTCOME_RETURNED, StrikeCommand
+
+STRIKE_X = 0.4                      #: [m] paper 004's hit plane (X = 400 mm)
+SPIN_CLASSES = ('topspin', 'backspin', 'nospin', 'sidespin')
+BLOCKS_CM = (40, 30, 20)
+
+#: paper 004 §3.4: centres of the 3x3 grid of the opponent's half (x in [1.37, 2.74],
+#: |y| <= 0.7625), numbered row by row from the net, robot's left first
+GRID9 = tuple((x, y) for x in (1.5983, 2.0550, 2.5117) for y in (0.5083, 0.0, -0.5083))
+#: paper 004 §3.5's six equal squares of the part of the opponent's half its cameras saw;
+#: it gives no coordinates, so this layout is ours: x in [1.37, 2.20] in two rows, three
+#: columns across the table
+GRID6 = tuple((x, y) for x in (1.5775, 1.9925) for y in (0.5083, 0.0, -0.5083))
+LAYOUTS = {'grid9': GRID9, 'grid6': GRID6}
+
+#: the benchmark's rows: label -> (registry name, speed mode)
+VARIANTS = {
+    'physics': ('physics', 'fixed'),
+    'physics_free': ('physics', 'free'),
+    'cascade': ('cascade', 'fixed'),
+    'cascade_free': ('cascade', 'free'),
+    'cascade_spin': ('cascade_spin', 'fixed'),
+    'lwr': ('lwr', 'fixed'),
+}
+#: the feeds: 'true' and 'predicted' as above; 'true_nominal_racket' is 'true' with the
+#: racket the planners assume (no per-ball draw): the in-model figure beside the other two
+FEEDS = ('true', 'predicted', 'true_nominal_racket')
+
+
+@dataclass
+class IncomingBall:
+    """One served ball and its true state where it crosses the hit plane."""
+
+    serve: Serve
+    spin_class: str
+    t_hit: float
+    p: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    a_z: float
+
+    @property
+    def trajectory(self) -> Trajectory:
+        return self.serve.trajectory
+
+
+def incoming_balls(n_per_class: int, seed: int) -> List[IncomingBall]:
+    """`n_per_class` balls of each spin class that cross the hit plane after their bounce."""
+    out = []
+    for k, cls in enumerate(SPIN_CLASSES):
+        launcher = Launcher(LauncherConfig(presets=(cls,), preset_weights=(1.0,),
+                                           spread=PRE_CALIBRATION_SPREAD),
+                            seed=seed * 10 + k)
+        got = 0
+        while got < n_per_class:
+            serve = launcher.serve()
+            c = strike_crossing(serve.trajectory, STRIKE_X)
+            if c is None:
+                continue
+            t = float(c['t'])
+            p, v, w = serve.trajectory.state_at(t, serve.ball)
+            a_z = float(acceleration(v, w, serve.ball)[2])
+            out.append(IncomingBall(serve, cls, t, p, v, w, a_z))
+            got += 1
+    return out
+
+
+def racket_for(rng: np.random.Generator, nominal: RacketParams) -> RacketParams:
+    """The coefficients of the simulated racket for one ball (the planners know `nominal`)."""
+    from pp_physics.randomize import sample_racket
+    return sample_racket(rng, nominal)
+
+
+def true_request(ball: IncomingBall, target) -> StrikeRequest:
+    """The planner's request from the truth at the hit."""
+    return StrikeRequest(hit_point=ball.p, ball_velocity=ball.v, target=target,
+                         ball_acceleration_z=ball.a_z, ball_spin=ball.w, t_hit=ball.t_hit)
+
+
+def predicted_request(ball: IncomingBall, target, predictor, lead_time: float,
+                      rng: np.random.Generator) -> Optional[StrikeRequest]:
+    """The planner's request from the predictor's output when the goal must be sent."""
+    times, pts = observe(ball.trajectory, ObservationConfig(), rng)
+    keep = times <= ball.t_hit - lead_time
+    if keep.sum() < 10:
+        return None
+    try:
+        pred = predictor.predict(times[keep], pts[keep], STRIKE_X)
+    except ValueError:
+        return None
+    # the planner node's own path: the prediction as the message it would publish, the
+    # request as the node's adapter makes it (a_z and spin from the predicted velocities)
+    header = Header()
+    header.stamp = to_time(float(pred.t_ref))
+    msg = prediction_to_msg(pred, header, 0, STRIKE_X, 0.0)
+    try:
+        return request_from_prediction(msg, target)
+    except ValueError:
+        return None
+
+
+def execute(ball: IncomingBall, request: StrikeRequest, plan, target,
+            racket: RacketParams):
+    """The referee's verdict on the plan, executed at the request's hit time and point."""
+    cmd = StrikeCommand(t=request.t_hit, hit_point=tuple(request.hit_point),
+                        orientation=tuple(plan.normal),
+                        racket_velocity=tuple(plan.racket_velocity), target=tuple(target))
+    verdict, _ = judge_strike(ball.trajectory, cmd, ball.serve.ball, ball.serve.table, racket)
+    return verdict
+
+
+@dataclass
+class Shot:
+    """One planned and executed ball."""
+
+    target_index: int
+    spin_class: str
+    landed: bool
+    returned: bool
+    dx: float = math.nan
+    dy: float = math.nan
+    plan_ms: float = math.nan
+
+    @property
+    def error(self) -> float:
+        return math.hypot(self.dx, self.dy)
+
+
+def run_planner(planner, balls: Sequence[IncomingBall], targets: Sequence[Tuple[float, float]],
+                feed: str, seed: int, predictor=None, lead_time: float = 0.1,
+                nominal: RacketParams = RacketParams()) -> List[Shot]:
+    """Plan and execute every ball against every target (`nominal`: the planner's racket)."""
+    shots = []
+    for ti, (tx, ty) in enumerate(targets):
+        target = np.array([tx, ty, 0.0])
+        rng = np.random.default_rng([seed, ti])
+        for ball in balls:
+            racket = nominal if feed == 'true_nominal_racket' else racket_for(rng, nominal)
+            if feed in ('true', 'true_nominal_racket'):
+                req = true_request(ball, target)
+            else:
+                req = predicted_request(ball, target, predictor, lead_time, rng)
+            if req is None:
+                shots.append(Shot(ti, ball.spin_class, False, False))
+                continue
+            t0 = time.perf_counter()
+            try:
+                plan = planner.plan(req)
+            except NoSolution:
+                shots.append(Shot(ti, ball.spin_class, False, False,
+                                  plan_ms=(time.perf_counter() - t0) * 1e3))
+                continue
+            ms = (time.perf_counter() - t0) * 1e3
+            v = execute(ball, req, plan, target, racket)
+            landed = v.outcome == OUTCOME_RETURNED and v.landing_point is not None
+            shot = Shot(ti, ball.spin_class, landed, landed, plan_ms=ms)
+            if landed:
+                shot.dx = float(v.landing_point[0] - tx)
+                shot.dy = float(v.landing_point[1] - ty)
+            shots.append(shot)
+    return shots
+
+
+def _success(shots: Sequence[Shot], block_cm: int) -> float:
+    if not shots:
+        return math.nan
+    half = block_cm / 200.0
+    return sum(1 for s in shots if s.landed and abs(s.dx) <= half and abs(s.dy) <= half) \
+        / len(shots)
+
+
+def summarize(shots: Sequence[Shot], n_targets: int, parameters: int) -> Dict[str, object]:
+    """The figures of one planner and feed (rates as fractions)."""
+    err = np.array([s.error for s in shots if s.landed]) * 1e3
+    ms = np.array([s.plan_ms for s in shots if math.isfinite(s.plan_ms)])
+    out: Dict[str, object] = {
+        'n': len(shots), 'n_landed': int(len(err)),
+        'mean_error_mm': float(err.mean()) if len(err) else math.nan,
+        'sd_error_mm': float(err.std()) if len(err) else math.nan,
+        'p95_error_mm': float(np.percentile(err, 95)) if len(err) else math.nan,
+        'returned_rate': sum(s.returned for s in shots) / max(1, len(shots)),
+        'p50_plan_ms': float(np.percentile(ms, 50)) if len(ms) else math.nan,
+        'p99_plan_ms': float(np.percentile(ms, 99)) if len(ms) else math.nan,
+        'parameters': int(parameters),
+    }
+    for b in BLOCKS_CM:
+        out[f'success_{b}cm'] = _success(shots, b)
+    per_target = [_success([s for s in shots if s.target_index == i], 40)
+                  for i in range(n_targets)]
+    out['worst_target_success_40cm'] = float(min(per_target)) if per_target else math.nan
+    out['by_target'] = [{
+        'target': i, 'success_40cm': per_target[i],
+        'mean_error_mm': _mean_error([s for s in shots if s.target_index == i])}
+        for i in range(n_targets)]
+    out['by_spin'] = {c: {'success_40cm': _success([s for s in shots if s.spin_class == c], 40),
+                          'mean_error_mm': _mean_error([s for s in shots
+                                                        if s.spin_class == c])}
+                      for c in SPIN_CLASSES}
+    return out
+
+
+def _mean_error(shots: Sequence[Shot]) -> float:
+    err = [s.error for s in shots if s.landed]
+    return float(np.mean(err) * 1e3) if err else math.nan
+
+
+def planner_config(speed_mode: str = 'fixed') -> PlannerConfig:
+    """The robot the benchmark plans for: PlannerConfig's defaults (fixed mode: 1.5 m/s
+    along +x), in `speed_mode`."""
+    return PlannerConfig(speed_mode=speed_mode)
+
+
+def bench_racket(balls_per_target: int = 100, layout: str = 'grid9',
+                 seed: int = seeds.RACKET_BENCH,
+                 names: Optional[Sequence[str]] = None, predictor_name: str = 'physics/ekf',
+                 lead_time: float = 0.1, feeds: Sequence[str] = FEEDS,
+                 ablation: bool = True, progress=None) -> Dict[str, object]:
+    """Every planner (or `names`) on both feeds; the figures as a JSON-ready dict."""
+    from pp_predict.registry import make_predictor
+
+    if layout not in LAYOUTS:
+        raise ValueError(f'layout {layout!r} is not one of {sorted(LAYOUTS)}')
+    if balls_per_target < len(SPIN_CLASSES):
+        raise ValueError(f'balls per target must be >= {len(SPIN_CLASSES)} (one per spin '
+                         f'class), got {balls_per_target}')
+    targets = LAYOUTS[layout]
+    balls = incoming_balls(balls_per_target // len(SPIN_CLASSES), seed)
+    names = list(names or VARIANTS)
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        raise ValueError(f'unknown planner(s) {unknown}; known: {list(VARIANTS)}')
+    bad_feeds = [f for f in feeds if f not in FEEDS]
+    if bad_feeds:
+        raise ValueError(f'unknown feed(s) {bad_feeds}; known: {list(FEEDS)}')
+    predictor = make_predictor(predictor_name)
+    result: Dict[str, object] = {
+        'layout': layout, 'targets': [list(t) for t in targets], 'seed': seed,
+        'balls_per_target': len(balls), 'strike_x': STRIKE_X, 'lead_time_s': lead_time,
+        'predictor': predictor_name, 'by_feed': {}}
+    for feed in feeds:
+        rows = {}
+        for name in names:
+            registered, mode = VARIANTS[name]
+            planner = make_planner(registered, planner_config(mode))
+            if progress:
+                progress(f'{feed}: {name}')
+            shots = run_planner(planner, balls, targets, feed, seed, predictor, lead_time,
+                                planner_config(mode).racket)
+            rows[name] = summarize(shots, len(targets), planner.parameter_count())
+        result['by_feed'][feed] = rows
+    if ablation:
+        result['ablation'] = bench_ablation(progress=progress)
+    return result
+
+
+#: the learned planners' test set: strike data seed 3002 (training 3000, validation 3001)
+TEST_SEED = seeds.RACKET_TEST
+
+
+def bench_ablation(n_per_cell: int = 100, progress=None) -> Dict[str, object]:
+    """Paper 004's ablation on the strike data test set (fixed racket speed): each sample
+    aimed at its own landing, Parts replaced by the sample's truth (bit 0) or learned (1),
+    executed with the nominal racket as the data were made. The set is generated into
+    build/data/ when missing."""
+    from pp_bringup.paths import repo_root
+    from pp_racket import cascade, cascade_train, lwr
+    from pp_racket.strike_data import load
+    from pp_sim.strike_dataset import generate
+    from pp_common.config import find_config_file
+
+    path = repo_root() / 'build' / 'data' / f'strike_fixed_seed{TEST_SEED}_n{n_per_cell}.npz'
+    if not path.is_file():
+        if progress:
+            progress(f'generating the test set {path.name}')
+        generate(n_per_cell, TEST_SEED, 'fixed', path)
+    ds = load(path)
+    out: Dict[str, object] = {'test_file': path.name, 'test_seed': TEST_SEED, 'n': len(ds),
+                              'rows': {}}
+    for name, module, trainer, bits in (
+            ('cascade', cascade, cascade_train, cascade_train.ABLATION),
+            ('cascade_spin', cascade, cascade_train, cascade_train.ABLATION),
+            ('lwr', lwr, lwr, lwr.ABLATION)):
+        if progress:
+            progress(f'ablation: {name}')
+        model = module.load_model(find_config_file(f'models/{name}.npz'))
+        out['rows'][name] = trainer.landing_ablation(model, ds, bits)
+    return out
+
+
+def format_ablation_table(ab: Dict[str, object]) -> str:
+    """The ablation as a Markdown table."""
+    lines = [f'Ablation on the strike test set (seed {ab["test_seed"]}, {ab["n"]} samples, '
+             'each aimed at its own landing, nominal racket): mean [mm] (SD) and share landed '
+             "per Part bits (1 = learned, 0 = truth), paper 004's order Part 1..4 (LWR: "
+             'its Parts 1..3):', '',
+             '| planner | bits | mean [mm] | SD [mm] | p95 [mm] | landed |',
+             '|---|---|---|---|---|---|']
+    for name, rows in ab['rows'].items():
+        for bits, r in rows.items():
+            lines.append(f'| {name} | {bits} | {r["mean_mm"]:.1f} | {r["sd_mm"]:.1f} | '
+                         f'{r.get("p95_mm", math.nan):.1f} | {r["landed"] * 100:.1f}% |')
+    return '\n'.join(lines)
+
+
+def format_racket_tables(res: Dict[str, object]) -> str:
+    """The benchmark's tables in Markdown."""
+    lines = []
+    for feed, rows in res['by_feed'].items():
+        lines.append(f'{feed} incoming states, {res["layout"]} ({len(res["targets"])} targets '
+                     f'x {res["balls_per_target"]} balls, seed {res["seed"]}'
+                     + (f', predictor {res["predictor"]}, lead time {res["lead_time_s"]} s'
+                        if feed == 'predicted' else '') + '):')
+        lines.append('')
+        lines.append('| planner | landed | returned | mean [mm] | SD [mm] | p95 [mm] | '
+                     'in 40 cm | in 30 cm | in 20 cm | worst target 40 cm | p50 plan [ms] | '
+                     'p99 plan [ms] | parameters |')
+        lines.append('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
+        for name, r in rows.items():
+            lines.append(
+                f'| {name} | {r["n_landed"]}/{r["n"]} | {r["returned_rate"] * 100:.1f}% | '
+                f'{r["mean_error_mm"]:.1f} | {r["sd_error_mm"]:.1f} | {r["p95_error_mm"]:.1f} | '
+                f'{r["success_40cm"] * 100:.1f}% | {r["success_30cm"] * 100:.1f}% | '
+                f'{r["success_20cm"] * 100:.1f}% | '
+                f'{r["worst_target_success_40cm"] * 100:.1f}% | {r["p50_plan_ms"]:.3f} | '
+                f'{r["p99_plan_ms"]:.3f} | {r["parameters"]} |')
+        lines.append('')
+        lines.append(f'{feed}: success inside 40 cm per spin class / mean error [mm]:')
+        lines.append('')
+        lines.append('| planner | ' + ' | '.join(SPIN_CLASSES) + ' |')
+        lines.append('|---|' + '---|' * len(SPIN_CLASSES))
+        for name, r in rows.items():
+            cells = [f'{r["by_spin"][c]["success_40cm"] * 100:.0f}% / '
+                     f'{r["by_spin"][c]["mean_error_mm"]:.0f}' for c in SPIN_CLASSES]
+            lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+        lines.append('')
+        lines.append(f'{feed}: success inside 40 cm per target (numbered row by row from '
+                     'the net):')
+        lines.append('')
+        n_t = len(res['targets'])
+        lines.append('| planner | ' + ' | '.join(str(i + 1) for i in range(n_t)) + ' |')
+        lines.append('|---|' + '---|' * n_t)
+        for name, r in rows.items():
+            lines.append(f'| {name} | ' + ' | '.join(
+                f'{t["success_40cm"] * 100:.0f}%' for t in r['by_target']) + ' |')
+        lines.append('')
+    if 'ablation' in res:
+        lines.append(format_ablation_table(res['ablation']))
+        lines.append('')
+    return '\n'.join(lines)

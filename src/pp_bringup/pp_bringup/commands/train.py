@@ -1,0 +1,167 @@
+"""`pp train WHAT`: the predictor networks, the strike covariance and the racket planners,
+trained on simulated data and written to config/models/ (a `pp.commands` entry point)."""
+
+import json
+import sys
+
+from pp_common import seeds
+from pp_common.cli_errors import check_positive
+from pp_common.config import config_path
+
+
+#: the networks' validation flights (n, seed): every choice between configurations is made on
+#: them (docs/PREDICTORS_ANN.md); the test seeds (2000+) never are
+ANN_VALIDATION = (300, seeds.PREDICT_VALIDATION)
+
+
+def cmd_train(args):
+    import dataclasses
+    from pp_bringup.data_sets import dataset
+    from pp_predict.ann.train import print_progress, train_and_save
+    from pp_predict.ann.train_config import PRESETS, TrainConfig
+
+    # every argument is checked before the data are generated (ValueError: one line, 2)
+    if args.seed not in seeds.PREDICT_TRAIN_SEEDS:
+        raise ValueError(f'--seed {args.seed}: training seeds are 1000-1999 (test sets use '
+                         '2000+)')
+    if args.seed == ANN_VALIDATION[1]:
+        raise ValueError(f'--seed {args.seed} is the validation seed; use another')
+    check_positive(args.n, '--n', ' trajectories')
+    if args.max_iterations is not None:
+        check_positive(args.max_iterations, '--max-iterations')
+    for option, sizes in (('--hidden1', args.hidden1), ('--hidden2', args.hidden2)):
+        for size in sizes or ():
+            check_positive(size, option, ' units')
+    name = args.name or args.what.replace('-', '_')
+    # the shipped models' own settings (PRESETS) unless a model's metadata says otherwise
+    preset = args.preset or args.what.replace('-', '_')
+    if preset not in PRESETS:
+        raise ValueError(f'--preset {preset!r}: unknown; known: {", ".join(sorted(PRESETS))}')
+    cfg = PRESETS[preset]
+    if args.from_model:
+        meta = read_model_metadata(args.from_model)
+        known = {f.name for f in dataclasses.fields(TrainConfig)}
+        cfg = TrainConfig(**{k: v for k, v in meta.get('config', {}).items() if k in known})
+    data = dataset(args.n, args.seed)
+    print(f'training data: {data} ({args.n} simulated trajectories, seed {args.seed})')
+    overrides = {k: v for k, v in (('hidden1', args.hidden1), ('hidden2', args.hidden2),
+                                   ('optimizer', args.optimizer),
+                                   ('max_iterations', args.max_iterations)) if v is not None}
+    cfg = dataclasses.replace(cfg, **overrides)
+    out = config_path(f'models/{name}.npz')
+    validation = dataset(*ANN_VALIDATION)
+    meta = train_and_save(data, out, seed=args.train_seed, config=cfg, progress=print_progress,
+                          validation_csv=validation)
+    print(f'wrote {out} (+ .json); training time {meta.get("training_time_s", 0):.1f} s')
+    ev = meta['evaluation']
+    print(f'validation ({validation.name}, K = {ev["observations"]}): mean '
+          f'{ev["mean_error_mm"]:.1f} mm, median {ev["median_error_mm"]:.1f} mm, success '
+          f'{ev["success_rate"]:.1%}, {ev["failed_predictions"]} failed of {ev["n"]}')
+    return 0
+
+
+def read_model_metadata(path) -> dict:
+    """A model's metadata JSON (`--from-model`); ValueError names the file and the fault."""
+    from pathlib import Path
+    try:
+        meta = json.loads(Path(path).read_text())
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f'--from-model {path}: no such file') from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f'--from-model {path}: {exc}') from exc
+    except json.JSONDecodeError as exc:
+        raise ValueError(f'--from-model {path}: line {exc.lineno}, column {exc.colno}: '
+                         f'{exc.msg}') from exc
+    if not isinstance(meta, dict) or not isinstance(meta.get('config', {}), dict):
+        raise ValueError(f'--from-model {path}: expected a model metadata object with '
+                         '`config`')
+    return meta
+
+
+#: `pp train WHAT` for the racket planners: (speed mode, trainer, model file, options)
+RACKET_MODELS = {
+    'cascade': ('fixed', 'cascade', 'cascade', {}),
+    'cascade-free': ('free', 'cascade', 'cascade_free', {}),
+    'cascade-spin': ('fixed', 'cascade', 'cascade_spin', {'spin_input': True}),
+    'lwr': ('fixed', 'lwr', 'lwr', {}),
+    'lwr-free': ('free', 'lwr', 'lwr_free', {}),
+}
+#: the strike data seeds: training, validation (every choice is made on it), test (the
+#: benchmark's held-out set, only recorded here)
+RACKET_SEEDS = seeds.RACKET_SEEDS
+
+
+def cmd_train_uncertainty(args):
+    """`pp train uncertainty`: the strike covariance of papers 000/002/003 fitted on the
+    validation flights (seed 1500, generated once), written to config/models/."""
+    from pp_bringup.data_sets import dataset
+    from pp_predict.physics import uncertainty_fit
+    data = dataset(*ANN_VALIDATION)
+    print(f'validation flights: {data} ({ANN_VALIDATION[0]} simulated, seed '
+          f'{ANN_VALIDATION[1]})', flush=True)
+    return uncertainty_fit.main(['--data', str(data)])
+
+
+def cmd_train_racket(args):
+    from pp_bringup.paths import repo_root
+    from pp_sim.strike_dataset import generate
+
+    mode, trainer, name, options = RACKET_MODELS[args.what]
+    check_positive(args.n_per_cell, '--n-per-cell', ' samples')
+    data_dir = repo_root() / 'build' / 'data'
+    paths = []
+    for seed in RACKET_SEEDS[:2]:
+        path = data_dir / f'strike_{mode}_seed{seed}_n{args.n_per_cell}.npz'
+        if not path.is_file():
+            print(f'generating {path.name} ({args.n_per_cell} samples per cell, seed {seed})',
+                  flush=True)
+            generate(args.n_per_cell, seed, mode, path,
+                     progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
+        paths.append(path)
+    out = config_path(f'models/{args.name or name}.npz')
+    if trainer == 'cascade':
+        from pp_racket.cascade_train import CascadeTrainConfig, train_and_save
+        meta = train_and_save(out, paths[0], paths[1], CascadeTrainConfig(**options),
+                              progress=print, test_seed=RACKET_SEEDS[2])
+    else:
+        from pp_racket.lwr import fit_and_save
+        meta = fit_and_save(out, paths[0], paths[1], progress=print,
+                            test_seed=RACKET_SEEDS[2])
+    took = meta.get('training_time_s')
+    print(f'wrote {out} (+ .json)' + (f'; training time {took:.1f} s' if took else ''))
+    return 0
+
+
+def cmd_train_any(args):
+    """Run `pp train WHAT`."""
+    if args.what in RACKET_MODELS:
+        return cmd_train_racket(args)
+    if args.what == 'uncertainty':
+        return cmd_train_uncertainty(args)
+    return cmd_train(args)
+
+
+def add_train_parser(sub):
+    """Add `train` to the `pp` command line's subparsers."""
+    tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
+                                      'simulated data')
+    tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty']
+                    + list(RACKET_MODELS))
+    tr.add_argument('--n-per-cell', type=int, default=100,
+                    help='strike samples per landing cell of the 3x3 grid (racket planners)')
+    tr.add_argument('--n', type=int, default=4000, help='training trajectories')
+    tr.add_argument('--seed', type=int, default=seeds.PREDICT_TRAIN,
+                    help='data seed (1000-1999)')
+    tr.add_argument('--train-seed', type=int, default=0, help='initialization seed')
+    tr.add_argument('--name', help='model name under config/models/ (default: the shipped '
+                                   "model's)")
+    tr.add_argument('--preset', help='training settings of a shipped model: dual_ann, '
+                                     'single_ann, dual_ann_tuned, dual_ann_k20, dual_ann_k30')
+    tr.add_argument('--from-model', metavar='JSON',
+                    help="take the training configuration from a model's metadata")
+    tr.add_argument('--hidden1', type=int, nargs='+', help='hidden layers of net 1')
+    tr.add_argument('--hidden2', type=int, nargs='+', help='hidden layers of net 2')
+    tr.add_argument('--optimizer', choices=['lm', 'adam_lbfgs'])
+    tr.add_argument('--max-iterations', type=int)
+    tr.set_defaults(handler=cmd_train_any)
+    return tr

@@ -1,0 +1,28 @@
+"""Simulated data sets, generated once into build/data/ and reused: the training, validation
+and test flights of `pp train` and the benchmarks (their seeds: pp_common.seeds)."""
+
+from pathlib import Path
+from typing import Optional
+
+from pp_bringup.paths import repo_root
+
+#: file name tag of the out-of-model test sets under build/data/ (a new version of the
+#: out-of-model truth would take a new tag, so that no stale set is reused)
+OOM_FILE_TAG = 'oom2'      # oom2: the same laws, serves of the calibrated launcher
+#: tag of the in-model sets (sim2: the simulator calibrated on real flights; a change of the
+#: simulator's defaults needs a new tag, so a cached set is never stale)
+SIM_FILE_TAG = 'sim2'
+
+
+def dataset(n: int, seed: int, out_dir: Optional[Path] = None,
+            truth: str = 'in-model') -> Path:
+    """A simulated trajectory CSV (generated once, then reused from build/data/); `truth`
+    'out-of-model': the physics no predictor shares (pp_sim.out_of_model)."""
+    from pp_sim.dataset import GeneratorConfig, generate
+    out_dir = out_dir or repo_root() / 'build' / 'data'
+    tag = SIM_FILE_TAG if truth == 'in-model' else OOM_FILE_TAG
+    stem = f'{tag}_n{n}_seed{seed}'
+    path = Path(out_dir) / f'{stem}.csv'
+    if not path.exists():
+        generate(GeneratorConfig(n=n, seed=seed, truth=truth), path)
+    return path

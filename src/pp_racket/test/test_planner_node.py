@@ -1,0 +1,61 @@
+"""The planner node in this process (rclpy, no graph): the workspace parameters declared
+from the Workspace dataclass with their ranges, and refusals counted and logged through
+the core's FaultLog, throttled per kind with the running count."""
+
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from pp_msgs.msg import PredictedTrajectory
+from pp_racket.pipeline import PLANNER_FAULTS
+from pp_racket.planner_node import PlannerNode
+from pp_racket.workspace import Workspace
+
+
+class Lines:
+    """A logger that keeps its warnings."""
+
+    def __init__(self):
+        self.warnings = []
+
+    def warning(self, line, **kw):
+        self.warnings.append(line)
+
+    def __getattr__(self, name):
+        return lambda *a, **kw: None
+
+
+@pytest.fixture
+def node():
+    rclpy.init()
+    n = PlannerNode()
+    yield n
+    n.destroy_node()
+    rclpy.try_shutdown()
+
+
+def test_the_workspace_parameters_are_the_dataclass_with_its_ranges(node):
+    assert node.workspace == Workspace()
+    lead, box = node.describe_parameters(['workspace.lead_time', 'workspace.x_range'])
+    r = lead.floating_point_range[0]
+    assert (r.from_value, r.to_value, r.step) == (0.0, 5.0, 0.0)
+    assert lead.read_only and box.read_only and not box.floating_point_range
+    assert node.get_parameter('workspace.x_range').value == list(Workspace().x_range)
+    assert not node.set_parameters([Parameter('workspace.lead_time', value=0.2)])[0].successful
+
+
+def test_refusals_are_counted_by_kind_and_logged_throttled(node):
+    lines = Lines()
+    node.get_logger = lambda: lines
+    assert set(PLANNER_FAULTS) <= set(node.core.faults.counts)
+    msg = PredictedTrajectory(trajectory_id=1)
+    msg.header.frame_id = 'world'
+    for _ in range(3):
+        node._on_prediction(msg)
+    assert node.core.counts['prediction rejected'] == 3
+    assert node.core.faults.counts['prediction rejected'] == 3
+    assert lines.warnings == ["frame_id 'world' is not 'table' (prediction rejected: 1 so far)"]
+    node._on_malformed('targets', ValueError('truncated'))
+    assert lines.warnings[-1] == ('a message of the targets is not readable: truncated '
+                                  '(message malformed: 1 so far)')
+    assert node.received == {'predictions': 3, 'targets': 1}

@@ -1,0 +1,74 @@
+"""`pp bench racket` on a few balls: the protocol runs end to end and keeps its JSON shape."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from pp_bench.racket import (bench_racket, GRID6, GRID9, incoming_balls, SPIN_CLASSES,
+                             VARIANTS)
+
+KEYS = ('n', 'mean_error_mm', 'sd_error_mm', 'p95_error_mm', 'success_40cm', 'success_30cm',
+        'success_20cm', 'worst_target_success_40cm', 'p50_plan_ms', 'p99_plan_ms',
+        'parameters')
+
+
+def test_target_layouts_lie_on_the_opponents_half():
+    for layout in (GRID9, GRID6):
+        for x, y in layout:
+            assert 1.37 < x < 2.74 and abs(y) < 0.7625
+    assert len(GRID9) == 9 and len(set(GRID9)) == 9 and len(GRID6) == 6
+
+
+def test_incoming_balls_cross_the_hit_plane_in_every_spin_class():
+    balls = incoming_balls(2, seed=11)
+    assert [b.spin_class for b in balls] == [c for c in SPIN_CLASSES for _ in range(2)]
+    for b in balls:
+        assert abs(b.p[0] - 0.4) < 1e-3 and b.v[0] < 0.0 and -30.0 < b.a_z < 0.0
+        assert b.trajectory.t[0] <= b.t_hit <= b.trajectory.t[-1]
+
+
+def test_the_physics_planner_returns_balls_on_the_true_feed():
+    res = bench_racket(balls_per_target=4, layout='grid6', names=['physics_free'],
+                       feeds=['true', 'true_nominal_racket'], ablation=False)
+    for feed in ('true', 'true_nominal_racket'):
+        r = res['by_feed'][feed]['physics_free']
+        assert r['n'] == 24 and all(k in r for k in KEYS)
+        assert r['returned_rate'] >= 0.9 and r['success_40cm'] >= 0.8
+        for k in ('success_40cm', 'success_30cm', 'success_20cm', 'returned_rate'):
+            assert 0.0 <= r[k] <= 1.0
+        assert r['success_20cm'] <= r['success_30cm'] <= r['success_40cm']
+    # the racket the planner assumes lands the ball nearer than the per-ball racket
+    assert (res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm']
+            < res['by_feed']['true']['physics_free']['mean_error_mm'])
+    assert res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm'] < 30.0
+
+
+def test_bad_arguments_are_refused():
+    with pytest.raises(ValueError, match='unknown planner'):
+        bench_racket(balls_per_target=4, names=['nope'])
+    with pytest.raises(ValueError, match='layout'):
+        bench_racket(balls_per_target=4, layout='grid7')
+    with pytest.raises(ValueError, match='balls per target'):
+        bench_racket(balls_per_target=2)
+    assert set(VARIANTS) >= {'physics', 'cascade', 'lwr'}
+
+
+def test_the_command_line_writes_the_contract_shape(tmp_path):
+    out = tmp_path / 'racket.json'
+    res = subprocess.run([sys.executable, '-m', 'pp_bringup.cli', 'bench', 'racket',
+                          '--planner', 'physics_free', '--balls-per-target', '4', '--layout',
+                          'grid6', '--no-ablation', '--json', str(out)],
+                         capture_output=True, text=True,
+                         timeout=300, env=dict(os.environ))
+    assert res.returncode == 0, res.stderr[-2000:]
+    data = json.loads(out.read_text())
+    for feed in ('true', 'predicted'):
+        row = data['by_feed'][feed]['physics_free']
+        assert all(k in row for k in KEYS)
+        assert math.isfinite(row['p50_plan_ms'])
+    assert 'returned_rate' in data['by_feed']['predicted']['physics_free']
+    assert '| physics_free |' in res.stdout

@@ -1,0 +1,101 @@
+"""The sim node in its own process: 1 kHz truth, world clock, referee, strike goals over DDS."""
+
+import dataclasses
+import re
+
+import numpy as np
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+
+from pp_bringup.processes import NodeSpec
+from pp_bringup.graph_harness import GraphHarness
+from pp_msgs.msg import BallState, RefereeResult, StrikeGoal
+from pp_common.stamps import from_time, to_time
+from pp_physics.contacts import racket_normal_from_angles
+from pp_physics.params import BallParams
+from pp_physics.racket_pose import racket_centre, racket_quaternion
+from pp_sim.launcher import LauncherConfig
+from pp_sim.referee import judge_strike, search_return_stroke
+from pp_sim.world import World, WorldConfig
+
+SEED = 3
+FIRST_SERVE = 4.0
+
+
+def strike_goal(traj_id, goal_id, cmd, deadline):
+    """The StrikeGoal a planner node sends for the referee's StrikeCommand `cmd`."""
+    goal = StrikeGoal(trajectory_id=traj_id, goal_id=goal_id, planner='test_oracle',
+                      status=StrikeGoal.STATUS_OK, strike_valid=True)
+    goal.hit_time, goal.deadline = to_time(cmd.t), to_time(deadline)
+    n = racket_normal_from_angles(*cmd.orientation)
+    pos, o = goal.racket_pose.position, goal.racket_pose.orientation
+    pos.x, pos.y, pos.z = map(float, racket_centre(cmd.hit_point, n, BallParams().radius))
+    o.x, o.y, o.z, o.w = map(float, racket_quaternion(n))
+    goal.racket_velocity.x, goal.racket_velocity.y, goal.racket_velocity.z = cmd.racket_velocity
+    goal.hit_point.x, goal.hit_point.y, goal.hit_point.z = map(float, cmd.hit_point)
+    goal.target_point.x = 2.1
+    return goal
+
+
+def returning_goal(flight, serve):
+    """A StrikeGoal that returns this flight (the referee's oracle search, the ball's racket)."""
+    cmd = search_return_stroke(flight, serve.ball, serve.table, serve.racket)
+    assert cmd is not None, 'no returning stroke found'
+    verdict, _ = judge_strike(flight, cmd, serve.ball, serve.table, serve.racket)
+    return cmd, verdict
+
+
+def test_sim_node_truth_clock_referee_and_strike(tmp_path):
+    # the same world the node will run (same seed and configuration) tells the test
+    # where ball 0 will be, so it can send a goal that returns it
+    world = World(WorldConfig(first_serve=FIRST_SERVE, launcher=LauncherConfig()), seed=SEED)
+    world.advance(FIRST_SERVE + 0.01)
+    cmd, expected = returning_goal(world.ball.flight, world.ball.serve)
+    goal = strike_goal(0, 2, cmd, deadline=cmd.t - 0.02)
+    # an older goal (a stroke 20 cm off the ball) that arrives after the newer one
+    older = strike_goal(0, 1, dataclasses.replace(
+        cmd, hit_point=tuple(np.add(cmd.hit_point, [0.0, 0.2, 0.0]))), deadline=cmd.t - 0.02)
+
+    with GraphHarness(tmp_path) as g:
+        g.start(NodeSpec('sim', 'pp_sim.sim_node', parameters={
+            'seed': SEED, 'n_balls': 2, 'first_serve': FIRST_SERVE, 'rate': 1.0}))
+        g.subscribe(BallState, 'ball/truth', qos=QoSProfile(depth=5000))  # keep every one
+        g.subscribe(RefereeResult, 'referee/result')
+        g.subscribe(Clock, '/clock', qos=10)
+        pub = g.publisher(StrikeGoal, 'strike_goal')
+        g.wait_for(lambda: pub.get_subscription_count() > 0, 'sim subscribed to strike_goal')
+        bad = StrikeGoal(trajectory_id=0, goal_id=5, status=StrikeGoal.STATUS_OK,
+                         strike_valid=True)    # zero quaternion: refused, node goes on
+        bad.racket_pose.orientation.w = 0.0
+        pub.publish(bad)
+        # like a planner, send the goal once the ball is in flight; then the stale one
+        g.wait_for_messages('ball/truth', 1, timeout=30)
+        pub.publish(goal)
+        pub.publish(older)
+        # ball 1 gets a goal that is already past its deadline when it arrives
+        truth = g.received['ball/truth']
+        g.wait_for(lambda: truth and truth[-1].trajectory_id == 1, 'ball 1 in flight', timeout=30)
+        t1 = from_time(truth[-1].header.stamp)
+        late = strike_goal(1, 3, dataclasses.replace(cmd, t=t1 + 0.3), deadline=t1 - 0.01)
+        pub.publish(late)
+        results = g.wait_for_messages('referee/result', 2, timeout=60)
+        truth = list(truth)
+        clocks = list(g.received['/clock'])
+        codes = g.stop()
+    assert codes == {'sim': 0}
+    r0, r1 = results[:2]
+    assert r0.trajectory_id == 0 and r0.outcome == RefereeResult.OUTCOME_RETURNED, r0.detail
+    assert r0.hit and r0.landed_on_opponent_half and r0.hit_distance < 1e-6
+    assert abs(r0.landing_point.x - expected.landing_point[0]) < 1e-6
+    assert abs(r0.landing_error - expected.landing_error) < 1e-6
+    assert r1.trajectory_id == 1 and r1.outcome == RefereeResult.OUTCOME_MISSED and not r1.hit
+    m = re.fullmatch(r'goal for ball 1 arrived (\d+\.\d{3}) s after its deadline', r1.detail)
+    assert m and float(m.group(1)) >= 0.01, r1.detail
+    t = np.array([from_time(m.header.stamp) for m in truth if m.trajectory_id == 0])
+    assert len(t) > 300 and np.allclose(np.diff(t), 0.001, atol=1e-6)   # every 1 kHz sample
+    assert t[0] >= FIRST_SERVE and all(m.header.frame_id == 'table' for m in truth)
+    # after the hit the truth follows the returned ball toward the opponent
+    assert max(m.position.x for m in truth if m.trajectory_id == 0
+               and from_time(m.header.stamp) > cmd.t + 0.1) > 1.0
+    ct = [from_time(c.clock) for c in clocks]
+    assert ct == sorted(ct) and ct[-1] > FIRST_SERVE
