@@ -7,14 +7,12 @@
   <maintainer email="pp@example.org">pp team</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>pp_common</exec_depend>
+  <exec_depend>pp_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>pp_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

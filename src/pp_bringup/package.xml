@@ -3,33 +3,28 @@
 <package format="3">
   <name>pp_bringup</name>
   <version>0.1.0</version>
-  <description>Graph launcher (YAML to node processes), the pp command line (demo, benchmarks, evaluation, training), the graph test harness and the layer-rule checker.</description>
+  <description>Graph files to node processes (launch, its check, process groups, warm spares, the ros2 launch twin), the closed-loop demo, the graph harness, the relay node and the pp command line, which finds its commands in the pp.commands entry points.</description>
   <maintainer email="pp@example.org">pp team</maintainer>
   <license>Apache-2.0</license>
 
+
   <exec_depend>pp_common</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>pp_msgs</exec_depend>
   <exec_depend>pp_physics</exec_depend>
-  <exec_depend>pp_sim</exec_depend>
   <exec_depend>pp_vision</exec_depend>
   <exec_depend>pp_predict</exec_depend>
   <exec_depend>pp_racket</exec_depend>
+  <exec_depend>pp_sim</exec_depend>
+  <exec_depend>pp_bag</exec_depend>
+  <exec_depend>pp_viz</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-
   <test_depend>python3-pytest</test_depend>
 
   <export>

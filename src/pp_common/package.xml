@@ -3,7 +3,7 @@
 <package format="3">
   <name>pp_common</name>
   <version>0.1.0</version>
-  <description>Plumbing shared by the pp node packages: config-file lookup, time stamps, QoS profiles, parameters from config dataclasses, the node main(), model files.</description>
+  <description>Plumbing shared by the pp packages: config-file lookup and the install of config/, time stamps, QoS profiles, parameters from config dataclasses, the node main() and its start-up check, model files, strict JSON, every data set's seeds, private ROS domains, one-line command-line errors.</description>
   <maintainer email="pp@example.org">pp team</maintainer>
   <license>Apache-2.0</license>
 

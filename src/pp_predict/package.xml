@@ -19,7 +19,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <!-- torch only trains the networks: `pp train` needs it, and so do the training tests
-       (test/test_predict_ann.py). Nothing at run time does: inference is numpy, and the node
+       (test/data/test_predict_ann.py). Nothing at run time does: inference is numpy, and the node
        and every predictor import and run without it (test/test_no_torch.py). -->
   <test_depend>python3-torch</test_depend>
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>pp_viz</name>
   <version>0.1.0</version>
-  <description>The visualization node: ball states, predictions, strike goals and the table as a visualization_msgs/MarkerArray for RViz and Foxglove, with its message adapters.</description>
+  <description>The visualization node: ball states, predictions, strike goals and the table as a visualization_msgs/MarkerArray for RViz and Foxglove (pp_viz.markers, no rclpy, and the node).</description>
   <maintainer email="pp@example.org">pp team</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>pp_common</exec_depend>
@@ -11,7 +11,6 @@
   <exec_depend>pp_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

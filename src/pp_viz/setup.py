@@ -15,9 +15,9 @@ setup(
     maintainer='pp team',
     maintainer_email='pp@example.org',
     description=(
-        'The visualization node: ball states, predictions, strike goals and the table as '
-        'a visualization_msgs/MarkerArray for RViz and Foxglove, with its message '
-        'adapters.'
+        'The visualization node: ball states, predictions, strike goals and the table as a '
+        'visualization_msgs/MarkerArray for RViz and Foxglove (pp_viz.markers, no rclpy, '
+        'and the node).'
     ),
     license='Apache-2.0',
     entry_points={

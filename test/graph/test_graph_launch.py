@@ -219,7 +219,7 @@ finally:
 def test_an_outside_robot_driver_receives_the_planners_poses(tmp_path):
     """`pp launch` of the demo graph runs in the environment's domain: a separate plain
     rclpy process there receives the racket poses (topic racket/pose, config/racket.yaml)."""
-    # the parameter check of this graph has its own test (test_launch_check.py)
+    # the parameter check of this graph has its own test (src/pp_bringup/test/test_graph_check.py)
     proc, env = launch(tmp_path, config_path('graphs/demo.yaml'), '--duration', 90,
                        '--no-check', '--set', 'sim.rate=0.25', '--set', 'sim.n_balls=2',
                        '--set', 'sim.first_serve=1.0')

@@ -1,6 +1,6 @@
 """The recorder node in a real graph: a probe publishes BallState (reliable) and
 BallDetection (best effort) to a recorder process; the bag is complete after SIGINT and
-SIGTERM, and readable up to its last flushed chunk after SIGKILL (bag_recover)."""
+SIGTERM, and readable up to its last flushed chunk after SIGKILL (pp_bag.recover)."""
 
 import json
 import signal

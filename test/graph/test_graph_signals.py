@@ -44,7 +44,7 @@ def test_a_signal_stops_every_node_and_closes_the_bag(tmp_path, signame):
 
 def test_a_killed_launcher_leaves_no_orphan(tmp_path):
     """SIGKILL cannot be handled by the launcher: the kernel sends each node SIGTERM
-    when its parent dies (PR_SET_PDEATHSIG, pp_common.run_node); the recorder closes
+    when its parent dies (PR_SET_PDEATHSIG, pp_common.ros_node.run_node); the recorder closes
     its bag on it."""
     bag = tmp_path / 'bag'
     run = Run(launch_cmd(str(small_graph(tmp_path)), bag), tmp_path)

@@ -19,7 +19,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 from ruamel.yaml import YAML
 
-from pp_bag import typestore as bag_types
+from pp_bag import typestore
 from pp_bag.recover import recover, scan_mcap
 from pp_bag.writer import BagWriter, qos_from_profile
 from pp_bag.recorder_node import selected, subscription_qos
@@ -81,7 +81,7 @@ def write_bag(path, n=40, spacing_ms=20, chunk_period=0.1):
 
 
 def read_rosbags(path):
-    store = bag_types.typestore()
+    store = typestore.typestore()
     out = {}
     with Reader(path) as reader:
         for conn, t, raw in reader.messages():
@@ -102,29 +102,29 @@ def read_mcap(mcap_file):
 
 
 def test_typestore_has_jazzy_and_pp_msgs():
-    store = bag_types.typestore()
-    assert store is bag_types.typestore()                     # cached
+    store = typestore.typestore()
+    assert store is typestore.typestore()                     # cached
     for t in ('pp_msgs/msg/BallState', 'pp_msgs/msg/StrikeGoal', 'sensor_msgs/msg/Image',
               'visualization_msgs/msg/MarkerArray', 'rosgraph_msgs/msg/Clock'):
         assert t in store.fielddefs, t
     msgdef, _ = store.generate_msgdef('pp_msgs/msg/BallState', ros_version=2)
     assert msgdef.startswith('std_msgs/Header header\n')
     assert '=' * 80 + '\nMSG: geometry_msgs/Point\n' in msgdef
-    assert bag_types.msg_dir('pp_msgs').name == 'msg'
+    assert typestore.msg_dir('pp_msgs').name == 'msg'
 
 
 def test_ensure_type_registers_installed_packages_with_dependencies():
     store = get_typestore(Stores.EMPTY)
-    bag_types.ensure_type(store, 'pp_msgs/msg/PredictedTrajectory')
+    typestore.ensure_type(store, 'pp_msgs/msg/PredictedTrajectory')
     for dep in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time',
                 'geometry_msgs/msg/Point', 'geometry_msgs/msg/Vector3'):
         assert dep in store.fielddefs, dep
     assert store.hash_rihs01('pp_msgs/msg/BallState') == \
-        bag_types.typestore().hash_rihs01('pp_msgs/msg/BallState')
+        typestore.typestore().hash_rihs01('pp_msgs/msg/BallState')
     with pytest.raises(ValueError, match="'pp_msgs/msg/NoSuch'"):
-        bag_types.ensure_type(store, 'pp_msgs/msg/NoSuch')
+        typestore.ensure_type(store, 'pp_msgs/msg/NoSuch')
     with pytest.raises(ValueError, match="'no_such_msgs'"):
-        bag_types.ensure_type(store, 'no_such_msgs/msg/X')
+        typestore.ensure_type(store, 'no_such_msgs/msg/X')
 
 
 def test_qos_from_rclpy_profiles():
@@ -167,7 +167,7 @@ def test_bag_round_trip_rosbags_and_mcap_readers(tmp_path):
     assert summary.statistics.message_count == 2 * n
 
     # schemas as ros2 bag stores them: ros2msg text with its dependencies after ===== lines
-    store = bag_types.typestore()
+    store = typestore.typestore()
     schemas = {s.name: s for s in summary.schemas.values()}
     for msgtype, _ in TOPICS.values():
         assert schemas[msgtype].encoding == 'ros2msg'
@@ -257,7 +257,7 @@ def test_recover_after_kill(tmp_path, where):
     assert info['message_count'] == expected
     topics = {t['topic_metadata']['name']: t for t in info['topics_with_message_count']}
     assert topics['/ball_state']['topic_metadata']['type_description_hash'] == \
-        bag_types.typestore().hash_rihs01('pp_msgs/msg/BallState')
+        typestore.typestore().hash_rihs01('pp_msgs/msg/BallState')
     # a second recover changes nothing
     before = (bag / 'killed.mcap').read_bytes(), (bag / 'metadata.yaml').read_text()
     assert recover(bag) == counts

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from pp_common import seeds
+
 #: the trajectory file's header
 HEADER = 'traj_id,t,x,y,z\n'
 
@@ -196,7 +198,7 @@ def make_fixtures(folder) -> Path:
     from pp_sim.dataset import GeneratorConfig, generate
     d = Path(folder)
     d.mkdir(parents=True, exist_ok=True)
-    generate(GeneratorConfig(n=2, seed=2002), d / 'good.csv')
+    generate(GeneratorConfig(n=2, seed=seeds.CLI_CASES_FLIGHTS), d / 'good.csv')
     good = read_trajectories(d / 'good.csv')
     (d / 'empty.csv').write_text('')
     (d / 'binary.csv').write_bytes(bytes(range(256)) * 4)

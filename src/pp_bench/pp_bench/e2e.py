@@ -27,7 +27,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from pp_bringup.demo import _wait_for_graph, set_world_cameras
+from pp_bringup.demo import wait_for_graph, set_world_cameras
 from pp_bringup.demo_report import published_detections
 from pp_bringup.launch import load_graph, parse_overrides
 from pp_bringup.graph_harness import GraphHarness
@@ -154,7 +154,7 @@ def run_path(path: str, balls: int, sets: List[str], log_dir: Path,
     set_world_cameras(specs)
     with GraphHarness(log_dir / path, probe_name='bench_e2e') as g:
         probe = TimedProbe(g)
-        _wait_for_graph(g, specs, monitors=0)
+        wait_for_graph(g, specs, monitors=0)
         cpu0 = {p.spec.name: (_cpu_seconds(p.popen.pid), time.monotonic())
                 for p in g.group.procs}
         g.wait_for(lambda: len(probe.verdicts) >= balls, f'{balls} referee results',

@@ -305,7 +305,6 @@ def bench_racket(balls_per_target: int = 100, layout: str = 'grid9',
 
 
 #: the learned planners' test set: strike data seed 3002 (training 3000, validation 3001)
-TEST_SEED = seeds.RACKET_TEST
 
 
 def bench_ablation(n_per_cell: int = 100, progress=None) -> Dict[str, object]:
@@ -319,13 +318,14 @@ def bench_ablation(n_per_cell: int = 100, progress=None) -> Dict[str, object]:
     from pp_sim.strike_dataset import generate
     from pp_common.config import find_config_file
 
-    path = repo_root() / 'build' / 'data' / f'strike_fixed_seed{TEST_SEED}_n{n_per_cell}.npz'
+    name = f'strike_fixed_seed{seeds.RACKET_TEST}_n{n_per_cell}.npz'
+    path = repo_root() / 'build' / 'data' / name
     if not path.is_file():
         if progress:
             progress(f'generating the test set {path.name}')
-        generate(n_per_cell, TEST_SEED, 'fixed', path)
+        generate(n_per_cell, seeds.RACKET_TEST, 'fixed', path)
     ds = load(path)
-    out: Dict[str, object] = {'test_file': path.name, 'test_seed': TEST_SEED, 'n': len(ds),
+    out: Dict[str, object] = {'test_file': path.name, 'test_seed': seeds.RACKET_TEST, 'n': len(ds),
                               'rows': {}}
     for name, module, trainer, bits in (
             ('cascade', cascade, cascade_train, cascade_train.ABLATION),

@@ -4,7 +4,8 @@ the detector node's ``ball`` mode) as a method of the harder-scene accuracy benc
 Each camera gets its own ball calibration (:func:`pp_vision.ball_calibration.calibrate`,
 what ``pp calibrate ball`` runs) from :data:`CALIBRATION_FRAMES` labelled frames of that
 camera, rendered from flights of another seed than the benchmark's (``seed +``
-:data:`CALIBRATION_SEED_OFFSET`), the label box the rendered ball and its blur streak: as
+:data:`pp_common.seeds.VISION_SEARCH_CALIBRATION_OFFSET`), the label box the rendered ball
+and its blur streak: as
 a user would calibrate each camera from a few marked frames before play. The search's time
 per frame is kept (:data:`TIMES`) for the table.
 """
@@ -27,7 +28,6 @@ from pp_bench.vision_scenes import flight_frames, frame_class, RIG_FILE, scene_s
 #: Labelled frames per camera for its calibration (at most 5).
 CALIBRATION_FRAMES = 5
 #: The calibration's flights come from this seed offset (never the benchmark's seed).
-CALIBRATION_SEED_OFFSET = seeds.VISION_SEARCH_CALIBRATION_OFFSET
 #: Visible frames skipped between two calibration frames (spread over the flights).
 CALIBRATION_STRIDE = 9
 #: Row name of the method in the accuracy table.
@@ -83,7 +83,7 @@ def search_methods(ball: str, seed: int) -> Dict[str, Callable[[str], StreamSear
     TIMES.clear()
 
     def make(camera: str) -> StreamSearch:
-        frames = calibration_frames(camera, ball, seed + CALIBRATION_SEED_OFFSET)
+        frames = calibration_frames(camera, ball, seed + seeds.VISION_SEARCH_CALIBRATION_OFFSET)
         return _TimedSearch(camera, calibrate(frames, preset(ball)).appearance)
     return {METHOD: make}
 

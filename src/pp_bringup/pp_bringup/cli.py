@@ -12,6 +12,7 @@ Commands:
   bench e2e             the closed loop through DDS: latency from exposure to strike goal
   bench calibration     the rig calibration against simulated cameras of known parameters
   bench reliability     a fuzz per node, the planner's safety property, bad command lines
+  bench msgs            rclpy's serialize + deserialize of every pp_msgs type
   train dual-ann        train the dual network predictor (writes config/models/)
   train uncertainty     fit the strike covariance of papers 000/002/003 on validation flights
   train cascade         train the racket planner's cascade network (also cascade-free,

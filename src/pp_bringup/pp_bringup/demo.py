@@ -24,15 +24,13 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from pp_bringup.demo_report import (ball_report, frames_seen, goal_report, live_line,
-                                    OUTCOMES, outcome_counts, published_detections,
-                                    summary_tables, TAIL, truth_arrays, verdict_report)
+                                    outcome_counts, published_detections, summary_tables,
+                                    TAIL, truth_arrays, verdict_report)
 from pp_bringup.launch import load_graph, parse_overrides
 from pp_bringup.processes import NodeSpec
 from pp_bringup.graph_harness import GraphHarness
 from pp_common.ros_qos import best_effort, reliable
 from pp_common.stamps import from_time
-
-__all__ = ['ball_report', 'run_demo', 'OUTCOMES']
 
 #: topics the monitor counts (reliable ones: what it receives is what was published)
 COUNTED = ['ball/truth', 'ball/state', 'ball/prediction', 'strike_goal', 'referee/result']
@@ -199,8 +197,8 @@ def _wait(g: GraphHarness, condition, what: str, timeout: float, stop=None) -> N
     g.wait_for(lambda: bool(stop) or condition(), what, timeout=timeout)
 
 
-def _wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
-                    stop: Optional[StopSignals] = None) -> List[NodeSpec]:
+def wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
+                   stop: Optional[StopSignals] = None) -> List[NodeSpec]:
     """Start every node but the world, wait until they (and `monitors` probes of the
     truth) listen, start the world (not after a signal `stop` records)."""
     world = [s for s in specs if s.module == 'pp_sim.sim_node']
@@ -253,7 +251,7 @@ def _run(args, specs: List[NodeSpec], stop: StopSignals) -> Dict[str, object]:
         print(f'ROS_DOMAIN_ID={g.domain_id}, discovery on localhost only', flush=True)
         mon = Monitor(g)
         t_start = time.monotonic()
-        _wait_for_graph(g, specs, stop=stop)
+        wait_for_graph(g, specs, stop=stop)
         print(f'pp demo: the graph is up ({len(specs)} nodes running and discovered)',
               flush=True)
         n_cameras = detection_sources(specs)

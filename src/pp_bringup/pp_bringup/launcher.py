@@ -12,7 +12,7 @@ Shutdown: SIGINT to every node, after `stop_timeout` SIGTERM to those still runn
 after `term_timeout` more SIGKILL; the recorder (`stop_last`) gets its SIGINT once the
 others have exited, so that its bag holds everything they published and is closed. The
 stop is bounded: further signals meanwhile are ignored (a second Ctrl-C does not cut it
-short), and no node outlives the launcher: the nodes started through `pp_common.run_node`
+short), and no node outlives the launcher: the nodes started through `pp_common.ros_node.run_node`
 get SIGTERM from the kernel should the launcher itself be killed (`PP_LAUNCHER_PID`).
 """
 

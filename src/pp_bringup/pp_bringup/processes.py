@@ -346,7 +346,7 @@ def catches(pid: int, signum: int) -> bool:
 
 def _dump_stacks(proc: ManagedProcess) -> None:
     """A node that did not stop on SIGINT: its threads' Python stacks into its log
-    (SIGUSR1, which pp_common.run_node hands to faulthandler), if it catches SIGUSR1."""
+    (SIGUSR1, which pp_common.ros_node.run_node hands to faulthandler), if it catches SIGUSR1."""
     if proc.popen.poll() is None and catches(proc.popen.pid, signal.SIGUSR1):
         try:
             os.kill(proc.popen.pid, signal.SIGUSR1)

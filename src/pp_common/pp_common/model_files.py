@@ -9,7 +9,7 @@ from typing import Any, Dict, Iterator, Mapping, Tuple, Union
 
 import numpy as np
 
-from pp_common.jsonio import plain, write_json
+from pp_common.jsonio import dumps, plain, write_json
 
 PathLike = Union[str, Path]
 
@@ -22,10 +22,22 @@ def save_model_file(path: PathLike, arrays: Mapping[str, np.ndarray],
     if path.suffix != '.npz':
         raise ValueError(f'path: a model file ends in .npz, got {path}')
     meta = plain(dict(metadata, format=model_format))
+    save_npz(path, arrays, meta)
+    write_json(path.with_suffix('.json'), meta)
+    return path
+
+
+def save_npz(path: PathLike, arrays: Mapping[str, np.ndarray],
+             metadata: Mapping[str, Any]) -> Path:
+    """Write `arrays` and `metadata` (strict JSON in the array `metadata`) to the .npz
+    `path`, its folder made, through a temporary file beside it (a reader never sees half a
+    file); returns the path. The one writer of the project's .npz files (models, strike data)."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, 'wb') as f:
-        np.savez(f, metadata=np.array(json.dumps(meta)), **arrays)
-    path.with_suffix('.json').write_text(json.dumps(meta, indent=1) + '\n')
+    tmp = path.with_name(path.stem + '.part.npz')
+    with open(tmp, 'wb') as f:
+        np.savez(f, metadata=np.array(dumps(metadata, indent=None)), **arrays)
+    tmp.replace(path)
     return path
 
 

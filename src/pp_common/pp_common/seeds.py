@@ -68,6 +68,10 @@ CALIBRATION_BENCH = 14
 RELIABILITY_BENCH = 0
 #: `pp sim stats`: the launcher's serves against the figures of real play
 LAUNCHER_STATS = 7
+#: the simulated flight the fuzz runs replay to the predictor and planner nodes (input only)
+FUZZ_FLIGHTS = 2101
+#: the good trajectory file of the bad-command-line cases (input only)
+CLI_CASES_FLIGHTS = 2002
 
 Roles = Dict[str, Tuple[int, ...]]
 
@@ -87,6 +91,7 @@ FAMILIES: Dict[str, Roles] = {
     'triangulation': {'train': (), 'validation': (), 'test': (TRIANGULATION_BENCH,)},
     'sim': {'train': (), 'validation': (), 'test': (SIM_BENCH,)},
     'calibration': {'train': (), 'validation': (), 'test': (CALIBRATION_BENCH,)},
-    'reliability': {'train': (), 'validation': (), 'test': (RELIABILITY_BENCH,)},
+    'reliability': {'train': (), 'validation': (), 'test': (RELIABILITY_BENCH, FUZZ_FLIGHTS,
+                                                            CLI_CASES_FLIGHTS)},
     'launcher_stats': {'train': (), 'validation': (), 'test': (LAUNCHER_STATS,)},
 }

@@ -4,8 +4,8 @@
 single_ann.npz), the sha256 of its nets' parameters, its settings, and the nets' outputs on
 16 inputs drawn around the first net's training mean (numpy seed 7); and, for every ANN
 predictor, its strike and every fifth sampled point from 10, 20 and 30 observations of
-three fixed ballistic flights at 169 Hz. They were computed from the model files before
-they were written through :mod:`pp_common.model_files`; loading the files now must
+three fixed ballistic flights at 169 Hz, computed from the models' v1 files (format
+``pp-ann-model/1``); the shipped files, in the :mod:`pp_common.model_files` format, must
 reproduce them exactly (``np.array_equal``, not a tolerance).
 """
 

@@ -36,7 +36,8 @@ from pp_racket.base import PlannerConfig, SPEED_FIXED, SPEED_FREE
 from pp_racket.cascade import CascadeModel, CascadePlanner, Dense, HIDDEN, Recurrent, save_model
 from pp_racket.strike_data import (ablation_report, check_bits, DataLike, describe,
                                    part1_inputs, part4_inputs, racket_targets, reverse_times,
-                                   REVERSE_STEPS, speed_setting, StrikeDataset, truth_v_out)
+                                   report_landing, REVERSE_STEPS, speed_setting, StrikeDataset,
+                                   truth_v_out)
 
 _LOG = logging.getLogger(__name__)
 
@@ -396,10 +397,7 @@ def train_and_save(out_path: Union[str, Path], train_data: DataLike, validation_
         t0 = time.perf_counter()
         meta['validation_landing'] = landing_ablation(model, val_ds, cfg.landing_ablation)
         meta['validation_landing_time_s'] = round(time.perf_counter() - t0, 2)
-        if progress:
-            for bits, r in meta['validation_landing'].items():
-                progress(f'validation landing error {bits}: {r["mean_mm"]:.1f} mm '
-                         f'(SD {r["sd_mm"]:.1f}), {r["landed"] * 100:.1f}% landed')
+        report_landing(progress, meta['validation_landing'])
     model.metadata = meta
     save_model(model, out_path)
     return meta

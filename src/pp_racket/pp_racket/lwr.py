@@ -37,8 +37,8 @@ from pp_common.model_files import open_model_file, save_model_file
 from pp_racket.base import (NoSolution, Planner, PlannerConfig, RacketPlan, SPEED_FIXED,
                             SPEED_FREE, StrikeRequest)
 from pp_racket.strike_data import (ablation_report, check_bits, check_speed_setting, DataLike,
-                                   describe, part1_inputs, racket_targets, speed_setting,
-                                   StrikeDataset, StrikeSample, truth_v_out)
+                                   describe, part1_inputs, racket_targets, report_landing,
+                                   speed_setting, StrikeDataset, StrikeSample, truth_v_out)
 
 MODEL_FORMAT = 'pp-lwr-model/1'
 MODEL_FILES = {SPEED_FIXED: 'models/lwr.npz', SPEED_FREE: 'models/lwr_free.npz'}
@@ -353,10 +353,7 @@ def fit_and_save(out_path: PathLike, train_data: DataLike, validation_data: Data
     meta['data'] = {'train': train_desc, 'validation': val_desc, 'test_seed': test_seed}
     if ablation:
         meta['validation_landing'] = landing_ablation(model, val_ds, ablation)
-        if progress:
-            for bits, r in meta['validation_landing'].items():
-                progress(f'lwr validation landing error {bits}: {r["mean_mm"]:.1f} mm '
-                         f'(SD {r["sd_mm"]:.1f}), {r["landed"] * 100:.1f}% landed')
+        report_landing(progress, meta['validation_landing'], 'lwr ')
     model.metadata = meta
     save_model(model, out_path)
     return meta

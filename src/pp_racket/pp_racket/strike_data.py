@@ -24,7 +24,6 @@ coefficients, counts). Conventions, all in the ``table`` frame and SI units:
 """
 
 import hashlib
-import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -32,7 +31,7 @@ from typing import Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from pp_common.model_files import open_model_file
+from pp_common.model_files import open_model_file, save_npz
 from pp_physics.contacts import racket_rebound
 from pp_physics.params import BallParams, RacketParams, TableParams
 from pp_physics.simulate import simulate
@@ -199,11 +198,7 @@ def save(dataset: StrikeDataset, path: PathLike) -> Path:
     path = Path(path)
     if path.suffix != '.npz':
         raise ValueError(f'path: a strike data file ends in .npz, got {path}')
-    meta = dict(dataset.metadata, format=FORMAT, n=len(dataset))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, 'wb') as f:
-        np.savez(f, metadata=np.array(json.dumps(meta)), **dataset.arrays)
-    return path
+    return save_npz(path, dataset.arrays, dict(dataset.metadata, format=FORMAT, n=len(dataset)))
 
 
 def load(path: PathLike) -> StrikeDataset:
@@ -427,6 +422,15 @@ def error_summary(errors_m: np.ndarray) -> Dict[str, float]:
                 'p95_mm': math.nan}
     return {'n': int(e.size), 'landed': float(ok.mean()), 'mean_mm': float(mm.mean()),
             'sd_mm': float(mm.std()), 'p95_mm': float(np.percentile(mm, 95))}
+
+
+def report_landing(progress, report: Dict[str, Dict[str, object]], label: str = '') -> None:
+    """Tell `progress` (a print-like callable, or None) each row of an :func:`ablation_report`
+    as `LABEL validation landing error BITS: MEAN mm (SD SD), LANDED% landed`."""
+    if progress:
+        for bits, r in report.items():
+            progress(f'{label}validation landing error {bits}: {r["mean_mm"]:.1f} mm '
+                     f'(SD {r["sd_mm"]:.1f}), {r["landed"] * 100:.1f}% landed')
 
 
 def ablation_report(planner, dataset: 'StrikeDataset', ablation: Sequence[str]

@@ -19,7 +19,6 @@ predictor shares instead (:mod:`pp_sim.out_of_model`), same layout, ``"truth":
 "out-of-model"`` in the meta; the default ``'in-model'`` is this module's flight as always.
 """
 
-import json
 import logging
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,7 +27,7 @@ from typing import Dict, List, Optional, Union
 import numpy as np
 
 from pp_physics.simulate import Trajectory
-from pp_common.jsonio import plain
+from pp_common.jsonio import plain, write_json
 from pp_common.trajectory_io import ObservedTrajectory
 from pp_sim.flight_samples import (add_dense_truth, anisotropic_noise, meta_path, sample_truth,
                                    strike_crossing, write_observations_and_truth)
@@ -127,5 +126,5 @@ def generate(cfg: GeneratorConfig, out: Union[str, Path], progress=None) -> Dict
         'launcher': plain(asdict(cfg.launcher)),
         'trajectories': metas,
     }
-    meta_path(out).write_text(json.dumps(meta, indent=1))
+    write_json(meta_path(out), meta)
     return meta

@@ -21,7 +21,6 @@ ones); each launch state is flown with these laws and kept only if it bounces as
 launcher's rule asks (once on the robot's half, nothing else first).
 """
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -33,7 +32,7 @@ from pp_physics.geometry import side_of
 from pp_physics.params import BallParams, TableParams
 from pp_physics.simulate import (EVENT_BOUNCE, EVENT_END, EVENT_FLOOR, EVENT_NET, Event,
                                  MIN_BOUNCE_SPEED, Trajectory)
-from pp_common.jsonio import plain
+from pp_common.jsonio import plain, write_json
 from pp_common.trajectory_io import ObservedTrajectory
 from pp_sim.flight_samples import (add_dense_truth, anisotropic_noise, meta_path,
                                    sample_truth, strike_crossing,
@@ -390,7 +389,7 @@ def generate_out_of_model(gen, out, progress=None) -> Dict[str, object]:
         'serves_drawn': draws,
         'trajectories': metas,
     }
-    meta_path(out).write_text(json.dumps(meta, indent=1))
+    write_json(meta_path(out), meta)
     return meta
 
 

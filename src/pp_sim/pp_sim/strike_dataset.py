@@ -34,7 +34,6 @@ coefficients. Everything is deterministic from the seed; the shipped models use 
 ``pp_common.seeds.RACKET_SEEDS`` (training 3000, validation 3001, test 3002).
 """
 
-import json
 import logging
 import math
 import time
@@ -44,6 +43,8 @@ from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
+from pp_common.jsonio import plain
+from pp_common.model_files import save_npz
 from pp_physics.contacts import racket_angles_from_normal, racket_normal_from_angles, \
     racket_rebound
 from pp_physics.flight import rk4_step
@@ -326,7 +327,7 @@ def _config_dict(cfg: StrikeDataConfig) -> Dict[str, object]:
     d['launcher'] = {'presets': list(cfg.launcher.presets),
                      'preset_weights': list(cfg.launcher.preset_weights),
                      'randomize': cfg.launcher.randomize}
-    return json.loads(json.dumps(d, default=list))
+    return plain(d)
 
 
 def generate(n_per_cell: int, seed: int, speed_mode: str, out: Union[str, Path],
@@ -342,11 +343,7 @@ def generate(n_per_cell: int, seed: int, speed_mode: str, out: Union[str, Path],
     cfg = replace(config or StrikeDataConfig(), n_per_cell=int(n_per_cell),
                   speed_mode=speed_mode)
     arrays, meta = generate_dataset(cfg, int(seed), progress)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.stem + '.part.npz')
-    with open(tmp, 'wb') as f:
-        np.savez(f, metadata=np.array(json.dumps(meta)), **arrays)
-    tmp.replace(out)
+    save_npz(out, arrays, meta)
     _LOG.info('%s: %d samples from %d serves in %.1f s', out, meta['n'], meta['serves'],
               meta['generation_time_s'])
     return out

@@ -28,12 +28,9 @@ from pp_common.faults import FaultLog
 from pp_physics.envelope import Envelope
 from pp_physics.geometry import BOUNCE_Z_LIVE, NET_X
 from pp_vision.camera import BALL_RADIUS
-from pp_vision.grouping import _finite, FrameGrouper, Group, GROUPER_FAULTS
+from pp_vision.grouping import finite, FrameGrouper, Group, GROUPER_FAULTS
 from pp_vision.rig import Rig
 from pp_vision.triangulation import FusedPoint, TriangulationConfig, Triangulator
-
-__all__ = ['FrameGrouper', 'FusedState', 'FusionCore', 'Group', 'TrajectorySegmenter',
-           'VelocityEstimator']
 
 #: [m/s] a bounce is only looked for when the fitted fall is faster than this (not for a ball
 #: rolling or lying on the table, whose fitted vz is noise).
@@ -42,7 +39,7 @@ MIN_FALL_SPEED = 0.5
 
 def _positive(value: Any, name: str) -> float:
     """``value`` as a finite float > 0, else ValueError naming ``name``."""
-    v = _finite(value, name)
+    v = finite(value, name)
     if not v > 0.0:
         raise ValueError(f'{name}: must be > 0, got {value!r}')
     return v
@@ -148,7 +145,7 @@ class VelocityEstimator:
         None until the current flight has ``order + 2`` points. Raises ValueError for a
         non-finite point or a time not after the previous one.
         """
-        t = _finite(t, 't')
+        t = finite(t, 't')
         p = _point(p)
         if self._t and not t > self._t[-1]:
             raise ValueError(f't: {t} is not after the previous time {self._t[-1]}')
@@ -183,7 +180,7 @@ class TrajectorySegmenter:
         """Segment with the thresholds above; ``min_run`` [m] of +x travel marks a return."""
         self.gap = _positive(gap, 'gap')
         self.jump = _positive(jump, 'jump')
-        self.far_x = _finite(far_x, 'far_x')
+        self.far_x = finite(far_x, 'far_x')
         self.min_run = _positive(min_run, 'min_run')
         self.reverse_margin = _positive(reverse_margin, 'reverse_margin')
         self.trajectory_id = -1
@@ -220,7 +217,7 @@ class TrajectorySegmenter:
 
         Raises ValueError for a non-finite point or a time not after the previous one.
         """
-        t = _finite(t, 't')
+        t = finite(t, 't')
         p = _point(p)
         if self._t and not t > self._t[-1]:
             raise ValueError(f't: {t} is not after the previous time {self._t[-1]}')
@@ -345,7 +342,7 @@ class FusionCore:
             raise f.refuse('unknown_camera', f'camera: unknown camera {camera!r} (rig has '
                            f'{self.rig.names})')
         try:
-            stamp = _finite(stamp, 'stamp')
+            stamp = finite(stamp, 'stamp')
         except ValueError as exc:
             raise f.refuse('non_finite', str(exc)) from exc
         if not isinstance(found, (bool, np.bool_)):
@@ -353,7 +350,7 @@ class FusionCore:
         det = None
         if found:
             try:
-                det = (_finite(u, 'u'), _finite(v, 'v'))
+                det = (finite(u, 'u'), finite(v, 'v'))
             except ValueError as exc:
                 f.add('non_finite', f'{exc} from {camera}; taken as not found')
             if det is not None and not self._in_image(cam, *det):

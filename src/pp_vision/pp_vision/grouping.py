@@ -47,7 +47,7 @@ GROUPER_FAULTS = ('unknown_camera', 'non_finite', 'out_of_order', 'stream_restar
                   'off_clock', 'late', 'clock_reset')
 
 
-def _finite(value: Any, name: str) -> float:
+def finite(value: Any, name: str) -> float:
     """``value`` as a finite float, else ValueError naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
             or not math.isfinite(value):
@@ -106,13 +106,13 @@ class FrameGrouper:
         if len(set(names)) != len(names):
             raise ValueError(f'camera_names: names must be unique, got {names}')
         self.camera_names: Tuple[str, ...] = tuple(names)
-        self.tolerance = _finite(tolerance, 'tolerance')
+        self.tolerance = finite(tolerance, 'tolerance')
         if self.tolerance < 0.0:
             raise ValueError(f'tolerance: must be >= 0, got {tolerance!r}')
-        self.max_delay = _finite(max_delay, 'max_delay')
+        self.max_delay = finite(max_delay, 'max_delay')
         if not self.max_delay > 0.0:
             raise ValueError(f'max_delay: must be > 0, got {max_delay!r}')
-        self.max_jump = _finite(max_jump, 'max_jump')
+        self.max_jump = finite(max_jump, 'max_jump')
         if not self.max_jump > self.max_delay:
             raise ValueError(f'max_jump: must be > max_delay = {self.max_delay}, got '
                              f'{max_jump!r}')
@@ -151,7 +151,7 @@ class FrameGrouper:
             raise self.faults.refuse('unknown_camera', f'camera: unknown camera {camera!r} '
                                      f'(known: {list(self.camera_names)})')
         try:
-            t = _finite(stamp, 'stamp')
+            t = finite(stamp, 'stamp')
         except ValueError as exc:
             raise self.faults.refuse('non_finite', str(exc)) from exc
         self._stream(camera, t)

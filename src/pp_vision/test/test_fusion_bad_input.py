@@ -8,7 +8,8 @@ import pytest
 
 from pp_common.faults import BadInput
 from pp_physics.envelope import Envelope
-from pp_vision.fusion import FrameGrouper, FusionCore
+from pp_vision.fusion import FusionCore
+from pp_vision.grouping import FrameGrouper
 from pp_vision.rig import load_rig
 
 RIG = Path(__file__).resolve().parents[3] / 'config' / 'rigs' / 'paper000.yaml'

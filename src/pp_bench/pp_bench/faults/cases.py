@@ -12,7 +12,7 @@ on the run's private ROS domain.
 - `predictor_killed`: the demo graph, the predictor respawned; no accepted strike goal
   planned from a prediction older than the kill may come later than `STALE_GRACE`.
 - `recorder_killed`: the demo graph with `--record`; the graph goes on (the recorder is
-  not a required node), the bag is repaired (`bag_recover.recover`, as `pp bag reindex`)
+  not a required node), the bag is repaired (`pp_bag.recover.recover`, as `pp bag reindex`)
   and read by the `mcap` reader; `lost`: the reliable messages the probe received before
   the kill that the repaired bag lacks (at most the last `chunk_period` of data).
 

@@ -45,6 +45,7 @@ from pp_bringup.processes import NodeDied, NodeSpec
 from pp_bringup.graph_harness import GraphHarness, GraphTimeout
 from pp_common.config import config_path
 from pp_common.stamps import from_time, to_time
+from pp_common import seeds
 
 NODES = ('detector', 'fusion', 'predictor', 'planner', 'recorder')
 #: messages per second published to each node (what it keeps up with on two shared cores;
@@ -257,7 +258,7 @@ def _good_flight():
     from pp_common.trajectory_io import read_trajectories
     import tempfile
     with tempfile.TemporaryDirectory() as d:
-        generate(GeneratorConfig(n=1, seed=2101), Path(d) / 'flights.csv')
+        generate(GeneratorConfig(n=1, seed=seeds.FUZZ_FLIGHTS), Path(d) / 'flights.csv')
         return read_trajectories(Path(d) / 'flights.csv')[0]
 
 

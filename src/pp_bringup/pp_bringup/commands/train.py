@@ -22,8 +22,9 @@ def cmd_train(args):
 
     # every argument is checked before the data are generated (ValueError: one line, 2)
     if args.seed not in seeds.PREDICT_TRAIN_SEEDS:
-        raise ValueError(f'--seed {args.seed}: training seeds are 1000-1999 (test sets use '
-                         '2000+)')
+        train = seeds.PREDICT_TRAIN_SEEDS
+        raise ValueError(f'--seed {args.seed}: training seeds are {train.start}-{train.stop - 1} '
+                         f'(test sets use {seeds.PREDICT_TEST_FIRST}+)')
     if args.seed == ANN_VALIDATION[1]:
         raise ValueError(f'--seed {args.seed} is the validation seed; use another')
     check_positive(args.n, '--n', ' trajectories')
@@ -88,7 +89,6 @@ RACKET_MODELS = {
 }
 #: the strike data seeds: training, validation (every choice is made on it), test (the
 #: benchmark's held-out set, only recorded here)
-RACKET_SEEDS = seeds.RACKET_SEEDS
 
 
 def cmd_train_uncertainty(args):
@@ -110,7 +110,7 @@ def cmd_train_racket(args):
     check_positive(args.n_per_cell, '--n-per-cell', ' samples')
     data_dir = repo_root() / 'build' / 'data'
     paths = []
-    for seed in RACKET_SEEDS[:2]:
+    for seed in seeds.RACKET_SEEDS[:2]:
         path = data_dir / f'strike_{mode}_seed{seed}_n{args.n_per_cell}.npz'
         if not path.is_file():
             print(f'generating {path.name} ({args.n_per_cell} samples per cell, seed {seed})',
@@ -122,11 +122,11 @@ def cmd_train_racket(args):
     if trainer == 'cascade':
         from pp_racket.cascade_train import CascadeTrainConfig, train_and_save
         meta = train_and_save(out, paths[0], paths[1], CascadeTrainConfig(**options),
-                              progress=print, test_seed=RACKET_SEEDS[2])
+                              progress=print, test_seed=seeds.RACKET_SEEDS[2])
     else:
         from pp_racket.lwr import fit_and_save
         meta = fit_and_save(out, paths[0], paths[1], progress=print,
-                            test_seed=RACKET_SEEDS[2])
+                            test_seed=seeds.RACKET_SEEDS[2])
     took = meta.get('training_time_s')
     print(f'wrote {out} (+ .json)' + (f'; training time {took:.1f} s' if took else ''))
     return 0
