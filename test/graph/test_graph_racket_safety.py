@@ -57,14 +57,16 @@ def states(traj, t_strike, tid, now):
 
 
 class Goals:
-    """Every goal the probe receives, with the probe's clock at its arrival."""
+    """Every goal the probe receives, with the time the planner published it (the
+    middleware's source timestamp, system clock like the planner's): what the planner decided
+    when, whatever the probe's own delay in taking it on a loaded machine."""
 
     def __init__(self, g):
         self.g, self.got = g, []
         g.node.create_subscription(StrikeGoal, 'strike_goal', self._on, QoSProfile(depth=500))
 
-    def _on(self, msg):
-        self.got.append((self.now(), msg))
+    def _on(self, msg, info):
+        self.got.append((1e-9 * info['source_timestamp'], msg))
 
     def now(self):
         return self.g.node.get_clock().now().nanoseconds * 1e-9
