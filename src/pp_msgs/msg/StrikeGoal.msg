@@ -19,10 +19,17 @@
 # The ball touches the face at the racket centre, so the ball centre at the hit is
 #   hit_point = racket_pose.position + r * x_r      (r = ball radius, 0.02 m).
 #
-# Re-planning: goal_id increases with every goal a planner node sends. For one
-# trajectory_id, a goal replaces every earlier one; a goal with STATUS_CANCELLED withdraws
-# the earlier ones (the prediction was withdrawn or the ball was lost). A goal whose status
-# is not STATUS_OK is never to be executed; `reason` says why.
+# Re-planning: goal_id increases with every goal a planner node sends; a goal whose goal_id
+# is not above the newest one seen for its trajectory_id is stale. For one trajectory_id:
+#   STATUS_OK         replaces every earlier goal;
+#   STATUS_CANCELLED  withdraws every earlier goal (the ball was lost or the prediction
+#                     withdrawn): nothing is to be executed until a newer STATUS_OK goal;
+#   any other status  (a re-plan rejected, with no solution or too late) is published for
+#                     information and replaces nothing: the driver keeps the last
+#                     STATUS_OK goal, to execute at its hit time, until a newer STATUS_OK
+#                     goal or a cancel comes. From the held goal's deadline on the driver
+#                     is committed to it: a cancel then comes too late.
+# A goal whose status is not STATUS_OK is never itself executed; `reason` says why.
 std_msgs/Header header
 
 # The ball the goal is for: the trajectory_id of the prediction it was planned from (see

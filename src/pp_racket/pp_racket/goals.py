@@ -7,7 +7,7 @@ for it, and answers each new prediction with an :class:`Action`:
   a newer prediction at most every ``replan_period`` seconds, or at once when the hit
   point or the target moved by more than ``replan_distance``);
 - ``too_late``: the prediction arrived after the deadline (hit time - lead time) and no
-  STATUS_OK goal is out for the ball: send one STATUS_TOO_LATE goal, once. Once the
+  STATUS_OK goal stands for the ball: send one STATUS_TOO_LATE goal, once. Once the
   deadline of the goals sent for a ball has passed, the ball is settled: its hit time no
   longer moves, and later predictions (which may follow the returned ball) change nothing;
 - ``cancel``: a prediction with no strike (``request`` None) after a goal was sent and
@@ -15,11 +15,17 @@ for it, and answers each new prediction with an :class:`Action`:
 - ``none``: nothing to send (older or repeated prediction, rate limit, or a settled
   ball whose STATUS_OK or STATUS_TOO_LATE goal stands).
 
+A STATUS_OK goal stands until a STATUS_CANCELLED one is sent for the ball: a later goal of
+another status (a re-plan rejected, no solution, too late) replaces nothing at the driver
+(pp_msgs/StrikeGoal), so the book still counts the OK goal as out. It is cancelled when the
+ball is lost or its prediction withdrawn, and its ball settles at the deadline without a
+STATUS_TOO_LATE goal.
+
 :meth:`GoalBook.poll` finds balls that are lost: a goal is out, its deadline is still
 ahead, and no prediction came for ``lost_timeout`` seconds; each gets one ``cancel``.
 A goal settles at its deadline: the driver is committed from then on, so no later goal
 (re-plan or cancel) is sent for the ball, except one STATUS_TOO_LATE when no STATUS_OK goal
-was out. The node
+stands. The node
 reports every goal it sends with :meth:`GoalBook.sent`, which hands out the goal ids
 (increasing over the node's life, shared by all trajectories). Memory is bounded: a
 trajectory is forgotten ``forget_after`` seconds after its hit, and beyond
@@ -44,7 +50,7 @@ ACTION_PLAN = 'plan'
 ACTION_TOO_LATE = 'too_late'
 ACTION_CANCEL = 'cancel'
 
-#: statuses of goals the planner made from a request (a later goal may replace them)
+#: statuses of goals the planner made from a request (a later OK goal may replace them)
 _PLANNED = (StrikeGoal.STATUS_OK, StrikeGoal.STATUS_REJECTED_WORKSPACE,
             StrikeGoal.STATUS_REJECTED_LIMITS, StrikeGoal.STATUS_NO_SOLUTION)
 _STATUSES = _PLANNED + (StrikeGoal.STATUS_TOO_LATE, StrikeGoal.STATUS_CANCELLED)
@@ -95,6 +101,7 @@ class _Ball:
     planned_at: float = -math.inf             #: when the last plan was sent [s]
     planned_hit: Optional[np.ndarray] = None  #: hit point of the last plan
     planned_target: Optional[np.ndarray] = None
+    ok_stands: bool = False                   #: a STATUS_OK goal sent, not cancelled since
 
 
 def _moved(a: Optional[np.ndarray], b: np.ndarray, distance: float) -> bool:
@@ -145,7 +152,7 @@ class GoalBook:
         if ball.status is not None and now > self.deadline(ball.t_hit):
             # past the deadline of the goals sent: the ball is settled, whatever a later
             # prediction says (after the hit it may follow the returned ball)
-            if ball.status in (StrikeGoal.STATUS_OK, StrikeGoal.STATUS_TOO_LATE):
+            if ball.ok_stands or ball.status == StrikeGoal.STATUS_TOO_LATE:
                 return Action(ACTION_NONE, tid, ball.request, 'past the deadline; settled')
             return Action(ACTION_TOO_LATE, tid, ball.request or request,
                           self._late_reason(now, ball.t_hit))
@@ -177,6 +184,10 @@ class GoalBook:
             self._bound()
         self.last_goal_id += 1
         ball.status, ball.goal_id = int(status), self.last_goal_id
+        if status == StrikeGoal.STATUS_OK:
+            ball.ok_stands = True
+        elif status == StrikeGoal.STATUS_CANCELLED:
+            ball.ok_stands = False
         if status in _PLANNED and request is not None:
             ball.planned_at = now
             ball.planned_hit = request.hit_point.copy()
@@ -197,7 +208,7 @@ class GoalBook:
 
     @staticmethod
     def _goal_out(ball: _Ball) -> bool:
-        return ball.status in _PLANNED
+        return ball.status in _PLANNED or ball.ok_stands
 
     def _prune(self, now: float) -> None:
         old = [tid for tid, b in self.balls.items()

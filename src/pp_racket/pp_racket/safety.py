@@ -17,7 +17,8 @@ limits (pp_racket.workspace.Workspace, the one home of every limit check):
 A goal whose status is not STATUS_OK is never executed (pp_msgs/StrikeGoal), so only an
 OK goal is gated; any other passes as it is, with its own status. The node publishes an OK
 goal only when the gate accepts it; a refused one goes out with the gate's status and
-reason instead (it withdraws earlier goals of the ball), a stale one not at all.
+reason instead (for information: it replaces no earlier STATUS_OK goal of the ball), a
+stale one not at all.
 """
 
 import math

@@ -80,6 +80,29 @@ def test_after_the_deadline_an_ok_goal_stands_and_no_goal_gives_too_late_once():
     assert book.on_prediction(2, 0.91, 0.91, request()).kind == ACTION_TOO_LATE
 
 
+def test_an_ok_goal_stands_through_rejected_replans_until_a_cancel():
+    # a rejected re-plan replaces nothing at the driver (pp_msgs/StrikeGoal): the OK goal
+    # is still out, so the ball settles at the deadline without a too-late goal ...
+    book = GoalBook(CONFIG)
+    plan_and_send(book, 0, 0.50, 0.50, request(t_hit=1.0))
+    plan_and_send(book, 0, 0.53, 0.53, request(t_hit=1.0, y=0.1), StrikeGoal.STATUS_NO_SOLUTION)
+    a = book.on_prediction(0, 0.95, 0.95, request(t_hit=1.0))
+    assert a.kind == ACTION_NONE and 'settled' in a.reason
+    # ... and a lost ball or a withdrawn prediction still cancels it
+    plan_and_send(book, 1, 0.50, 0.50, request(t_hit=1.0))
+    plan_and_send(book, 1, 0.81, 0.81, request(t_hit=1.0, y=0.1),
+                  StrikeGoal.STATUS_REJECTED_LIMITS)
+    (lost,) = book.poll(0.87)
+    assert lost.kind == ACTION_CANCEL and lost.trajectory_id == 1 and 'lost' in lost.reason
+    book.sent(1, StrikeGoal.STATUS_CANCELLED, 0.87)
+    assert book.poll(0.88) == []
+    plan_and_send(book, 2, 0.50, 0.50, request(t_hit=1.0))
+    plan_and_send(book, 2, 0.53, 0.53, request(t_hit=1.0, y=0.1),
+                  StrikeGoal.STATUS_REJECTED_WORKSPACE)
+    a = book.on_prediction(2, 0.54, 0.54, None)
+    assert a.kind == ACTION_CANCEL and 'withdrawn' in a.reason
+
+
 def test_a_withdrawn_prediction_cancels_once_and_a_new_one_plans_again():
     book = GoalBook(CONFIG)
     plan_and_send(book, 0, 0.5, 0.5, request())

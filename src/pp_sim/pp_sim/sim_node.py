@@ -30,7 +30,7 @@ from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallState, RefereeResult, StrikeGoal
 from pp_sim.adapters import goal_from_msg, truth_to_msg, verdict_to_msg
 from pp_sim.sim_settings import checked_rate, SimSettings
-from pp_sim.world import LATE, World, WITHDRAWN
+from pp_sim.world import KEPT, LATE, World, WITHDRAWN
 
 
 #: the truth stream's writer history: two seconds of 1 kHz truth, so that a camera process
@@ -137,7 +137,7 @@ class SimNode(Node):
         result = self.world.receive(goal, now)
         self.goal_results[result] = self.goal_results.get(result, 0) + 1
         logger = self.get_logger()
-        log = logger.info if result in (LATE, WITHDRAWN) else logger.debug
+        log = logger.info if result in (KEPT, LATE, WITHDRAWN) else logger.debug
         log(f'strike goal {goal.goal_id} ({goal.status}) for ball {goal.traj_id} at '
             f'{now:.3f} s: {result}')
 

@@ -15,9 +15,11 @@ Goals (pp_msgs/StrikeGoal's re-planning rule, with the time each goal is receive
 * a goal whose `goal_id` is not above the newest one seen for its ball is stale: ignored;
 * an OK goal received by its deadline (and before its hit time) replaces the held one; one
   received after its deadline is late and changes nothing;
-* a goal of any other status (cancelled, rejected, no solution, too late) is never executed;
-  received before the held goal's deadline it withdraws that goal (the driver has not
-  committed to it yet), after that it changes nothing.
+* a cancelled goal is never executed; received before the held goal's deadline it withdraws
+  that goal (the driver has not committed to it yet), after that it changes nothing;
+* a goal of any other status (a rejected re-plan: rejected, no solution, too late) is never
+  executed and replaces nothing: the held OK goal stays held (until a newer OK goal, a
+  cancel or its deadline). With no goal held it is kept as the reason.
 
 A ball without an executed goal gets a verdict that says why: `no_goal` with "no goal",
 "cancelled ..." or the status of the last goal, or `missed` with "goal for ball N arrived
@@ -74,8 +76,9 @@ GOAL_CANCELLED = 'cancelled'     #: withdraws the earlier goals of its ball
 
 #: what :meth:`World.receive` did with a goal
 ACCEPTED = 'accepted'            #: held, to be executed at its hit time
-WITHDRAWN = 'withdrawn'          #: not executable; the held goal (if any) was dropped
-RECORDED = 'recorded'            #: not executable, nothing held to drop: kept as the reason
+WITHDRAWN = 'withdrawn'          #: a cancel; the held goal was dropped
+RECORDED = 'recorded'            #: not executable, nothing held: kept as the reason
+KEPT = 'kept'                    #: a rejected re-plan; the held OK goal stays held
 LATE = 'late'                    #: received after its deadline (or the held goal's)
 STALE = 'stale'                  #: goal_id not newer than the newest seen for the ball
 NOT_IN_PLAY = 'not_in_play'      #: no such ball in play, or it was already struck
@@ -153,7 +156,7 @@ class World:
     def receive(self, goal: Goal, t_received: Optional[float] = None) -> str:
         """Take a strike goal received at world time `t_received` (default: now).
 
-        Returns what was done with it (ACCEPTED, WITHDRAWN, RECORDED, LATE, STALE,
+        Returns what was done with it (ACCEPTED, WITHDRAWN, KEPT, RECORDED, LATE, STALE,
         NOT_IN_PLAY); the rules are in the module docstring.
         """
         t_rx = self.t if t_received is None else float(t_received)
@@ -180,6 +183,8 @@ class World:
             detail = (f'goal {goal.goal_id} not executed: {goal.status}'
                       f'{" (" + goal.reason + ")" if goal.reason else ""}')
         if b.goal is not None:
+            if goal.status != GOAL_CANCELLED:
+                return KEPT          # a rejected re-plan voids no executable goal
             if t_rx > b.goal.deadline:
                 return LATE
             b.goal = None

@@ -9,7 +9,7 @@ from pp_physics.params import RacketParams
 from pp_sim.launcher import LauncherConfig
 from pp_sim.referee import (judge_strike, OUTCOME_MISSED, OUTCOME_NO_GOAL, OUTCOME_RETURNED,
                             search_return_stroke)
-from pp_sim.world import (ACCEPTED, Goal, GOAL_CANCELLED, GOAL_OK, LATE, NOT_IN_PLAY,
+from pp_sim.world import (ACCEPTED, Goal, GOAL_CANCELLED, GOAL_OK, KEPT, LATE, NOT_IN_PLAY,
                           RECORDED, STALE, WITHDRAWN, World, WorldConfig)
 
 SEED = 0              # ball 0 of this seed is a no-spin serve the oracle returns quickly
@@ -121,16 +121,45 @@ def test_a_cancel_after_the_deadline_comes_too_late_to_stop_the_stroke(stroke):
     assert run_out(world).outcome == OUTCOME_RETURNED
 
 
-def test_a_rejected_goal_is_not_executed_and_replaces_the_earlier_one(stroke):
+@pytest.mark.parametrize('status, reason', [
+    ('rejected_workspace', 'hit point z 0.05 m below the box (0.10 m)'),
+    ('rejected_limits', 'racket speed 3.2 m/s above 3.0 m/s'),
+    ('no_solution', 'no return over the net'),
+    ('too_late', 'prediction 12 ms after the deadline'),
+])
+def test_a_rejected_replan_leaves_the_ok_goal_executed(stroke, status, reason):
+    world = served_world()
+    b = world.ball
+    incoming = b.flight
+    assert world.receive(ok_goal(stroke, 1), 0.55) == ACCEPTED
+    rejected = Goal(0, 2, status, stroke.t - LEAD, reason=reason)
+    assert world.receive(rejected, 0.56) == KEPT
+    assert world.ball.goal.goal_id == 1 and world.ball.command == stroke
+    # its goal id still counts: an older goal arriving after it is stale
+    assert world.receive(ok_goal(missing(stroke), 2), 0.57) == STALE
+    verdict = run_out(world)
+    assert verdict.outcome == OUTCOME_RETURNED and verdict.hit, verdict.detail
+    truth, _ = judge_strike(incoming, stroke, b.serve.ball, b.serve.table, b.serve.racket)
+    assert np.allclose(verdict.landing_point, truth.landing_point)
+
+
+def test_a_cancel_after_a_rejected_replan_withdraws_the_ok_goal(stroke):
     world = served_world()
     assert world.receive(ok_goal(stroke, 1), 0.55) == ACCEPTED
-    rejected = Goal(0, 2, 'rejected_workspace', stroke.t - LEAD,
-                    reason='hit point z 0.05 m below the box (0.10 m)')
-    assert world.receive(rejected, 0.56) == WITHDRAWN
+    assert world.receive(Goal(0, 2, 'no_solution', stroke.t - LEAD), 0.56) == KEPT
+    assert world.receive(Goal(0, 3, GOAL_CANCELLED, 0.0, reason='ball lost'), 0.57) == WITHDRAWN
+    assert world.ball.command is None
     verdict = run_out(world)
-    assert verdict.outcome == OUTCOME_NO_GOAL
-    assert verdict.detail == ('goal 2 not executed: rejected_workspace (hit point z 0.05 m '
-                              'below the box (0.10 m))')
+    assert verdict.outcome == OUTCOME_NO_GOAL and not verdict.hit
+    assert verdict.detail == 'cancelled (goal 3: ball lost)'
+
+
+def test_a_newer_ok_goal_after_a_rejection_replaces_the_held_one(stroke):
+    world = served_world()
+    assert world.receive(ok_goal(missing(stroke), 1), 0.55) == ACCEPTED
+    assert world.receive(Goal(0, 2, 'rejected_limits', stroke.t - LEAD), 0.56) == KEPT
+    assert world.receive(ok_goal(stroke, 3), 0.57) == ACCEPTED
+    assert run_out(world).outcome == OUTCOME_RETURNED
 
 
 def test_a_non_ok_goal_alone_is_recorded_as_the_reason():

@@ -111,8 +111,12 @@ def feed_prediction(core: viz.Visualizer, now: float, msg: PredictedTrajectory) 
 
 def feed_goal(core: viz.Visualizer, now: float, msg: StrikeGoal) -> None:
     """Hand a StrikeGoal to the scene (the racket only for a STATUS_OK goal; the target
-    when strike_valid, the predicted landing when predicted_landing_valid)."""
+    when strike_valid, the predicted landing when predicted_landing_valid). A cancel
+    withdraws the racket; a goal of any other status (a rejected re-plan) replaces nothing
+    (pp_msgs/StrikeGoal): the scene keeps the goal the driver keeps."""
     ok = msg.status == StrikeGoal.STATUS_OK
+    if not ok and msg.status != StrikeGoal.STATUS_CANCELLED:
+        return
     o = msg.racket_pose.orientation
     target = _xyz(msg.target_point) if msg.strike_valid else None
     landing = _xyz(msg.predicted_landing_point) if msg.predicted_landing_valid else None

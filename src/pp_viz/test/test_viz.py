@@ -280,6 +280,32 @@ def test_messages_feed_the_scene():
     assert m[('verdict', 0)].text.startswith('ball 4: out, 500 mm')
 
 
+def test_a_rejected_replan_keeps_the_racket_and_a_cancel_withdraws_it():
+    core = fresh()
+    state = BallState(trajectory_id=6)
+    state.header.stamp = to_time(1.0)
+    feed_state(core, 0.0, state)
+    goal = StrikeGoal(trajectory_id=6, status=StrikeGoal.STATUS_OK, strike_valid=True)
+    goal.racket_pose.orientation.w = 1.0
+    goal.racket_pose.position.x = 0.38
+    goal.target_point.x = 2.1
+    feed_goal(core, 0.0, goal)
+    assert ('racket', 0) in by_key(core.take(0.0))
+    rejected = StrikeGoal(trajectory_id=6, status=StrikeGoal.STATUS_NO_SOLUTION,
+                          strike_valid=True, reason='no return over the net')
+    rejected.racket_pose.orientation.w = 1.0
+    rejected.target_point.x = 2.5
+    feed_goal(core, 0.05, rejected)
+    out = core.take(0.05) or []
+    assert not [m for m in out if m.kind == viz.DELETE]
+    assert all(m.position[0] == 2.1 for m in out if m.key == ('target', 0))
+    cancel = StrikeGoal(trajectory_id=6, status=StrikeGoal.STATUS_CANCELLED,
+                        reason='ball lost')
+    feed_goal(core, 0.06, cancel)
+    deleted = {m.key for m in core.take(0.06) if m.kind == viz.DELETE}
+    assert ('racket', 0) in deleted
+
+
 def test_unset_fields_are_read_from_their_valid_flags():
     core = fresh()
     state = BallState(trajectory_id=5)
