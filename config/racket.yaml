@@ -30,9 +30,9 @@ planner:
     replan_period: 0.05
     replan_distance: 0.02
     lost_timeout: 0.25
-    # the incoming spin the predicted velocities imply at the strike (PredictedTrajectory
-    # has no spin field)
-    spin_estimate: true
+    # the incoming spin at the strike: auto (the prediction's strike_spin when valid, else
+    # the estimate from its predicted velocities), prediction, estimate or none
+    spin_source: auto
     frame_id: table
     prediction_topic: ball/prediction
     target_topic: racket/target

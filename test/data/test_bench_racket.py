@@ -47,6 +47,23 @@ def test_the_physics_planner_returns_balls_on_the_true_feed():
     assert res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm'] < 30.0
 
 
+def test_the_predicted_feed_plans_with_the_predictors_spin_beside_the_estimate():
+    feeds = ['predicted', 'predicted_spin_estimate']
+    res = bench_racket(balls_per_target=4, layout='grid6', names=['physics_free'],
+                       feeds=feeds, ablation=False)
+    own, est = (res['by_feed'][f]['physics_free'] for f in feeds)
+    assert all(k in own for k in KEYS) and all(k in est for k in KEYS)
+    # physics/ekf gives its spin at every strike it predicts: the auto source takes it;
+    # the other feed (same balls, observations and rackets) always the estimate
+    assert own['spin_used']['prediction'] > 0 and own['spin_used']['estimate'] == 0
+    assert est['spin_used']['prediction'] == 0 and est['spin_used']['estimate'] > 0
+    assert sum(own['spin_used'].values()) == sum(est['spin_used'].values()) <= 24
+    assert own['mean_error_mm'] != est['mean_error_mm']
+    assert 'spin_used' not in bench_racket(balls_per_target=4, layout='grid6',
+                                           names=['physics_free'], feeds=['true'],
+                                           ablation=False)['by_feed']['true']['physics_free']
+
+
 def test_bad_arguments_are_refused():
     with pytest.raises(ValueError, match='unknown planner'):
         bench_racket(balls_per_target=4, names=['nope'])

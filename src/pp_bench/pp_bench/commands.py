@@ -62,9 +62,9 @@ def cmd_bench(args):
         print(format_triangulation_table(tri))
         results['triangulation'] = tri
     if args.what == 'racket':
-        from pp_bench.racket import bench_racket, FEEDS, format_racket_tables
+        from pp_bench.racket import bench_racket, DEFAULT_FEEDS, format_racket_tables
         res = bench_racket(balls_per_target=args.balls_per_target, layout=args.layout,
-                           names=args.planner or None, feeds=args.feed or FEEDS,
+                           names=args.planner or None, feeds=args.feed or DEFAULT_FEEDS,
                            ablation=not args.no_ablation,
                            progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
         results.update(res)
@@ -135,9 +135,13 @@ def add_bench_parser(sub):
     bench.add_argument('--balls-per-target', type=int, default=100,
                        help='incoming balls per target, a quarter per spin class (racket)')
     bench.add_argument('--feed', action='append',
-                       choices=['true', 'predicted', 'true_nominal_racket'],
-                       help='incoming states: the truth at the hit, or the predictor; '
-                            'true_nominal_racket: the truth, racket as the planners assume')
+                       choices=['true', 'predicted', 'true_nominal_racket',
+                                'predicted_spin_estimate'],
+                       help='incoming states: the truth at the hit, or the predictor (its '
+                            'spin at the strike when it gives one); true_nominal_racket: '
+                            'the truth, racket as the planners assume; '
+                            'predicted_spin_estimate: the predictor, the spin always the one '
+                            'its velocities imply (default: the first three)')
     bench.add_argument('--no-ablation', action='store_true',
                        help="skip paper 004's ablation on the strike test set (racket)")
     bench.add_argument('--balls', type=int, default=10, help='balls per path (e2e)')

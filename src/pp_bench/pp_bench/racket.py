@@ -16,9 +16,16 @@ ones the planners assume, then the ball's own flight). Two feeds:
   3 mm / 1 mm, as `pp sim generate`) up to the moment the goal must be sent (the hit time
   minus the lead time) go to a predictor (`physics/ekf` by default), whose strike-plane
   crossing is the planner's request, made exactly as the planner node makes it from the
-  published PredictedTrajectory (pp_racket.adapters.request_from_prediction: hit point,
-  time and velocity, and the vertical acceleration and spin that the predicted velocities
-  imply); the racket then goes to that predicted point at that time.
+  published PredictedTrajectory (pp_racket.adapters.strike_request with the node's
+  default ``spin_source`` auto: hit point, time and velocity, the vertical acceleration
+  that the predicted velocities imply, and the prediction's own spin at the strike when it
+  gives one, else the spin the predicted velocities imply); the racket then goes to that
+  predicted point at that time;
+* ``predicted_spin_estimate``: the same balls, observations and rackets as ``predicted``,
+  the spin always the one the predicted velocities imply (``spin_source`` estimate).
+
+Each predicted feed's rows say how many requests took their spin from each source
+(``spin_used``).
 
 A ball counts as landed when its return first touches the opponent's half; the landing
 error is the distance in the table plane from the target. Balls that do not land there
@@ -42,7 +49,7 @@ from pp_physics.flight import acceleration
 from pp_physics.params import RacketParams
 from pp_physics.simulate import Trajectory
 from pp_predict.adapters import prediction_to_msg
-from pp_racket.adapters import request_from_prediction
+from pp_racket.adapters import SPIN_AUTO, SPIN_ESTIMATE, SPIN_USED, strike_request
 from pp_racket.base import NoSolution, PlannerConfig, StrikeRequest
 from pp_racket.registry import make_planner
 from pp_sim.dataset import ObservationConfig, observe
@@ -73,9 +80,14 @@ VARIANTS = {
     'cascade_spin': ('cascade_spin', 'fixed'),
     'lwr': ('lwr', 'fixed'),
 }
-#: the feeds: 'true' and 'predicted' as above; 'true_nominal_racket' is 'true' with the
-#: racket the planners assume (no per-ball draw): the in-model figure beside the other two
-FEEDS = ('true', 'predicted', 'true_nominal_racket')
+#: the feeds: 'true', 'predicted' and 'predicted_spin_estimate' as above;
+#: 'true_nominal_racket' is 'true' with the racket the planners assume (no per-ball draw):
+#: the in-model figure beside the others
+FEEDS = ('true', 'predicted', 'true_nominal_racket', 'predicted_spin_estimate')
+#: the feeds run when none are named
+DEFAULT_FEEDS = ('true', 'predicted', 'true_nominal_racket')
+#: the predicted feeds -> the planner node's spin_source they use
+PREDICTED_FEEDS = {'predicted': SPIN_AUTO, 'predicted_spin_estimate': SPIN_ESTIMATE}
 
 
 @dataclass
@@ -129,25 +141,28 @@ def true_request(ball: IncomingBall, target) -> StrikeRequest:
 
 
 def predicted_request(ball: IncomingBall, target, predictor, lead_time: float,
-                      rng: np.random.Generator) -> Optional[StrikeRequest]:
-    """The planner's request from the predictor's output when the goal must be sent."""
+                      rng: np.random.Generator, spin_source: str = SPIN_AUTO
+                      ) -> Tuple[Optional[StrikeRequest], str]:
+    """(the planner's request from the predictor's output when the goal must be sent, the
+    spin source it used: pp_racket.adapters.SPIN_USED, '' without a request)."""
     times, pts = observe(ball.trajectory, ObservationConfig(), rng)
     keep = times <= ball.t_hit - lead_time
     if keep.sum() < 10:
-        return None
+        return None, ''
     try:
         pred = predictor.predict(times[keep], pts[keep], STRIKE_X)
     except ValueError:
-        return None
-    # the planner node's own path: the prediction as the message it would publish, the
-    # request as the node's adapter makes it (a_z and spin from the predicted velocities)
+        return None, ''
+    # the planner node's own path: the prediction as the message it would publish (its
+    # strike_spin included), the request as the node's adapter makes it
     header = Header()
     header.stamp = to_time(float(pred.t_ref))
     msg = prediction_to_msg(pred, header, 0, STRIKE_X, 0.0)
     try:
-        return request_from_prediction(msg, target)
+        req, used = strike_request(msg, target, spin_source=spin_source)
     except ValueError:
-        return None
+        return None, ''
+    return req, (used if req is not None else '')
 
 
 def execute(ball: IncomingBall, request: StrikeRequest, plan, target,
@@ -171,6 +186,7 @@ class Shot:
     dx: float = math.nan
     dy: float = math.nan
     plan_ms: float = math.nan
+    spin: str = ''          #: the spin source of a predicted request (SPIN_USED)
 
     @property
     def error(self) -> float:
@@ -187,10 +203,11 @@ def run_planner(planner, balls: Sequence[IncomingBall], targets: Sequence[Tuple[
         rng = np.random.default_rng([seed, ti])
         for ball in balls:
             racket = nominal if feed == 'true_nominal_racket' else racket_for(rng, nominal)
-            if feed in ('true', 'true_nominal_racket'):
-                req = true_request(ball, target)
+            if feed in PREDICTED_FEEDS:
+                req, spin = predicted_request(ball, target, predictor, lead_time, rng,
+                                              PREDICTED_FEEDS[feed])
             else:
-                req = predicted_request(ball, target, predictor, lead_time, rng)
+                req, spin = true_request(ball, target), ''
             if req is None:
                 shots.append(Shot(ti, ball.spin_class, False, False))
                 continue
@@ -199,12 +216,12 @@ def run_planner(planner, balls: Sequence[IncomingBall], targets: Sequence[Tuple[
                 plan = planner.plan(req)
             except NoSolution:
                 shots.append(Shot(ti, ball.spin_class, False, False,
-                                  plan_ms=(time.perf_counter() - t0) * 1e3))
+                                  plan_ms=(time.perf_counter() - t0) * 1e3, spin=spin))
                 continue
             ms = (time.perf_counter() - t0) * 1e3
             v = execute(ball, req, plan, target, racket)
             landed = v.outcome == OUTCOME_RETURNED and v.landing_point is not None
-            shot = Shot(ti, ball.spin_class, landed, landed, plan_ms=ms)
+            shot = Shot(ti, ball.spin_class, landed, landed, plan_ms=ms, spin=spin)
             if landed:
                 shot.dx = float(v.landing_point[0] - tx)
                 shot.dy = float(v.landing_point[1] - ty)
@@ -236,6 +253,8 @@ def summarize(shots: Sequence[Shot], n_targets: int, parameters: int) -> Dict[st
     }
     for b in BLOCKS_CM:
         out[f'success_{b}cm'] = _success(shots, b)
+    if any(s.spin for s in shots):      # a predicted feed: where the requests' spin came from
+        out['spin_used'] = {u: sum(s.spin == u for s in shots) for u in SPIN_USED}
     per_target = [_success([s for s in shots if s.target_index == i], 40)
                   for i in range(n_targets)]
     out['worst_target_success_40cm'] = float(min(per_target)) if per_target else math.nan
@@ -264,7 +283,7 @@ def planner_config(speed_mode: str = 'fixed') -> PlannerConfig:
 def bench_racket(balls_per_target: int = 100, layout: str = 'grid9',
                  seed: int = seeds.RACKET_BENCH,
                  names: Optional[Sequence[str]] = None, predictor_name: str = 'physics/ekf',
-                 lead_time: float = 0.1, feeds: Sequence[str] = FEEDS,
+                 lead_time: float = 0.1, feeds: Sequence[str] = DEFAULT_FEEDS,
                  ablation: bool = True, progress=None) -> Dict[str, object]:
     """Every planner (or `names`) on both feeds; the figures as a JSON-ready dict."""
     from pp_predict.registry import make_predictor
@@ -360,7 +379,9 @@ def format_racket_tables(res: Dict[str, object]) -> str:
         lines.append(f'{feed} incoming states, {res["layout"]} ({len(res["targets"])} targets '
                      f'x {res["balls_per_target"]} balls, seed {res["seed"]}'
                      + (f', predictor {res["predictor"]}, lead time {res["lead_time_s"]} s'
-                        if feed == 'predicted' else '') + '):')
+                        if feed in PREDICTED_FEEDS else '')
+                     + (f', spin_source {PREDICTED_FEEDS[feed]}' if feed in PREDICTED_FEEDS
+                        else '') + '):')
         lines.append('')
         lines.append('| planner | landed | returned | mean [mm] | SD [mm] | p95 [mm] | '
                      'in 40 cm | in 30 cm | in 20 cm | worst target 40 cm | p50 plan [ms] | '

@@ -6,14 +6,22 @@ pair a driver can use without pp_msgs, geometry_msgs/PoseStamped (the racket pos
 stamped with the hit time) and geometry_msgs/TwistStamped (the racket velocity, angular
 part zero, stamped with the hit time).
 
-The strike request gets the incoming ball's vertical acceleration (paper 004's a_iz) and,
-by default, the spin perpendicular to the velocity that the predictor's own flight model
-implies at the strike: both from the finite difference of its predicted velocities there,
-the spin by inverting the flight model (gravity, drag, Magnus) with the planner's nominal
-ball. That works for every predictor; the prediction's own ``strike_spin`` (given only by
-``physics/ekf``, when ``strike_spin_valid``) is not read. The spin matters: the launcher's
-strokes carry 100-400 rad/s, and r w (2-8 m/s) is of the order of the ball's speed in
-the racket's tangential impact.
+The strike request gets the incoming ball's vertical acceleration (paper 004's a_iz) from
+the finite difference of the predicted velocities at the strike, and its incoming spin
+from the source that ``spin_source`` (:data:`SPIN_SOURCES`) names:
+
+* ``auto`` (the default): the prediction's own ``strike_spin`` when ``strike_spin_valid``
+  (only ``physics/ekf`` gives one: its filter's spin state carried to the strike), else
+  the estimate;
+* ``prediction``: the prediction's spin only (unknown when it gives none);
+* ``estimate``: the spin perpendicular to the velocity that the predictor's own flight
+  model implies at the strike: the same finite difference, the flight model (gravity,
+  drag, Magnus) inverted with the planner's nominal ball. That works for every predictor;
+* ``none``: the spin unknown.
+
+:func:`strike_request` also says which source the request's spin came from
+(:data:`SPIN_USED`). The spin matters: the launcher's strokes carry 100-400 rad/s, and
+r w (2-8 m/s) is of the order of the ball's speed in the racket's tangential impact.
 
 Goal statuses: pp_racket.workspace names them (``STATUSES``); :data:`STATUS_CODES` maps
 each name onto pp_msgs/StrikeGoal's STATUS_* constant, :data:`STATUS_NAMES` back (every
@@ -40,6 +48,12 @@ A_Z_WINDOW = 0.05
 A_Z_PLAUSIBLE = 3.0 * GRAVITY
 
 _BALL = BallParams()
+
+#: where the planner's incoming spin comes from (see the module doc)
+SPIN_AUTO, SPIN_PREDICTION, SPIN_ESTIMATE, SPIN_NONE = 'auto', 'prediction', 'estimate', 'none'
+SPIN_SOURCES = (SPIN_AUTO, SPIN_PREDICTION, SPIN_ESTIMATE, SPIN_NONE)
+#: the sources a request's spin can have come from (``none``: the spin is unknown)
+SPIN_USED = (SPIN_PREDICTION, SPIN_ESTIMATE, SPIN_NONE)
 
 #: pp_racket.workspace's status names -> pp_msgs/StrikeGoal STATUS_* codes
 STATUS_CODES = {name: getattr(StrikeGoal, f'STATUS_{name.upper()}') for name in STATUSES}
@@ -107,16 +121,38 @@ def spin_from_acceleration(velocity, acceleration, ball: BallParams = _BALL) -> 
     return np.cross(v, magnus) / (ball.k_m * vv)
 
 
-def request_from_prediction(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
-                            spin: bool = True) -> Optional[StrikeRequest]:
-    """The strike request of a prediction to land on `target`: hit point = strike_point,
-    incoming velocity = strike_velocity, t_hit = strike_time, a_z and (with `spin`) the
-    incoming spin from the predicted velocities around the strike
-    (:func:`strike_acceleration`, :func:`spin_from_acceleration` with the nominal `ball`);
-    without them a_z = -g and the spin unknown (None). None when the prediction has no
-    strike (strike_valid false). ValueError names a malformed field."""
-    if not msg.strike_valid:
+def check_spin_source(spin_source: str) -> str:
+    """`spin_source` if it is one of :data:`SPIN_SOURCES`, else ValueError naming them."""
+    if spin_source not in SPIN_SOURCES:
+        raise ValueError(f'spin_source {spin_source!r} is not one of {list(SPIN_SOURCES)}')
+    return spin_source
+
+
+def predicted_spin(msg: PredictedTrajectory) -> Optional[np.ndarray]:
+    """The prediction's own spin at the strike [rad/s] when ``strike_spin_valid``, else
+    None. ValueError when it is flagged valid but not finite."""
+    if not msg.strike_spin_valid:
         return None
+    w = _vec(msg.strike_spin)
+    if not np.all(np.isfinite(w)):
+        raise ValueError(f'strike_spin is not finite: {w.tolist()}')
+    return w
+
+
+def strike_request(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
+                   spin_source: str = SPIN_AUTO
+                   ) -> Tuple[Optional[StrikeRequest], str]:
+    """(request, spin used) of a prediction to land on `target`: hit point =
+    strike_point, incoming velocity = strike_velocity, t_hit = strike_time, a_z from the
+    predicted velocities around the strike (:func:`strike_acceleration`; -g without
+    them), and the incoming spin from `spin_source` (see the module doc; the estimate by
+    :func:`spin_from_acceleration` with the nominal `ball`). The spin used is one of
+    :data:`SPIN_USED` (``none``: the spin is unknown, None). (None, ``none``) when the
+    prediction has no strike (strike_valid false). ValueError names a malformed field or
+    an unknown `spin_source`."""
+    check_spin_source(spin_source)
+    if not msg.strike_valid:
+        return None, SPIN_NONE
     hit = _vec(msg.strike_point)
     vel = _vec(msg.strike_velocity)
     if not np.all(np.isfinite(hit)):
@@ -130,9 +166,20 @@ def request_from_prediction(msg: PredictedTrajectory, target, ball: BallParams =
         raise ValueError('strike_time is zero')
     est = strike_acceleration(msg)
     a_z = -GRAVITY if est is None else float(est[0][2])
-    w = None if est is None or not spin else spin_from_acceleration(est[1], est[0], ball)
+    w, used = None, SPIN_NONE
+    if spin_source in (SPIN_AUTO, SPIN_PREDICTION):
+        w = predicted_spin(msg)
+        used = SPIN_NONE if w is None else SPIN_PREDICTION
+    if w is None and spin_source in (SPIN_AUTO, SPIN_ESTIMATE) and est is not None:
+        w, used = spin_from_acceleration(est[1], est[0], ball), SPIN_ESTIMATE
     return StrikeRequest(hit_point=hit, ball_velocity=vel, target=target,
-                         ball_acceleration_z=a_z, ball_spin=w, t_hit=t_hit)
+                         ball_acceleration_z=a_z, ball_spin=w, t_hit=t_hit), used
+
+
+def request_from_prediction(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
+                            spin_source: str = SPIN_AUTO) -> Optional[StrikeRequest]:
+    """The request of :func:`strike_request` (None when the prediction has no strike)."""
+    return strike_request(msg, target, ball, spin_source)[0]
 
 
 def target_from_msg(msg: PointStamped, frame_id: str) -> Optional[np.ndarray]:

@@ -4,7 +4,9 @@ publish out, every goal through the safety gate.
 :class:`PlannerCore` does what the node does on each prediction and each poll, so that a
 test or a bench can drive it with any input sequence and a clock of its own:
 
-1. the prediction's frame and fields (pp_racket.adapters; a bad one is refused, counted);
+1. the prediction's frame and fields (pp_racket.adapters; a bad one is refused, counted),
+   and the incoming spin from ``spin_source`` (pp_racket.adapters.SPIN_SOURCES: by default
+   the prediction's own when it gives one, else the estimate from its velocities);
 2. its age: a prediction stamped further than ``workspace.max_prediction_age`` from the
    clock is stale (the predictor stopped, a backlog; or from the future: another clock):
    refused, counted,
@@ -16,11 +18,13 @@ test or a bench can drive it with any input sequence and a clock of its own:
    (pp_racket.safety.gate) on the clock read again: a refused STATUS_OK goal goes out
    with the gate's status and reason instead, a stale one not at all.
 
-Refusals are counted in ``counts`` and in ``faults`` (a pp_common.faults.FaultLog by kind,
-:data:`PLANNER_FAULTS`, with the latest reason of each: the node logs its throttled lines)
-and reported through ``on_refusal(what, reason)``; so are numpy's floating-point warnings
-inside a planner (the plan itself then goes through the checks and the gate as any
-other). Time comes from ``clock()`` [s], the node's clock.
+Each plan counts the source its spin came from in ``counts`` (``spin_prediction``,
+``spin_estimate``, ``spin_none``: :data:`SPIN_COUNTS`), and ``spin_used`` is the source of
+the latest plan's. Refusals are counted in ``counts`` and in ``faults`` (a
+pp_common.faults.FaultLog by kind, :data:`PLANNER_FAULTS`, with the latest reason of each:
+the node logs its throttled lines) and reported through ``on_refusal(what, reason)``; so
+are numpy's floating-point warnings inside a planner (the plan itself then goes through
+the checks and the gate as any other). Time comes from ``clock()`` [s], the node's clock.
 """
 
 import time
@@ -31,7 +35,8 @@ from typing import Callable, List
 from pp_common.faults import FaultLog
 from pp_common.stamps import from_time
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
-from pp_racket.adapters import cancel_goal, goal_to_msg, request_from_prediction, STATUS_CODES
+from pp_racket.adapters import (cancel_goal, check_spin_source, goal_to_msg, SPIN_AUTO,
+                                SPIN_USED, STATUS_CODES, strike_request)
 from pp_racket.base import NoSolution, Planner, PlannerConfig
 from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook
 from pp_racket.safety import gate
@@ -51,6 +56,9 @@ PLANNER_FAULTS = ('prediction rejected', 'prediction stale', 'prediction from th
                   'planner numeric warning', 'planner failed', 'goal stale',
                   'goal refused by the safety gate')
 
+#: the spin source used -> its counter in ``PlannerCore.counts`` (one per plan)
+SPIN_COUNTS = {used: f'spin_{used}' for used in SPIN_USED}
+
 Refusal = Callable[[str, str], None]
 
 
@@ -60,22 +68,25 @@ def _ignore(what: str, reason: str) -> None:
 
 class PlannerCore:
     """Predictions to gated strike goals (see the module doc). ``planner``, its
-    ``planner_name``, ``targets``, ``spin_estimate`` and ``book.config`` may be replaced
-    between calls; ``workspace`` and ``planner_config`` are fixed."""
+    ``planner_name``, ``targets``, ``spin_source`` and ``book.config`` may be replaced
+    between calls; ``workspace`` and ``planner_config`` are fixed. ValueError for an
+    unknown ``spin_source``."""
 
     def __init__(self, planner: Planner, planner_name: str, planner_config: PlannerConfig,
                  workspace: Workspace, book: GoalBook, targets: TargetSelector,
                  clock: Callable[[], float], frame_id: str = 'table',
-                 spin_estimate: bool = True, on_refusal: Refusal = _ignore):
+                 spin_source: str = SPIN_AUTO, on_refusal: Refusal = _ignore):
         self.planner, self.planner_name = planner, planner_name
         self.planner_config, self.workspace = planner_config, workspace
         self.book, self.targets, self.clock = book, targets, clock
-        self.frame_id, self.spin_estimate = frame_id, spin_estimate
+        self.frame_id, self.spin_source = frame_id, check_spin_source(spin_source)
         self.on_refusal = on_refusal
         self.radius = planner_config.ball.radius
         self.counts = Counter()
         self.faults = FaultLog(PLANNER_FAULTS)
+        self.spin_used = None   # the spin source of the latest plan (SPIN_USED)
         self._source = None     # the stamp (builtin_interfaces/Time) of the prediction in hand
+        self._spin = None       # the spin source of the request in hand
 
     def refuse(self, what: str, reason: str) -> None:
         """Count a refusal (``counts``, ``faults``) and report it."""
@@ -93,8 +104,8 @@ class PlannerCore:
             tid = int(msg.trajectory_id)
             # a ball takes its pattern target once it has a strike to plan
             target = self.targets.target_for(tid)[0] if msg.strike_valid else NO_TARGET
-            request = request_from_prediction(msg, target, self.planner_config.ball,
-                                              self.spin_estimate)
+            request, spin = strike_request(msg, target, self.planner_config.ball,
+                                           self.spin_source)
         except ValueError as exc:
             self.refuse('prediction rejected', str(exc))
             return []
@@ -107,11 +118,11 @@ class PlannerCore:
             self.refuse('prediction stale' if now > stamp else 'prediction from the future',
                         reason)
             return []
-        self._source = msg.header.stamp
+        self._source, self._spin = msg.header.stamp, spin
         try:
             return self._act(self.book.on_prediction(tid, now, stamp, request), now, stamp)
         finally:
-            self._source = None
+            self._source = self._spin = None
 
     def poll(self) -> List[StrikeGoal]:
         """The cancels of the balls lost by now."""
@@ -175,6 +186,9 @@ class PlannerCore:
                                          self.radius))
 
     def _plan(self, tid: int, req, now: float, stamp: float) -> List[StrikeGoal]:
+        if self._spin is not None:
+            self.spin_used = self._spin
+            self.counts[SPIN_COUNTS[self._spin]] += 1
         t0 = time.perf_counter()
         status, reason, plan = self._solve(tid, req, now)
         self.counts['plan_seconds'] += time.perf_counter() - t0

@@ -19,14 +19,18 @@ gate (pp_racket.safety): an OK goal goes out only inside every limit and before 
 deadline. Time is the node's clock: in simulation run it with `use_sim_time` true, so
 that it follows the world's /clock like the predictions' stamps.
 
-`planner`, `target_pattern`, `default_target` and the re-plan parameters may change at
-run time (validated first, refused with the reason); the speed mode and the workspace
-limits (`workspace.*`: the fields of pp_racket.workspace.Workspace with their ranges) are
-read-only and checked at start: a bad or inconsistent value stops the node with one line
-saying which (exit 2). Refusals (an unreadable message, a prediction refused or stale, a
-target refused, a planner failure, a goal the gate refuses) are counted by kind in the
-core's FaultLog (pp_common.faults) and warned about at most once a second per kind, with
-the running count; the counts are in the report every 5 s.
+`spin_source` (pp_racket.adapters.SPIN_SOURCES; default auto: the prediction's
+`strike_spin` when `strike_spin_valid`, else the estimate from its velocities) says where
+the planner's incoming spin comes from; each plan counts the source used (`spin_prediction`,
+`spin_estimate`, `spin_none` in the report), and a change of the source used is logged.
+`planner`, `target_pattern`, `default_target`, `spin_source` and the re-plan parameters
+may change at run time (validated first, refused with the reason); the speed mode and the
+workspace limits (`workspace.*`: the fields of pp_racket.workspace.Workspace with their
+ranges) are read-only and checked at start: a bad or inconsistent value stops the node
+with one line saying which (exit 2). Refusals (an unreadable message, a prediction
+refused or stale, a target refused, a planner failure, a goal the gate refuses) are
+counted by kind in the core's FaultLog (pp_common.faults) and warned about at most once a
+second per kind, with the running count; the counts are in the report every 5 s.
 """
 
 import time
@@ -39,7 +43,8 @@ from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
 from pp_common.ros_qos import reliable, RELIABLE_QOS
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
-from pp_racket.adapters import pose_pair, target_from_msg
+from pp_racket.adapters import (check_spin_source, pose_pair, SPIN_AUTO, SPIN_SOURCES,
+                                target_from_msg)
 from pp_racket.base import PlannerConfig, SPEED_MODES
 from pp_racket.goals import GoalBook, GoalConfig
 from pp_racket.pipeline import PlannerCore
@@ -88,9 +93,10 @@ class PlannerNode(Node):
             ('lost_timeout', 0.25, descriptor(
                 'no prediction for this long before the hit cancels the goal [s]',
                 float_range=(0.001, 10.0))),
-            ('spin_estimate', True, descriptor(
-                'give the planner the incoming spin the predicted velocities imply at the '
-                'strike (else the spin is unknown)')),
+            ('spin_source', SPIN_AUTO, descriptor(
+                f'incoming spin at the strike, one of {list(SPIN_SOURCES)}: auto = the '
+                "prediction's strike_spin when valid, else the estimate from its velocities; "
+                "prediction = the prediction's only; none = unknown")),
             ('frame_id', 'table', descriptor('world frame of predictions and goals', **ro)),
             ('prediction_topic', 'ball/prediction', descriptor('PredictedTrajectory input',
                                                                **ro)),
@@ -144,7 +150,8 @@ class PlannerNode(Node):
         self.core = PlannerCore(
             make_planner(name, self.planner_config), name, self.planner_config,
             self.workspace, GoalBook(self._goal_config({})), self._make_targets({}),
-            self._now, frame_id=self.frame_id, spin_estimate=g('spin_estimate').value)
+            self._now, frame_id=self.frame_id, spin_source=g('spin_source').value)
+        self._spin_logged = None
 
     def _goal_config(self, new) -> GoalConfig:
         v = {k: new.get(k, self.get_parameter(k).value) for k in _GOAL_PARAMS}
@@ -166,8 +173,8 @@ class PlannerNode(Node):
             change['targets'] = self._make_targets(new)
         if any(k in new for k in _GOAL_PARAMS):
             change['goals'] = self._goal_config(new)
-        if 'spin_estimate' in new:
-            change['spin_estimate'] = bool(new['spin_estimate'])
+        if 'spin_source' in new:
+            change['spin_source'] = check_spin_source(new['spin_source'])
         return change
 
     def _apply(self, change):
@@ -181,8 +188,9 @@ class PlannerNode(Node):
             self.get_logger().info(f'target pattern {core.targets.pattern}')
         if 'goals' in change:
             core.book.config = change['goals']
-        if 'spin_estimate' in change:
-            core.spin_estimate = change['spin_estimate']
+        if 'spin_source' in change:
+            core.spin_source = change['spin_source']
+            self.get_logger().info(f'spin source {core.spin_source}')
 
     @property
     def counts(self):
@@ -231,6 +239,11 @@ class PlannerNode(Node):
         self.received['predictions'] += 1
         for goal in self.core.on_prediction(msg):
             self._publish(goal)
+        if self.core.spin_used != self._spin_logged:
+            self._spin_logged = self.core.spin_used
+            self.get_logger().info(f'plans take the incoming spin from: {self._spin_logged} '
+                                   f'(spin_source {self.core.spin_source}, ball '
+                                   f'{msg.trajectory_id})')
         self._log_faults()
 
     def _poll(self):

@@ -12,8 +12,8 @@ from pp_physics.flight import acceleration, rk4_step
 from pp_physics.params import BallParams
 from pp_physics.racket_pose import hit_point_of, racket_normal_from_quaternion
 from pp_racket.adapters import (cancel_goal, goal_to_msg, pose_pair, request_from_prediction,
-                                spin_from_acceleration, strike_acceleration_z,
-                                target_from_msg)
+                                SPIN_SOURCES, spin_from_acceleration, strike_acceleration,
+                                strike_acceleration_z, strike_request, target_from_msg)
 from pp_racket.base import RacketPlan, StrikeRequest
 
 T0 = 10.0          # stamp of the prediction
@@ -51,7 +51,8 @@ def test_request_from_prediction_takes_the_strike_and_estimates_a_z():
     assert math.isclose(req.t_hit, T0 + T_STRIKE, abs_tol=1e-9)
     assert math.isclose(req.ball_acceleration_z, A_Z, abs_tol=1e-9)
     assert req.ball_spin is not None                 # what the flight model needs for a_z
-    assert request_from_prediction(prediction(), (2.1, 0.0, 0.0), spin=False).ball_spin is None
+    assert request_from_prediction(prediction(), (2.1, 0.0, 0.0),
+                                   spin_source='none').ball_spin is None
     no_velocities = request_from_prediction(prediction(velocities=False), (2.1, 0.0, 0.0))
     assert no_velocities.ball_spin is None and no_velocities.ball_acceleration_z == -9.81
 
@@ -92,6 +93,63 @@ def test_request_from_a_sampled_true_flight_recovers_its_spin():
     w_perp = w - np.dot(w, vm) / np.dot(vm, vm) * vm
     assert np.allclose(req.ball_spin, w_perp, atol=2.0)       # rad/s, of 120
     assert req.ball_acceleration_z == pytest.approx(acceleration(vm, w, ball)[2], abs=0.05)
+
+
+def spinning(velocities=True):
+    """:func:`prediction` with the predictor's own spin at the strike."""
+    msg = prediction(velocities)
+    msg.strike_spin_valid = True
+    msg.strike_spin = Vector3(x=20.0, y=-180.0, z=35.0)
+    return msg
+
+
+def _spin(source, msg):
+    req, used = strike_request(msg, (2.1, 0.0, 0.0), spin_source=source)
+    return (None if req.ball_spin is None else req.ball_spin.tolist()), used
+
+
+def test_the_predictions_spin_is_used_when_valid_and_the_estimate_otherwise():
+    a, v = strike_acceleration(prediction())
+    estimate = spin_from_acceleration(v, a, BallParams())
+    assert estimate[1] != pytest.approx(-180.0, abs=50.0)     # the two sources differ
+    own = [20.0, -180.0, 35.0]                      # along the velocity too: not estimable
+    # auto (the default): the prediction's when valid, else the estimate
+    assert _spin('auto', spinning()) == (own, 'prediction')
+    w, used = _spin('auto', prediction())
+    assert used == 'estimate' and w == pytest.approx(estimate.tolist(), abs=1e-6)
+    assert request_from_prediction(spinning(), (2.1, 0.0, 0.0)).ball_spin.tolist() == own
+    # the flag decides, not the field: a spin given without strike_spin_valid is not read
+    unflagged = spinning()
+    unflagged.strike_spin_valid = False
+    assert _spin('auto', unflagged)[1] == 'estimate'
+    # prediction: its spin only; estimate: always the estimate; none: unknown
+    assert _spin('prediction', spinning()) == (own, 'prediction')
+    assert _spin('prediction', prediction()) == (None, 'none')
+    w, used = _spin('estimate', spinning())
+    assert used == 'estimate' and w == pytest.approx(estimate.tolist(), abs=1e-6)
+    assert _spin('none', spinning()) == (None, 'none')
+    # no velocities to estimate from: auto still has the prediction's, else nothing
+    assert _spin('auto', spinning(velocities=False)) == (own, 'prediction')
+    assert _spin('auto', prediction(velocities=False)) == (None, 'none')
+    assert _spin('estimate', spinning(velocities=False)) == (None, 'none')
+    # the spin does not change the rest of the request
+    a, b = (strike_request(spinning(), (2.1, 0.0, 0.0), spin_source=s)[0]
+            for s in ('prediction', 'estimate'))
+    assert a.ball_acceleration_z == b.ball_acceleration_z == pytest.approx(A_Z)
+    assert a.hit_point.tolist() == b.hit_point.tolist() and a.t_hit == b.t_hit
+
+
+def test_a_bad_spin_source_or_a_non_finite_valid_spin_is_refused():
+    assert SPIN_SOURCES == ('auto', 'prediction', 'estimate', 'none')
+    with pytest.raises(ValueError, match="spin_source 'ekf' is not one of"):
+        strike_request(spinning(), (2.1, 0.0, 0.0), spin_source='ekf')
+    bad = spinning()
+    bad.strike_spin.y = float('inf')
+    for source in ('auto', 'prediction'):
+        with pytest.raises(ValueError, match='strike_spin is not finite'):
+            strike_request(bad, (2.1, 0.0, 0.0), spin_source=source)
+    assert _spin('estimate', bad)[1] == 'estimate'          # not read: not refused
+    assert strike_request(prediction(strike_valid=False), (2.1, 0.0, 0.0)) == (None, 'none')
 
 
 def test_a_z_falls_back_to_minus_g_without_usable_velocities():

@@ -3,13 +3,14 @@
 import math
 
 import numpy as np
+import pytest
 
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_physics.contacts import racket_normal_from_angles
 from pp_racket.base import NoSolution, Planner, PlannerConfig, RacketPlan
 from pp_racket.goals import GoalBook, GoalConfig
-from pp_racket.pipeline import PlannerCore
+from pp_racket.pipeline import PlannerCore, SPIN_COUNTS
 from pp_racket.registry import make_planner
 from pp_racket.targets import TargetSelector
 from pp_racket.workspace import Workspace
@@ -55,8 +56,11 @@ def _core(planner, clock, ws=WS, **kw):
                        **kw)
 
 
-def _prediction(tid, stamp, ahead=0.5, hit=(0.4, 0.1, 0.25), valid=True):
+def _prediction(tid, stamp, ahead=0.5, hit=(0.4, 0.1, 0.25), valid=True, spin=None):
     msg = PredictedTrajectory(trajectory_id=tid, predictor='test')
+    if spin is not None:
+        msg.strike_spin_valid = True
+        msg.strike_spin.x, msg.strike_spin.y, msg.strike_spin.z = spin
     msg.header.frame_id = 'table'
     msg.header.stamp = to_time(stamp)
     msg.strike_valid = valid
@@ -152,3 +156,47 @@ def test_the_physics_planner_behind_the_core():
     assert goal.status == StrikeGoal.STATUS_OK, goal.reason
     v = goal.racket_velocity
     assert 0.0 < math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2) <= WS.max_racket_speed
+
+
+class Recorder(Planner):
+    """Plans :func:`_plan` and keeps every request it was given."""
+
+    name = 'recorder'
+
+    def __init__(self):
+        self.requests = []
+
+    def plan(self, request):
+        self.requests.append(request)
+        return _plan()
+
+
+def test_the_core_plans_with_the_predictions_spin_and_counts_the_source():
+    planner = Recorder()
+    core = _core(planner, Clock())
+    assert core.spin_source == 'auto' and core.spin_used is None
+    (goal,) = core.on_prediction(_prediction(1, 100.0, spin=(0.0, -150.0, 10.0)))
+    assert goal.status == StrikeGoal.STATUS_OK and goal.reason == ''
+    assert planner.requests[-1].ball_spin.tolist() == [0.0, -150.0, 10.0]
+    assert core.spin_used == 'prediction' and core.counts['spin_prediction'] == 1
+    # no spin in the prediction and no velocities to estimate from: unknown
+    core.on_prediction(_prediction(2, 100.0))
+    assert planner.requests[-1].ball_spin is None and core.spin_used == 'none'
+    # the source replaced between calls: the estimate only, never the prediction's
+    core.spin_source = 'estimate'
+    core.on_prediction(_prediction(3, 100.0, spin=(0.0, -150.0, 10.0)))
+    assert planner.requests[-1].ball_spin is None and core.spin_used == 'none'
+    assert (core.counts['spin_prediction'], core.counts['spin_none']) == (1, 2)
+    # a prediction that plans nothing (repeated stamp) counts no spin
+    assert core.on_prediction(_prediction(3, 100.0, spin=(0.0, -150.0, 10.0))) == []
+    assert sum(core.counts[k] for k in SPIN_COUNTS.values()) == len(planner.requests) == 3
+
+
+def test_a_bad_spin_source_is_refused_and_a_bad_spin_rejected():
+    with pytest.raises(ValueError, match='spin_source'):
+        _core(Recorder(), Clock(), spin_source='maybe')
+    said = []
+    core = _core(Recorder(), Clock(), on_refusal=lambda what, reason: said.append(reason))
+    assert core.on_prediction(_prediction(1, 100.0, spin=(0.0, math.nan, 0.0))) == []
+    assert core.counts['prediction rejected'] == 1 and not core.spin_used
+    assert said[0].startswith('strike_spin is not finite')

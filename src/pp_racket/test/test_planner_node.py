@@ -6,7 +6,9 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
+from pp_common.stamps import to_time
 from pp_msgs.msg import PredictedTrajectory
+from pp_racket.adapters import SPIN_SOURCES
 from pp_racket.pipeline import PLANNER_FAULTS
 from pp_racket.planner_node import PlannerNode
 from pp_racket.workspace import Workspace
@@ -59,3 +61,33 @@ def test_refusals_are_counted_by_kind_and_logged_throttled(node):
     assert lines.warnings[-1] == ('a message of the targets is not readable: truncated '
                                   '(message malformed: 1 so far)')
     assert node.received == {'predictions': 3, 'targets': 1}
+
+
+def test_the_spin_source_is_a_validated_parameter_and_its_use_is_logged(node):
+    lines = Lines()
+    lines.info = lambda line, **kw: lines.warnings.append(line)
+    node.get_logger = lambda: lines
+    (desc,) = node.describe_parameters(['spin_source'])
+    assert node.get_parameter('spin_source').value == 'auto' == node.core.spin_source
+    assert all(name in desc.description for name in SPIN_SOURCES) and not desc.read_only
+    refused = node.set_parameters([Parameter('spin_source', value='guess')])[0]
+    assert not refused.successful and "'auto', 'prediction', 'estimate', 'none'" in refused.reason
+    assert node.core.spin_source == 'auto'
+    assert node.set_parameters([Parameter('spin_source', value='estimate')])[0].successful
+    assert node.core.spin_source == 'estimate'
+    assert node.set_parameters([Parameter('spin_source', value='auto')])[0].successful
+    # a plan from a prediction with its own spin: counted, and the change of source logged
+    now = node.get_clock().now().nanoseconds * 1e-9
+    msg = PredictedTrajectory(trajectory_id=7, predictor='test')
+    msg.header.frame_id = 'table'
+    msg.header.stamp = to_time(now)
+    msg.strike_valid = True
+    msg.strike_time = to_time(now + 0.5)
+    msg.strike_point.x, msg.strike_point.y, msg.strike_point.z = 0.4, 0.1, 0.25
+    msg.strike_velocity.x, msg.strike_velocity.z = -4.0, 1.0
+    msg.strike_spin_valid = True
+    msg.strike_spin.y = -150.0
+    node._on_prediction(msg)
+    assert node.counts['spin_prediction'] == 1
+    assert lines.warnings[-1] == ('plans take the incoming spin from: prediction '
+                                  '(spin_source auto, ball 7)')

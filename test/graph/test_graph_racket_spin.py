@@ -1,0 +1,148 @@
+"""The predictor's spin reaches the planner over DDS: the EKF predictor process fed a
+topspin ball's states publishes its spin at the strike in the PredictedTrajectory, and the
+planner process plans with it (spin_source auto), or with the estimate from the predicted
+velocities once spin_source is set to estimate."""
+
+import re
+import time
+
+import numpy as np
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile
+
+from pp_bringup.graph_harness import GraphHarness
+from pp_bringup.processes import NodeSpec
+from pp_common.config import config_path
+from pp_common.stamps import to_time
+from pp_common.trajectory_io import read_trajectories
+from pp_msgs.msg import BallState, PredictedTrajectory, StrikeGoal
+from pp_physics.racket_pose import racket_normal_from_quaternion
+from pp_racket.adapters import strike_request
+from pp_racket.base import PlannerConfig
+from pp_racket.registry import make_planner
+from pp_sim.dataset import GeneratorConfig, generate
+from pp_sim.flight_samples import load_meta
+
+RACKET_YAML = str(config_path('racket.yaml'))
+#: [s] how far ahead of the last state's stamp the strike is when the ball is fed
+AHEAD = 0.25
+#: [s] between two reports of the planner's counts (pp_racket.planner_node.REPORT_PERIOD)
+REPORT = 5.0
+
+
+def topspin_flight(tmp_path):
+    """A generated topspin flight (|w| > 100 rad/s) with enough states before AHEAD."""
+    path = tmp_path / 'flights.csv'
+    generate(GeneratorConfig(n=8, seed=2101), path)
+    meta = load_meta(path)['trajectories']
+    i = next(i for i, m in enumerate(meta)
+             if m['preset'] == 'topspin' and m['strike'] is not None
+             and m['strike']['t'] > AHEAD + 0.1 and np.linalg.norm(m['w0']) > 100.0)
+    return read_trajectories(path)[i], meta[i]['strike']['t']
+
+
+def states(traj, t_strike, tid, now):
+    """The states of `traj` up to AHEAD s before its strike, the last one stamped `now`."""
+    keep = [k for k, t in enumerate(traj.t) if t <= t_strike - AHEAD]
+    shift = now - traj.t[keep[-1]]
+    for k in keep:
+        msg = BallState(trajectory_id=tid)
+        msg.header.stamp = to_time(shift + traj.t[k])
+        msg.header.frame_id = 'table'
+        msg.position.x, msg.position.y, msg.position.z = map(float, traj.p[k])
+        yield msg
+
+
+def normal_of(goal):
+    o = goal.racket_pose.orientation
+    return racket_normal_from_quaternion([o.x, o.y, o.z, o.w])
+
+
+def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
+    traj, t_strike = topspin_flight(tmp_path)
+    config = PlannerConfig()                  # racket.yaml's robot: fixed 1.5 m/s along +x
+    physics = make_planner('physics', config)
+    with GraphHarness(tmp_path) as g:
+        g.start(NodeSpec('predictor', 'pp_predict.predictor_node',
+                         parameters={'predictor': 'physics/ekf'}))
+        planner = g.start(NodeSpec('planner', 'pp_racket.planner_node',
+                                   params_files=[RACKET_YAML],
+                                   parameters={'use_sim_time': False}))
+        goals = g.received.setdefault('strike_goal', [])
+        g.subscribe(StrikeGoal, 'strike_goal', qos=QoSProfile(depth=500))
+        g.subscribe(PredictedTrajectory, 'ball/prediction', qos=QoSProfile(depth=500))
+        preds = g.received['ball/prediction']
+        pub = g.publisher(BallState, 'ball/state', qos=QoSProfile(depth=500))
+        g.wait_for(lambda: pub.get_subscription_count() > 0, 'predictor subscribed')
+        g.wait_for_publishers('strike_goal')
+        client = AsyncParameterClient(g.node, 'planner')
+        g.wait_for(client.services_are_ready, 'parameter services')
+
+        def now():
+            return g.node.get_clock().now().nanoseconds * 1e-9
+
+        def publish(k):
+            for m in states(traj, t_strike, 1000 + k, now()):
+                pub.publish(m)
+        g.warm_up(publish, lambda: any(m.trajectory_id >= 1000 and
+                                       m.status == StrikeGoal.STATUS_OK for m in goals),
+                  'warm-up goal')
+        log = planner.log_path
+
+        def fly(tid, source):
+            """Feed ball `tid`; every OK goal's normal against the physics planner's from
+            the prediction it was planned from, the spin from `source`."""
+            for m in states(traj, t_strike, tid, now()):
+                pub.publish(m)
+            g.wait_for(lambda: any(m.trajectory_id == tid and m.status == StrikeGoal.STATUS_OK
+                                   for m in goals), f'an OK goal for ball {tid}', timeout=5.0)
+            end = time.monotonic() + 0.3
+            g.wait_for(lambda: time.monotonic() > end, 'the last goals of the ball')
+            by_stamp = {(p.header.stamp.sec, p.header.stamp.nanosec): p
+                        for p in preds if p.trajectory_id == tid}
+            checked = 0
+            for goal in (m for m in goals if m.trajectory_id == tid
+                         and m.status == StrikeGoal.STATUS_OK):
+                pred = by_stamp[(goal.header.stamp.sec, goal.header.stamp.nanosec)]
+                assert pred.predictor == 'physics/ekf' and pred.strike_spin_valid
+                w = np.array([pred.strike_spin.x, pred.strike_spin.y, pred.strike_spin.z])
+                assert w[1] < -100.0 and np.linalg.norm(w) < 600.0       # topspin
+                target = np.array([goal.target_point.x, goal.target_point.y, 0.0])
+                contrary = 'estimate' if source == 'prediction' else 'prediction'
+                want, other = (physics.plan(strike_request(pred, target, config.ball, s)[0])
+                               for s in (source, contrary))
+                assert np.allclose(normal_of(goal), want.normal, atol=1e-9)
+                assert not np.allclose(normal_of(goal), other.normal, atol=1e-4)
+                checked += 1
+            assert checked >= 1
+            return checked
+
+        # (a) spin_source auto: the prediction's spin, counted and logged
+        assert fly(1, 'prediction')
+        # the first plan (a warm-up ball's) logged its source; it has not changed since
+        said = re.findall(r'plans take the incoming spin from: (\w+) \(spin_source (\w+), '
+                          r'ball (\d+)\)', log.read_text())
+        assert [s[:2] for s in said] == [('prediction', 'auto')] and int(said[0][2]) >= 1000
+        # (b) spin_source set to estimate over DDS: the estimate, logged as the source
+        fut = client.set_parameters([Parameter('spin_source', value='estimate')])
+        g.wait_for(fut.done, 'set spin_source')
+        assert fut.result().results[0].successful
+        fut = client.set_parameters([Parameter('spin_source', value='guess')])
+        g.wait_for(fut.done, 'set spin_source')
+        assert 'not one of' in fut.result().results[0].reason
+        assert fly(2, 'estimate')
+        g.wait_for(lambda: 'plans take the incoming spin from: estimate (spin_source '
+                   'estimate, ball 2)' in log.read_text(), 'the change of source logged')
+        # the report counts each plan's source: every plan of ball 1 and the warm-ups from
+        # the prediction's spin, those of ball 2 from the estimate
+        reports = []
+
+        def counted():
+            reports[:] = re.findall(r"'spin_estimate': (\d+)", log.read_text())
+            return bool(reports)
+        g.wait_for(counted, 'a report with the spin counts', timeout=REPORT + 5.0)
+        text = log.read_text()
+        n_pred = int(re.findall(r"'spin_prediction': (\d+)", text)[-1])
+        assert n_pred >= 2 and int(reports[-1]) >= 1 and "'spin_none'" not in text
+        assert g.stop() == {'predictor': 0, 'planner': 0}
