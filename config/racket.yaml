@@ -5,11 +5,19 @@ planner:
     # stamps are the system clock set this false
     use_sim_time: true
     planner: physics                  # physics, cascade or lwr; switchable at run time
-    # paper 004's robot swings at one speed; the value is ours (read-only)
-    speed_mode: fixed
+    # free: the planner chooses the racket speed (<= max_racket_speed) and the flight time
+    # (physics in free mode is the best row of `pp bench racket`, docs/BENCHMARKS.md);
+    # fixed: paper 004's robot swings at racket_speed (the value is ours) (read-only)
+    speed_mode: free
     racket_speed: 1.5
     swing_direction: [1.0, 0.0, 0.0]
     max_racket_speed: 8.0
+    # the return limits (read-only; docs/RACKET.md, "Return limits"): a drive, not a lob.
+    # Ball centre at most this high above the table surface [m] (no paper gives a drive's
+    # apex: a drive crosses the net 0.05-0.30 m over its top and peaks just past it, about
+    # 0.3-0.5 m above the table; a lob climbs 1-3 m)
+    return.max_apex_height: 0.5
+    return.min_net_clearance: 0.02    # the return's underside over the net top [m]
     # landing targets: fixed (default_target), alternate_corners, grid9 or grid6; the
     # racket/target topic overrides them
     target_pattern: fixed

@@ -18,6 +18,7 @@
   <exec_depend>pp_bag</exec_depend>
   <exec_depend>pp_viz</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -45,6 +45,10 @@ def test_the_physics_planner_returns_balls_on_the_true_feed():
     assert (res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm']
             < res['by_feed']['true']['physics_free']['mean_error_mm'])
     assert res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm'] < 30.0
+    # the planned returns' apex, under the planner's limit
+    from pp_racket.base import MAX_APEX_HEIGHT
+    apex = res['by_feed']['true']['physics_free']['apex_height_m']
+    assert 0.0 < apex['p50'] <= apex['p95'] <= MAX_APEX_HEIGHT
 
 
 def test_the_predicted_feed_plans_with_the_predictors_spin_beside_the_estimate():

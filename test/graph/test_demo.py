@@ -164,3 +164,25 @@ def test_goal_verdict_and_camera_bookkeeping_of_a_ball():
     assert frames_seen(dets, 10.0, 10.025) == {'a': 1, 'b': 1}
     # frame indices 10..13 of camera a: 4 published, 3 received
     assert published_detections(dets) == {'a': 4, 'b': 1}
+
+
+def test_the_first_goal_lead_is_the_hit_time_less_the_first_ok_goals_arrival():
+    from pp_bringup.demo_report import goal_report, summary_tables
+    from pp_msgs.msg import StrikeGoal
+    truth = _flight()
+    goals = []
+    for status, stamp, hit in ((StrikeGoal.STATUS_NO_SOLUTION, 10.20, 10.57),
+                               (StrikeGoal.STATUS_OK, 10.30, 10.56),
+                               (StrikeGoal.STATUS_OK, 10.40, 10.55)):
+        goals.append(StrikeGoal(status=status))
+        goals[-1].header.stamp, goals[-1].hit_time = to_time(stamp), to_time(hit)
+    # the executed (last OK) goal's hit time less the world clock when the first OK came
+    g = goal_report(truth, goals, [10.25, 10.31, 10.41])
+    assert math.isclose(g['first_goal_lead_ms'], 240.0, abs_tol=1e-6)
+    # without the arrival times: the stamp of the prediction it was planned from
+    g = goal_report(truth, goals)
+    assert math.isclose(g['first_goal_lead_ms'], 250.0, abs_tol=1e-6)
+    assert 'first_goal_lead_ms' not in goal_report(truth, goals[:1])
+    table = summary_tables({0: {**g, 'outcome': 'returned'}}, ['cam_a_optical'])
+    assert '| first goal lead [ms] |' in table.splitlines()[0]
+    assert '| 250 |' in table.splitlines()[2]

@@ -93,7 +93,9 @@ def test_planner_node_goals_pose_pair_targets_and_switching(tmp_path):
     strikes = true_strikes(3)
     with GraphHarness(tmp_path) as g:
         g.start(NodeSpec('planner', 'pp_racket.planner_node', params_files=[RACKET_YAML],
-                         parameters=dict(WALL_CLOCK, target_pattern='alternate_corners')))
+                         parameters=dict(WALL_CLOCK, target_pattern='alternate_corners',
+                                         speed_mode='fixed',
+                                         **{'return.max_apex_height': 3.0})))
         probe = Probe(g)
         g.wait_for(lambda: probe.pred.get_subscription_count() > 0, 'planner subscribed')
         g.wait_for(lambda: probe.target.get_subscription_count() > 0, 'target subscribed')

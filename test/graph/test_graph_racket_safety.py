@@ -97,6 +97,11 @@ def test_killed_predictor_no_stale_goals(tmp_path):
                                      parameters={'predictor': 'physics/ekf'}))
         planner = g.start(NodeSpec('planner', 'pp_racket.planner_node',
                                    params_files=[RACKET_YAML], parameters={
+                                       # every prediction of a flight comes in one burst
+                                       # here: a first goal held for a smaller sigma would
+                                       # age past max_prediction_age before its last
+                                       # moment, so it is sent at once (send_sigma 10 m)
+                                       'send_sigma': 10.0,
                                        'use_sim_time': False, 'speed_mode': 'free',
                                        'lost_timeout': LOST_TIMEOUT,
                                        'workspace.max_prediction_age': MAX_AGE}))
@@ -175,7 +180,7 @@ def test_killed_predictor_no_stale_goals(tmp_path):
     ({'workspace.x_range': [0.8, -0.2]}, ['x_range', 'low < high']),
     ({'workspace.horizon': 0.05}, ['horizon', 'lead_time']),
     ({'workspace.max_racket_speed': 25.0}, ['workspace.max_racket_speed']),
-    ({'racket_speed': 6.0, 'workspace.max_racket_speed': 5.0},
+    ({'speed_mode': 'fixed', 'racket_speed': 6.0, 'workspace.max_racket_speed': 5.0},
      ['racket_speed 6.0 m/s exceeds workspace.max_racket_speed 5.0 m/s']),
 ])
 def test_inconsistent_limits_stop_the_node_naming_the_parameter(parameters, words):

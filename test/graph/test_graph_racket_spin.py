@@ -61,7 +61,7 @@ def normal_of(goal):
 
 def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
     traj, t_strike = topspin_flight(tmp_path)
-    config = PlannerConfig()                  # racket.yaml's robot: fixed 1.5 m/s along +x
+    config = PlannerConfig(speed_mode='free')     # racket.yaml's robot: free racket speed
     physics = make_planner('physics', config)
     with GraphHarness(tmp_path) as g:
         g.start(NodeSpec('predictor', 'pp_predict.predictor_node',
@@ -101,7 +101,7 @@ def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
             g.wait_for(lambda: time.monotonic() > end, 'the last goals of the ball')
             by_stamp = {(p.header.stamp.sec, p.header.stamp.nanosec): p
                         for p in preds if p.trajectory_id == tid}
-            checked = 0
+            checked = differs = 0
             for goal in (m for m in goals if m.trajectory_id == tid
                          and m.status == StrikeGoal.STATUS_OK):
                 pred = by_stamp[(goal.header.stamp.sec, goal.header.stamp.nanosec)]
@@ -113,9 +113,11 @@ def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
                 want, other = (physics.plan(strike_request(pred, target, config.ball, s)[0])
                                for s in (source, contrary))
                 assert np.allclose(normal_of(goal), want.normal, atol=1e-9)
-                assert not np.allclose(normal_of(goal), other.normal, atol=1e-4)
+                # late in the flight the estimate can come close to the prediction's spin:
+                # the two plans must differ for some goal, not for every one
+                differs += not np.allclose(normal_of(goal), other.normal, atol=1e-4)
                 checked += 1
-            assert checked >= 1
+            assert checked >= 1 and differs >= 1, (checked, differs)
             return checked
 
         # (a) spin_source auto: the prediction's spin, counted and logged

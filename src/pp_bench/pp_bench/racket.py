@@ -187,6 +187,7 @@ class Shot:
     dy: float = math.nan
     plan_ms: float = math.nan
     spin: str = ''          #: the spin source of a predicted request (SPIN_USED)
+    apex: float = math.nan  #: the planned return's apex above the table [m] (RacketPlan)
 
     @property
     def error(self) -> float:
@@ -221,7 +222,8 @@ def run_planner(planner, balls: Sequence[IncomingBall], targets: Sequence[Tuple[
             ms = (time.perf_counter() - t0) * 1e3
             v = execute(ball, req, plan, target, racket)
             landed = v.outcome == OUTCOME_RETURNED and v.landing_point is not None
-            shot = Shot(ti, ball.spin_class, landed, landed, plan_ms=ms, spin=spin)
+            shot = Shot(ti, ball.spin_class, landed, landed, plan_ms=ms, spin=spin,
+                        apex=float(plan.apex_height))
             if landed:
                 shot.dx = float(v.landing_point[0] - tx)
                 shot.dy = float(v.landing_point[1] - ty)
@@ -241,6 +243,7 @@ def summarize(shots: Sequence[Shot], n_targets: int, parameters: int) -> Dict[st
     """The figures of one planner and feed (rates as fractions)."""
     err = np.array([s.error for s in shots if s.landed]) * 1e3
     ms = np.array([s.plan_ms for s in shots if math.isfinite(s.plan_ms)])
+    apex = np.array([s.apex for s in shots if math.isfinite(s.apex)])
     out: Dict[str, object] = {
         'n': len(shots), 'n_landed': int(len(err)),
         'mean_error_mm': float(err.mean()) if len(err) else math.nan,
@@ -250,6 +253,9 @@ def summarize(shots: Sequence[Shot], n_targets: int, parameters: int) -> Dict[st
         'p50_plan_ms': float(np.percentile(ms, 50)) if len(ms) else math.nan,
         'p99_plan_ms': float(np.percentile(ms, 99)) if len(ms) else math.nan,
         'parameters': int(parameters),
+        # the planned returns' apex, ball centre above the table (nan: the planner gives none)
+        'apex_height_m': {q: float(np.percentile(apex, int(q[1:]))) if len(apex) else math.nan
+                          for q in ('p50', 'p95')},
     }
     for b in BLOCKS_CM:
         out[f'success_{b}cm'] = _success(shots, b)
@@ -385,8 +391,8 @@ def format_racket_tables(res: Dict[str, object]) -> str:
         lines.append('')
         lines.append('| planner | landed | returned | mean [mm] | SD [mm] | p95 [mm] | '
                      'in 40 cm | in 30 cm | in 20 cm | worst target 40 cm | p50 plan [ms] | '
-                     'p99 plan [ms] | parameters |')
-        lines.append('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
+                     'p99 plan [ms] | parameters | apex p50 / p95 [m] |')
+        lines.append('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|')
         for name, r in rows.items():
             lines.append(
                 f'| {name} | {r["n_landed"]}/{r["n"]} | {r["returned_rate"] * 100:.1f}% | '
@@ -394,7 +400,8 @@ def format_racket_tables(res: Dict[str, object]) -> str:
                 f'{r["success_40cm"] * 100:.1f}% | {r["success_30cm"] * 100:.1f}% | '
                 f'{r["success_20cm"] * 100:.1f}% | '
                 f'{r["worst_target_success_40cm"] * 100:.1f}% | {r["p50_plan_ms"]:.3f} | '
-                f'{r["p99_plan_ms"]:.3f} | {r["parameters"]} |')
+                f'{r["p99_plan_ms"]:.3f} | {r["parameters"]} | '
+                f'{r["apex_height_m"]["p50"]:.2f} / {r["apex_height_m"]["p95"]:.2f} |')
         lines.append('')
         lines.append(f'{feed}: success inside 40 cm per spin class / mean error [mm]:')
         lines.append('')

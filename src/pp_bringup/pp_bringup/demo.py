@@ -14,6 +14,7 @@ closed, and the balls judged so far are reported with the signal named (`interru
 the figures).
 """
 
+import bisect
 import json
 import math
 import signal
@@ -42,11 +43,17 @@ class Monitor:
     def __init__(self, g: GraphHarness):
         from pp_msgs.msg import (BallDetection, BallState, PredictedTrajectory, RefereeResult,
                                  StrikeGoal)
+        from rosgraph_msgs.msg import Clock
         self.truth: Dict[int, list] = {}
         self.detections: list = []
         self.fused: list = []
         self.predictions: list = []
         self.goals: list = []
+        # when each goal was published, and each /clock message with its value: DDS
+        # source timestamps [s, wall clock], so that a busy monitor dates them right
+        self.goal_sent: list = []
+        self.clock_sent: list = []
+        self.clock_value: list = []
         self.verdicts: list = []
         self.camera_stamps: Dict[str, float] = {}
         node = g.node
@@ -58,7 +65,22 @@ class Monitor:
         node.create_subscription(BallState, 'ball/state', self.fused.append, reliable(5000))
         node.create_subscription(PredictedTrajectory, 'ball/prediction',
                                  self.predictions.append, reliable(5000))
-        node.create_subscription(StrikeGoal, 'strike_goal', self.goals.append, reliable(500))
+        node.create_subscription(StrikeGoal, 'strike_goal', self._on_goal, reliable(500))
+        node.create_subscription(Clock, '/clock', self._on_clock, reliable(1000))
+
+    def _on_clock(self, msg, info):
+        self.clock_sent.append(info['source_timestamp'] * 1e-9)
+        self.clock_value.append(from_time(msg.clock))
+
+    def _on_goal(self, msg, info):
+        self.goals.append(msg)
+        self.goal_sent.append(info['source_timestamp'] * 1e-9)
+
+    def world_time(self, wall: float) -> float:
+        """The world clock [s] when a message was published at `wall` [s, its source
+        timestamp]: the last /clock published before it (NaN before the first)."""
+        i = bisect.bisect_right(self.clock_sent, wall) - 1
+        return self.clock_value[i] if i >= 0 else math.nan
 
     def _on_truth(self, msg):
         self.truth.setdefault(int(msg.trajectory_id), []).append(msg)
@@ -94,10 +116,12 @@ class Monitor:
         fused = [m for m in self.fused if t0 <= from_time(m.header.stamp) <= t1 + TAIL]
         ids = {m.trajectory_id for m in fused}
         preds = [m for m in self.predictions if m.trajectory_id in ids]
-        goals = [m for m in self.goals if t0 <= from_time(m.hit_time) <= t1 + TAIL]
+        mine = [k for k, m in enumerate(self.goals)
+                if t0 <= from_time(m.hit_time) <= t1 + TAIL]
+        goals = [self.goals[k] for k in mine]
         b.update(ball_report(truth, fused, preds))
         b['frames_seen'] = frames_seen(self.detections, t0, t1)
-        b.update(goal_report(truth, goals))
+        b.update(goal_report(truth, goals, [self.world_time(self.goal_sent[k]) for k in mine]))
         b.update(verdict_report(verdict))
         b['_fused'] = fused
         b['_preds'] = preds

@@ -88,19 +88,39 @@ def ball_report(truth, fused, predictions, strike_x: float = 0.4) -> Dict[str, o
     return out
 
 
-def goal_report(truth, goals) -> Dict[str, object]:
-    """The last OK strike goal of a ball against where the ball truly was at its hit time.
+def goal_report(truth, goals, sent: Optional[Sequence[float]] = None
+                ) -> Dict[str, object]:
+    """The executed strike goal of a ball against where the ball truly was at its hit time.
+
+The executed goal is the last OK goal sent by its deadline and its hit time (the world's
+rule, pp_sim.world: an OK goal that comes later changes nothing), as far as `sent` [s,
+world clock] tells; without `sent`, the last OK goal.
 
     `strike_error_mm`: distance between the goal's hit point and the true ball position
     at the goal's hit time (the truth of the incoming flight, before the racket touches
     it), i.e. how far the racket was aimed from the ball.
+    `apex_height_m`: the return's apex above the table as the ball flew it
+    (:func:`return_apex`).
+    `first_goal_lead_ms`: the executed goal's hit time minus when the first OK goal was
+    sent: `sent` [s, the world clock] beside each goal where finite, else the goal's stamp
+    (that of the prediction it was planned from, a little earlier).
     """
     ok = [g for g in goals if g.status == StrikeGoal.STATUS_OK]
     out: Dict[str, object] = {'goals': len(goals), 'ok_goals': len(ok)}
-    tr = truth_arrays(truth)
-    if not ok or tr is None:
+    if not ok:
         return out
     g = ok[-1]
+    if sent is not None:
+        in_time = [goal for goal, t in zip(goals, sent) if goal.status == StrikeGoal.STATUS_OK
+                   and not t > min(from_time(goal.deadline), from_time(goal.hit_time))]
+        g = in_time[-1] if in_time else g
+    i = next(k for k, goal in enumerate(goals) if goal.status == StrikeGoal.STATUS_OK)
+    t = (sent[i] if sent is not None and math.isfinite(sent[i])
+         else from_time(goals[i].header.stamp))
+    out['first_goal_lead_ms'] = (from_time(g.hit_time) - t) * 1e3
+    tr = truth_arrays(truth)
+    if tr is None:
+        return out
     t_hit = from_time(g.hit_time)
     out['planner'] = g.planner
     out['hit_point'] = _xyz(g.hit_point).round(4).tolist()
@@ -111,7 +131,24 @@ def goal_report(truth, goals) -> Dict[str, object]:
         actual = tr[i, 1:] + (t_hit - tr[i, 0]) * np.array([v.x, v.y, v.z])
         out['actual_hit_point'] = actual.round(4).tolist()
         out['strike_error_mm'] = float(np.linalg.norm(_xyz(g.hit_point) - actual) * 1e3)
+    apex = return_apex(truth, turn)
+    if apex is not None:
+        out['apex_height_m'] = apex
     return out
+
+
+def return_apex(truth, turn: int) -> Optional[float]:
+    """The return's apex [m], ball centre above the table surface, as it flew: the highest
+    truth sample after the hit (index ``turn``, :func:`_last_incoming`) up to its first
+    bounce (v_z turning from down to up); None without an outgoing flight."""
+    top, falling = None, False
+    for m in truth[turn + 1:]:
+        if m.velocity_valid:
+            if falling and m.velocity.z >= 0.0:
+                break
+            falling = m.velocity.z < 0.0
+        top = m.position.z if top is None else max(top, m.position.z)
+    return None if top is None else float(top)
 
 
 def frames_seen(detections: Sequence, t0: float, t1: float) -> Dict[str, int]:
@@ -174,8 +211,8 @@ def summary_tables(balls: Dict[int, Dict[str, object]], cameras: List[str]) -> s
     lines = ['| ball | served [m/s] | spin [rad/s] | frames with the ball (' +
              ' / '.join(c.replace('_optical', '') for c in cameras) +
              ') | fused states | 3D error [mm] | strike error 10 / 30 states [mm] | '
-             'racket-ball [mm] | landing error [mm] | outcome |',
-             '|---|---|---|---|---|---|---|---|---|---|']
+             'first goal lead [ms] | racket-ball [mm] | landing error [mm] | outcome |',
+             '|---|---|---|---|---|---|---|---|---|---|---|']
     nan = math.nan
     for k, b in sorted(balls.items()):
         seen = b.get('frames_seen', {})
@@ -183,7 +220,8 @@ def summary_tables(balls: Dict[int, Dict[str, object]], cameras: List[str]) -> s
             f'| {k} | {b.get("speed", nan):.1f} | {b.get("spin", nan):.0f} | '
             f'{" / ".join(str(seen.get(c, 0)) for c in cameras)} | {b.get("fused", 0)} | '
             f'{b.get("fused_error_mm", nan):.1f} | {b.get("strike_error_10_mm", nan):.0f} / '
-            f'{b.get("strike_error_30_mm", nan):.0f} | {b.get("strike_error_mm", nan):.0f} | '
+            f'{b.get("strike_error_30_mm", nan):.0f} | '
+            f'{b.get("first_goal_lead_ms", nan):.0f} | {b.get("strike_error_mm", nan):.0f} | '
             f'{b.get("landing_error_mm", nan):.0f} | {b.get("outcome", "-")} |')
     counts = outcome_counts(balls)
     lines += ['', '| outcome | balls |', '|---|---|']

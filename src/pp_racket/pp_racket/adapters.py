@@ -139,6 +139,20 @@ def predicted_spin(msg: PredictedTrajectory) -> Optional[np.ndarray]:
     return w
 
 
+def strike_sigma(msg: PredictedTrajectory) -> Optional[float]:
+    """The standard deviation of the prediction's strike point [m]: the square root of the
+    largest eigenvalue of ``strike_point_covariance`` (row-major x, y, z), or None when it
+    is unknown (all zeros). ValueError when it is not finite or not symmetric."""
+    cov = np.asarray(msg.strike_point_covariance, dtype=float).reshape(3, 3)
+    if not np.any(cov):
+        return None
+    if not np.all(np.isfinite(cov)):
+        raise ValueError('strike_point_covariance is not finite')
+    if not np.allclose(cov, cov.T, rtol=1e-9, atol=1e-15):
+        raise ValueError('strike_point_covariance is not symmetric')
+    return float(np.sqrt(max(float(np.linalg.eigvalsh(cov)[-1]), 0.0)))
+
+
 def strike_request(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
                    spin_source: str = SPIN_AUTO
                    ) -> Tuple[Optional[StrikeRequest], str]:

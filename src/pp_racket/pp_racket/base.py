@@ -20,6 +20,11 @@ from pp_physics.params import BallParams, RacketParams, TableParams
 SPEED_FIXED = 'fixed'     #: the racket moves at `racket_speed` along `swing_direction`
 SPEED_FREE = 'free'       #: the planner chooses the racket velocity (along the normal)
 SPEED_MODES = (SPEED_FIXED, SPEED_FREE)
+#: Default bound of the planned return's apex, ball centre above the table surface [m]: a
+#: drive, not a lob (docs/RACKET.md, "Return limits", gives the reasoning and numbers).
+MAX_APEX_HEIGHT = 0.50
+#: Default least clearance of the return's underside over the net top [m].
+MIN_NET_CLEARANCE = 0.02
 
 
 class NoSolution(ValueError):
@@ -73,7 +78,8 @@ class RacketPlan:
     the racket centre [m/s]; ``outgoing_velocity`` the ball velocity the plan aims for just
     after the hit [m/s] (nan where the planner does not compute it); ``predicted_landing``
     where the planner expects the ball to land [m] (nan where unknown); ``flight_time`` the
-    planned hit-to-landing time [s] (nan where unknown).
+    planned hit-to-landing time [s] (nan where unknown); ``apex_height`` the highest point
+    of the planned return's ball centre above the table surface [m] (nan where unknown).
     """
 
     normal: np.ndarray
@@ -81,6 +87,7 @@ class RacketPlan:
     outgoing_velocity: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
     predicted_landing: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
     flight_time: float = math.nan
+    apex_height: float = math.nan
 
     def __post_init__(self) -> None:
         n = _vec3('normal', self.normal)
@@ -107,12 +114,20 @@ class PlannerConfig:
     racket velocity, at most ``max_racket_speed`` (8 m/s: paper 000's arm). ``racket``,
     ``ball`` and ``table`` are the nominal coefficients the planner assumes; the simulated
     world draws its own around them.
+
+    The return limits (a drive, not a lob; docs/RACKET.md, "Return limits"):
+    ``max_apex_height``, the highest the planned return's ball centre may rise above the
+    table surface [m] (MAX_APEX_HEIGHT); ``min_net_clearance``, the least height of the
+    ball's underside over the net top where the return crosses the net [m]
+    (MIN_NET_CLEARANCE). A plan outside them is NoSolution.
     """
 
     speed_mode: str = SPEED_FIXED
     racket_speed: float = 1.5
     swing_direction: Tuple[float, float, float] = (1.0, 0.0, 0.0)
     max_racket_speed: float = 8.0
+    max_apex_height: float = MAX_APEX_HEIGHT
+    min_net_clearance: float = MIN_NET_CLEARANCE
     racket: RacketParams = field(default_factory=RacketParams)
     ball: BallParams = field(default_factory=BallParams)
     table: TableParams = field(default_factory=TableParams)
@@ -120,7 +135,8 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         if self.speed_mode not in SPEED_MODES:
             raise ValueError(f'speed_mode: {self.speed_mode!r} is not one of {SPEED_MODES}')
-        for key in ('racket_speed', 'max_racket_speed'):
+        for key in ('racket_speed', 'max_racket_speed', 'max_apex_height',
+                    'min_net_clearance'):
             v = getattr(self, key)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f'{key}: must be a finite number >= 0, got {v!r}')

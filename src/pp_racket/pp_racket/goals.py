@@ -3,7 +3,7 @@
 A :class:`GoalBook` keeps, per trajectory id, the latest strike request and the goals sent
 for it, and answers each new prediction with an :class:`Action`:
 
-- ``plan``: plan this request and send the goal (the first strike-valid prediction; then
+- ``plan``: plan this request and send the goal (the first goal of a ball: see below; then
   a newer prediction at most every ``replan_period`` seconds, or at once when the hit
   point or the target moved by more than ``replan_distance``);
 - ``too_late``: the prediction arrived after the deadline (hit time - lead time) and no
@@ -12,8 +12,17 @@ for it, and answers each new prediction with an :class:`Action`:
   longer moves, and later predictions (which may follow the returned ball) change nothing;
 - ``cancel``: a prediction with no strike (``request`` None) after a goal was sent and
   before its deadline: the prediction was withdrawn, send a STATUS_CANCELLED goal;
-- ``none``: nothing to send (older or repeated prediction, rate limit, or a settled
-  ball whose STATUS_OK or STATUS_TOO_LATE goal stands).
+- ``none``: nothing to send (older or repeated prediction, rate limit, a first goal
+  held, or a settled ball whose STATUS_OK or STATUS_TOO_LATE goal stands).
+
+The first goal of a ball goes out as soon as its prediction is sure enough or at the last
+moment that still meets the deadline, whichever comes first: a strike-valid prediction
+whose strike point's standard deviation (``sigma`` [m], the square root of the largest
+eigenvalue of its covariance; None when the predictor gives none) is at most
+``send_sigma`` plans at once; a less certain one is held until ``send_by`` (the deadline
+minus ``send_margin``). From then on the next prediction plans, and :meth:`GoalBook.poll`
+plans the held request itself when no prediction comes, so that the goal is out before
+the deadline. A prediction without a covariance is not held. Then it re-plans as above.
 
 A STATUS_OK goal stands until a STATUS_CANCELLED one is sent for the ball: a later goal of
 another status (a re-plan rejected, no solution, too late) replaces nothing at the driver
@@ -49,6 +58,8 @@ ACTION_NONE = 'none'
 ACTION_PLAN = 'plan'
 ACTION_TOO_LATE = 'too_late'
 ACTION_CANCEL = 'cancel'
+#: how the reason of a ``none`` action for a held first goal begins
+FIRST_GOAL_HELD = 'first goal held'
 
 #: statuses of goals the planner made from a request (a later OK goal may replace them)
 _PLANNED = (StrikeGoal.STATUS_OK, StrikeGoal.STATUS_REJECTED_WORKSPACE,
@@ -61,6 +72,8 @@ class GoalConfig:
     """How goals follow the predictions (see the module doc); times [s], distances [m]."""
 
     lead_time: float = 0.1          #: the driver needs a goal this long before the hit
+    send_sigma: float = 0.05        #: a first goal waits for a strike sigma this small [m]
+    send_margin: float = 0.02       #: ... or for the deadline minus this, at the latest [s]
     replan_period: float = 0.02     #: fewest seconds between two plans of one ball
     replan_distance: float = 0.01   #: a hit point or target move that re-plans at once
     lost_timeout: float = 0.25      #: no prediction for this long before the hit: lost
@@ -68,8 +81,8 @@ class GoalConfig:
     max_trajectories: int = 64      #: most trajectories kept at once
 
     def __post_init__(self) -> None:
-        for key in ('lead_time', 'replan_period', 'replan_distance', 'lost_timeout',
-                    'forget_after'):
+        for key in ('lead_time', 'send_sigma', 'send_margin', 'replan_period',
+                    'replan_distance', 'lost_timeout', 'forget_after'):
             v = getattr(self, key)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f'{key}: must be a finite number >= 0, got {v!r}')
@@ -102,6 +115,7 @@ class _Ball:
     planned_hit: Optional[np.ndarray] = None  #: hit point of the last plan
     planned_target: Optional[np.ndarray] = None
     ok_stands: bool = False                   #: a STATUS_OK goal sent, not cancelled since
+    held: bool = False                        #: a first goal held for a surer prediction
 
 
 def _moved(a: Optional[np.ndarray], b: np.ndarray, distance: float) -> bool:
@@ -123,15 +137,22 @@ class GoalBook:
         """The time by which a goal for a hit at `t_hit` must be out [s]."""
         return t_hit - self.config.lead_time
 
+    def send_by(self, t_hit: float) -> float:
+        """The last moment to plan a held first goal for a hit at `t_hit` [s]: the
+        deadline minus ``send_margin``."""
+        return self.deadline(t_hit) - self.config.send_margin
+
     def last_status(self, trajectory_id: int) -> Optional[int]:
         """Status of the last goal sent for a trajectory (None: none, or forgotten)."""
         ball = self.balls.get(trajectory_id)
         return None if ball is None else ball.status
 
     def on_prediction(self, trajectory_id: int, now: float, stamp: float,
-                      request: Optional[StrikeRequest]) -> Action:
+                      request: Optional[StrikeRequest],
+                      sigma: Optional[float] = None) -> Action:
         """The action for a prediction stamped `stamp` arriving at `now`; `request` is its
-        strike request, or None when it predicts no strike."""
+        strike request, or None when it predicts no strike; `sigma` [m] the standard
+        deviation of its strike point (None: unknown)."""
         self._prune(now)
         tid = int(trajectory_id)
         ball = self.balls.get(tid)
@@ -145,6 +166,7 @@ class GoalBook:
                           f'{ball.stamp:.4f} s')
         ball.stamp, ball.seen = stamp, now
         if request is None:
+            ball.held = False                   # a withdrawn strike is never planned later
             if self._goal_out(ball) and not now > self.deadline(ball.t_hit):
                 return Action(ACTION_CANCEL, tid, ball.request,
                               'prediction withdrawn (no strike predicted)')
@@ -165,6 +187,14 @@ class GoalBook:
                      or _moved(ball.planned_target, request.target, d))
             if not moved and now - ball.planned_at < self.config.replan_period:
                 return Action(ACTION_NONE, tid, request, 'rate limited')
+        elif (ball.status is None and sigma is not None and sigma > self.config.send_sigma
+              and now < self.send_by(request.t_hit)):
+            ball.held = True
+            return Action(ACTION_NONE, tid, request,
+                          f'{FIRST_GOAL_HELD}: strike sigma {sigma * 1e3:.0f} mm above '
+                          f'send_sigma {self.config.send_sigma * 1e3:.0f} mm, until '
+                          f'{self.send_by(request.t_hit):.3f} s')
+        ball.held = False
         return Action(ACTION_PLAN, tid, request)
 
     def _late_reason(self, now: float, t_hit: float) -> str:
@@ -195,10 +225,18 @@ class GoalBook:
         return self.last_goal_id
 
     def poll(self, now: float) -> List[Action]:
-        """A ``cancel`` for every ball lost at `now` (see the module doc)."""
+        """A ``cancel`` for every ball lost at `now`, and a ``plan`` for every held first
+        goal whose last moment has come (see the module doc)."""
         self._prune(now)
         out = []
         for tid, ball in self.balls.items():
+            if (ball.held and ball.status is None and ball.request is not None
+                    and self.send_by(ball.t_hit) <= now <= self.deadline(ball.t_hit)
+                    and now - ball.seen <= self.config.lost_timeout):
+                ball.held = False
+                out.append(Action(ACTION_PLAN, tid, ball.request,
+                                  'held first goal: its last moment'))
+                continue
             if (self._goal_out(ball) and not now > self.deadline(ball.t_hit)
                     and now - ball.seen > self.config.lost_timeout):
                 out.append(Action(ACTION_CANCEL, tid, ball.request,

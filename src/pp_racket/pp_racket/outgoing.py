@@ -329,6 +329,19 @@ def net_crossing(states: Sequence[State], duration: float,
     return None
 
 
+def apex_height(states: Sequence[State], duration: float) -> float:
+    """The highest ball-centre height [m] of a flight of ``duration`` [s] sampled by
+    :func:`fly`: the largest sample, or inside the step where v_z changes sign the top of
+    the parabola through it (v_z linear over the step)."""
+    h = duration / (len(states) - 1)
+    top = max(s[2] for s in states)
+    for a, b in zip(states[:-1], states[1:]):
+        if a[5] > 0.0 >= b[5]:
+            tau = h * a[5] / (a[5] - b[5])
+            top = max(top, a[2] + 0.5 * a[5] * tau)
+    return top
+
+
 def check_return(states: Sequence[State], duration: float, ball: BallParams,
                  table: TableParams, margin: float = NET_MARGIN) -> float:
     """Reject (NoSolution) a flight that is no return; else the height of the ball centre

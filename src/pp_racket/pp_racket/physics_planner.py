@@ -15,7 +15,10 @@ Both use the planner's nominal coefficients (PlannerConfig: ball, table, racket)
   (:func:`pp_racket.outgoing.solve_outgoing`) and the exact inversion for
   (alpha, beta, s) (:func:`pp_racket.impact.invert_free`). A racket speed over
   ``max_racket_speed`` or a flight that fails the net check is tried again with longer
-  flights (T x 1.25, up to four times) before NoSolution.
+  flights (T x 1.25, up to four times); a flight whose apex is over
+  ``PlannerConfig.max_apex_height`` is tried again with shorter ones, down towards the
+  closed-form T that just clears the net by ``PlannerConfig.min_net_clearance``
+  (:data:`_SHORTER`), before NoSolution.
 * Fixed speed (V = PlannerConfig.fixed_racket_velocity): the face normal has two degrees of
   freedom for three velocity equations, so T is the third unknown: the impact inversion
   (:func:`pp_racket.impact.invert_fixed`) meets the tangential equations exactly and T is
@@ -25,7 +28,9 @@ Both use the planner's nominal coefficients (PlannerConfig: ball, table, racket)
   flight first; one whose closed-form flight would clearly fail the net check goes after
   the others (NET_PRECHECK_SLACK), a solved flight that fails it falls back to the next
   root (the lob). No root is NoSolution: the fixed racket speed cannot send this ball onto
-  the target (too fast for a short target, or too slow for a far one).
+  the target (too fast for a short target, or too slow for a far one); nor is a root
+  whose flight breaks the return limits (apex over ``max_apex_height``, net clearance
+  under ``min_net_clearance``): the fixed speed then has no return within them.
 
 The incoming spin is the request's ``ball_spin`` when given, else zero, or else (with
 ``spin_from_acceleration``) the spin read from the request's vertical acceleration
@@ -34,11 +39,13 @@ The incoming spin is the request's ``ball_spin`` when given, else zero, or else 
 The plan's ``predicted_landing`` executes the plan in the nominal model: Eq. 2
 (pp_physics.contacts.racket_rebound) on the incoming ball, then the flight to the first
 contact, reported on the table surface (z = 0, like the target); ``flight_time`` is the
-hit-to-contact time of that flight.
+hit-to-contact time of that flight, ``apex_height`` its highest ball-centre height above
+the table surface (:func:`pp_racket.outgoing.apex_height`): every plan keeps it at most
+``PlannerConfig.max_apex_height``.
 """
 
 import math
-from typing import List, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -57,6 +64,13 @@ NET_PRECHECK_SLACK = 0.08
 #: Flight-time grid that brackets the fixed-speed roots (points).
 _GRID_POINTS = 40
 _LONGER = (1.0, 1.25, 1.25 ** 2, 1.25 ** 3, 1.25 ** 4)
+#: Free speed, after an apex over the bound: flight times between the rule's T and the
+#: closed-form T that just clears the net, as fractions of the way (geometric) [-].
+_SHORTER = (0.25, 0.5, 0.75, 0.9)
+
+
+class _ApexTooHigh(NoSolution):
+    """The flight's apex is over PlannerConfig.max_apex_height (longer flights are higher)."""
 
 
 class PhysicsPlanner(Planner):
@@ -67,7 +81,8 @@ class PhysicsPlanner(Planner):
         net_clearance: free speed: the flight time is the one whose closed-form flight
             crosses the net with its centre this high above the net top [m].
         net_margin: every plan's flight must cross the net with the ball's underside at
-            least this high above the net top [m] (:func:`pp_racket.outgoing.check_return`).
+            least this high above the net top [m] (:func:`pp_racket.outgoing.check_return`);
+            default ``config.min_net_clearance``.
         spin_from_acceleration: without ``request.ball_spin``, estimate the incoming spin
             from ``request.ball_acceleration_z`` instead of assuming none.
     """
@@ -75,8 +90,10 @@ class PhysicsPlanner(Planner):
     name = 'physics'
 
     def __init__(self, config: PlannerConfig = PlannerConfig(),
-                 net_clearance: float = NET_CLEARANCE, net_margin: float = outgoing.NET_MARGIN,
+                 net_clearance: float = NET_CLEARANCE, net_margin: Optional[float] = None,
                  spin_from_acceleration: bool = False) -> None:
+        if net_margin is None:
+            net_margin = config.min_net_clearance
         for key, value in (('net_clearance', net_clearance), ('net_margin', net_margin)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'{key}: must be a finite number >= 0, got {value!r}')
@@ -120,15 +137,25 @@ class PhysicsPlanner(Planner):
         t_rule = outgoing.flight_time_for_net_height(
             p1, p2, cfg.table.net_height + self.net_clearance, cfg.ball, cfg.table)
         reasons: List[str] = []
-        for factor in _LONGER:
-            t = t_rule * factor
-            if t > outgoing.FLIGHT_TIME_RANGE[1]:
-                break
+        lo, hi = outgoing.FLIGHT_TIME_RANGE
+        times = [t_rule * f for f in _LONGER if t_rule * f <= hi]
+        apex_failed = False
+        while times:
+            t = times.pop(0)
             try:
                 imp, shot = self._free_at(p1, v0, w0, request.target, t)
                 if abs(imp.speed) <= cfg.max_racket_speed:
                     return self._checked_plan(request, w0, imp.normal, imp.racket_velocity,
                                               shot)
+            except _ApexTooHigh as exc:
+                reasons.append(f'T {t:.2f} s: {exc}')
+                if not apex_failed:     # longer flights rise higher: try shorter ones
+                    apex_failed = True
+                    t_low = outgoing.flight_time_for_net_height(
+                        p1, p2, cfg.table.net_height + cfg.ball.radius + self.net_margin,
+                        cfg.ball, cfg.table)
+                    times = [t * (t_low / t) ** f for f in _SHORTER if t_low < t]
+                continue
             except NoSolution as exc:
                 reasons.append(f'T {t:.2f} s: {exc}')
                 continue
@@ -165,7 +192,8 @@ class PhysicsPlanner(Planner):
                 return self._checked_plan(request, w0, normal, vel, shot)
             except NoSolution as exc:
                 reasons.append(f'T near {t_seed:.2f} s: {exc}')
-        raise NoSolution('fixed speed: no return over the net (' + '; '.join(reasons) + ')')
+        raise NoSolution('fixed speed: no return over the net within the return limits ('
+                         + '; '.join(reasons) + ')')
 
     def _bracket_roots(self, request: StrikeRequest, w0: np.ndarray,
                        vel: np.ndarray) -> List[float]:
@@ -227,17 +255,23 @@ class PhysicsPlanner(Planner):
     def _checked_plan(self, request: StrikeRequest, w0, normal, vel,
                       shot: outgoing.OutgoingSolution) -> RacketPlan:
         """The plan executed in the nominal model (Eq. 2, then the flight over the solved
-        flight time), checked to be a return (:func:`pp_racket.outgoing.check_return`),
-        with its landing on the table surface (z = 0) and its hit-to-contact time."""
+        flight time), checked to be a return (:func:`pp_racket.outgoing.check_return`)
+        within the apex limit, with its landing on the table surface (z = 0), its
+        hit-to-contact time and its apex."""
         cfg = self.config
         v1, w1 = racket_rebound(request.ball_velocity, w0, normal, vel, cfg.racket, cfg.ball)
         states = outgoing.fly(request.hit_point, v1, w1, shot.flight_time, cfg.ball)
         outgoing.check_return(states, shot.flight_time, cfg.ball, cfg.table, self.net_margin)
+        apex = outgoing.apex_height(states, shot.flight_time)
+        if apex > cfg.max_apex_height:
+            raise _ApexTooHigh(f'the return rises to {apex:.3f} m, over the apex limit '
+                               f'{cfg.max_apex_height:.3f} m')
         end = states[-1]
         dt = -(end[2] - cfg.ball.radius) / end[5]    # to z = r: nanoseconds off at most
         landing = np.array([end[0] + end[3] * dt, end[1] + end[4] * dt, 0.0])
         return RacketPlan(normal=normal, racket_velocity=vel, outgoing_velocity=shot.velocity,
-                          predicted_landing=landing, flight_time=shot.flight_time + dt)
+                          predicted_landing=landing, flight_time=shot.flight_time + dt,
+                          apex_height=apex)
 
 
 def make(config: PlannerConfig) -> PhysicsPlanner:

@@ -12,14 +12,19 @@ test or a bench can drive it with any input sequence and a clock of its own:
    refused, counted,
    and the goal book never sees it, so a goal out for the ball is cancelled once the
    book's ``lost_timeout`` passes without a fresh prediction;
-3. the goal book's action (pp_racket.goals: plan, re-plan, too late, cancel);
+3. the goal book's action (pp_racket.goals: plan, re-plan, too late, cancel; a ball's
+   first goal waits for a strike sigma within ``send_sigma``, from the prediction's
+   ``strike_point_covariance`` (pp_racket.adapters.strike_sigma), or for its last moment,
+   when :meth:`PlannerCore.poll` plans it if no prediction came);
 4. for a plan: the hit point against the box, the planner, the workspace check;
 5. the goal message, stamped with the prediction's stamp, and the last gate
    (pp_racket.safety.gate) on the clock read again: a refused STATUS_OK goal goes out
    with the gate's status and reason instead, a stale one not at all.
 
-Each plan counts the source its spin came from in ``counts`` (``spin_prediction``,
-``spin_estimate``, ``spin_none``: :data:`SPIN_COUNTS`), and ``spin_used`` is the source of
+A first goal held counts ``first_goal_held`` (once per ball), one planned at its last
+moment by the poll ``first_goal_last_moment``. Each plan counts the source its spin came
+from in ``counts`` (``spin_prediction``, ``spin_estimate``, ``spin_none``:
+:data:`SPIN_COUNTS`), and ``spin_used`` is the source of
 the latest plan's. Refusals are counted in ``counts`` and in ``faults`` (a
 pp_common.faults.FaultLog by kind, :data:`PLANNER_FAULTS`, with the latest reason of each:
 the node logs its throttled lines) and reported through ``on_refusal(what, reason)``; so
@@ -36,9 +41,10 @@ from pp_common.faults import FaultLog
 from pp_common.stamps import from_time
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_racket.adapters import (cancel_goal, check_spin_source, goal_to_msg, SPIN_AUTO,
-                                SPIN_USED, STATUS_CODES, strike_request)
+                                SPIN_USED, STATUS_CODES, strike_request, strike_sigma)
 from pp_racket.base import NoSolution, Planner, PlannerConfig
-from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook
+from pp_racket.goals import (ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, FIRST_GOAL_HELD,
+                             GoalBook)
 from pp_racket.safety import gate
 from pp_racket.targets import TargetSelector
 from pp_racket.workspace import (STATUS_NO_SOLUTION, STATUS_OK, STATUS_REJECTED_LIMITS,
@@ -87,6 +93,7 @@ class PlannerCore:
         self.spin_used = None   # the spin source of the latest plan (SPIN_USED)
         self._source = None     # the stamp (builtin_interfaces/Time) of the prediction in hand
         self._spin = None       # the spin source of the request in hand
+        self._held = set()      # balls whose first goal was held (counted once)
 
     def refuse(self, what: str, reason: str) -> None:
         """Count a refusal (``counts``, ``faults``) and report it."""
@@ -106,6 +113,7 @@ class PlannerCore:
             target = self.targets.target_for(tid)[0] if msg.strike_valid else NO_TARGET
             request, spin = strike_request(msg, target, self.planner_config.ball,
                                            self.spin_source)
+            sigma = strike_sigma(msg) if request is not None else None
         except ValueError as exc:
             self.refuse('prediction rejected', str(exc))
             return []
@@ -120,16 +128,24 @@ class PlannerCore:
             return []
         self._source, self._spin = msg.header.stamp, spin
         try:
-            return self._act(self.book.on_prediction(tid, now, stamp, request), now, stamp)
+            action = self.book.on_prediction(tid, now, stamp, request, sigma)
+            if action.reason.startswith(FIRST_GOAL_HELD) and tid not in self._held:
+                self._held.add(tid)
+                self.counts['first_goal_held'] += 1
+            return self._act(action, now, stamp)
         finally:
             self._source = self._spin = None
 
     def poll(self) -> List[StrikeGoal]:
-        """The cancels of the balls lost by now."""
+        """The cancels of the balls lost by now, and the held first goals whose last
+        moment has come."""
         now = self.clock()
         out = []
         for action in self.book.poll(now):
+            if action.kind == ACTION_PLAN:
+                self.counts['first_goal_last_moment'] += 1
             out += self._act(action, now, now)
+        self._held &= set(self.book.balls)
         return out
 
     def _act(self, action, now: float, stamp: float) -> List[StrikeGoal]:

@@ -13,7 +13,9 @@ Publishes
 On each prediction the core (pp_racket.pipeline) does the work: its strike request
 (pp_racket.adapters) for the ball's landing target (pp_racket.targets), its age (a
 prediction older than `workspace.max_prediction_age` is stale: no goal), what to do
-(pp_racket.goals: plan, re-plan at most every `replan_period`, too late, cancel), the
+(pp_racket.goals: plan, re-plan at most every `replan_period`, too late, cancel; a
+ball's first goal waits for a strike sigma within `send_sigma` or, at the latest, for
+its deadline minus `send_margin`), the
 plan of the `planner`, the workspace check (pp_racket.workspace), the goal, and the last
 gate (pp_racket.safety): an OK goal goes out only inside every limit and before its
 deadline. Time is the node's clock: in simulation run it with `use_sim_time` true, so
@@ -23,12 +25,14 @@ that it follows the world's /clock like the predictions' stamps.
 `strike_spin` when `strike_spin_valid`, else the estimate from its velocities) says where
 the planner's incoming spin comes from; each plan counts the source used (`spin_prediction`,
 `spin_estimate`, `spin_none` in the report), and a change of the source used is logged.
-`planner`, `target_pattern`, `default_target`, `spin_source` and the re-plan parameters
-may change at run time (validated first, refused with the reason); the speed mode and the
-workspace limits (`workspace.*`: the fields of pp_racket.workspace.Workspace with their
-ranges) are read-only and checked at start: a bad or inconsistent value stops the node
-with one line saying which (exit 2). Refusals (an unreadable message, a prediction
-refused or stale, a target refused, a planner failure, a goal the gate refuses) are
+`planner`, `target_pattern`, `default_target`, `spin_source`, the send and re-plan parameters
+may change at run time (validated first, refused with the reason); the speed mode (free by
+default: the benchmark's best row), the return limits (`return.max_apex_height`,
+`return.min_net_clearance`: PlannerConfig) and the workspace limits (`workspace.*`: the
+fields of pp_racket.workspace.Workspace with their ranges) are read-only and checked at
+start: a bad or inconsistent value stops the node with one line saying which (exit 2).
+Refusals (an unreadable message, a prediction refused or stale, a target refused, a planner
+failure, a goal the gate refuses) are
 counted by kind in the core's FaultLog (pp_common.faults) and warned about at most once a
 second per kind, with the running count; the counts are in the report every 5 s.
 """
@@ -45,7 +49,7 @@ from pp_common.ros_qos import reliable, RELIABLE_QOS
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_racket.adapters import (check_spin_source, pose_pair, SPIN_AUTO, SPIN_SOURCES,
                                 target_from_msg)
-from pp_racket.base import PlannerConfig, SPEED_MODES
+from pp_racket.base import MAX_APEX_HEIGHT, MIN_NET_CLEARANCE, PlannerConfig, SPEED_MODES
 from pp_racket.goals import GoalBook, GoalConfig
 from pp_racket.pipeline import PlannerCore
 from pp_racket.registry import make_planner, planner_names
@@ -59,7 +63,8 @@ PREDICTION_QOS = reliable(1)
 POLL_PERIOD = 0.01
 #: [s] between two reports of what the node received and sent
 REPORT_PERIOD = 5.0
-_GOAL_PARAMS = ('replan_period', 'replan_distance', 'lost_timeout')
+_GOAL_PARAMS = ('send_sigma', 'send_margin', 'replan_period', 'replan_distance',
+                'lost_timeout')
 _TARGET_PARAMS = ('target_pattern', 'default_target')
 _STATUS_NAMES = {getattr(StrikeGoal, n): n[len('STATUS_'):].lower()
                  for n in dir(StrikeGoal) if n.startswith('STATUS_')}
@@ -73,7 +78,7 @@ class PlannerNode(Node):
         ro = dict(read_only=True)
         params = [
             ('planner', 'physics', descriptor(f'racket planner, one of {planner_names()}')),
-            ('speed_mode', 'fixed', descriptor(
+            ('speed_mode', 'free', descriptor(
                 f'racket speed: {SPEED_MODES[0]} (racket_speed along swing_direction) or '
                 f'{SPEED_MODES[1]} (the planner chooses it)', **ro)),
             ('racket_speed', 1.5, descriptor('racket speed of the fixed mode [m/s]',
@@ -82,9 +87,26 @@ class PlannerNode(Node):
                 'racket velocity direction of the fixed mode (table frame)', **ro)),
             ('max_racket_speed', 8.0, descriptor('fastest racket of the free mode [m/s]',
                                                  float_range=(0.0, 20.0), **ro)),
+            ('return.max_apex_height', MAX_APEX_HEIGHT, descriptor(
+                "highest the planned return's ball centre may rise above the table surface "
+                '[m]: a drive, not a lob (no paper gives a drive apex: docs/RACKET.md, '
+                '"Return limits", has the reasoning); the free mode chooses the flight time '
+                'under it, the fixed mode refuses a return over it',
+                float_range=(0.0, 5.0), **ro)),
+            ('return.min_net_clearance', MIN_NET_CLEARANCE, descriptor(
+                "least height of the return's underside over the net top [m]",
+                float_range=(0.0, 1.0), **ro)),
             ('target_pattern', 'fixed', descriptor(f'landing targets, one of {PATTERNS}')),
             ('default_target', [2.1, 0.0, 0.0], descriptor(
                 "landing target of the fixed pattern [m] (opponent's half, z = 0)")),
+            ('send_sigma', GoalConfig.send_sigma, descriptor(
+                "a ball's first goal goes out once its strike point's standard deviation "
+                "(from the prediction's strike_point_covariance) is at most this [m]; a "
+                'prediction without a covariance sends at once', float_range=(0.0, 10.0))),
+            ('send_margin', GoalConfig.send_margin, descriptor(
+                'a held first goal goes out at the latest this long before its deadline [s] '
+                '(at least the poll period, so that the poll finds it)',
+                float_range=(POLL_PERIOD, 1.0))),
             ('replan_period', 0.05, descriptor('fewest seconds between two plans of a ball',
                                                float_range=(0.0, 10.0))),
             ('replan_distance', 0.02, descriptor(
@@ -141,7 +163,9 @@ class PlannerNode(Node):
             self.planner_config = PlannerConfig(
                 speed_mode=g('speed_mode').value, racket_speed=g('racket_speed').value,
                 swing_direction=tuple(g('swing_direction').value),
-                max_racket_speed=g('max_racket_speed').value)
+                max_racket_speed=g('max_racket_speed').value,
+                max_apex_height=g('return.max_apex_height').value,
+                min_net_clearance=g('return.min_net_clearance').value)
         except TypeError as exc:
             raise ValueError(str(exc)) from exc
         self.workspace.check_planner_config(self.planner_config)

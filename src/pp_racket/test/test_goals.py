@@ -5,7 +5,7 @@ import pytest
 from pp_msgs.msg import StrikeGoal
 from pp_racket.base import StrikeRequest
 from pp_racket.goals import (ACTION_CANCEL, ACTION_NONE, ACTION_PLAN, ACTION_TOO_LATE,
-                             GoalBook, GoalConfig)
+                             FIRST_GOAL_HELD, GoalBook, GoalConfig)
 
 OK = StrikeGoal.STATUS_OK
 CONFIG = GoalConfig(lead_time=0.1, replan_period=0.02, replan_distance=0.01,
@@ -143,3 +143,75 @@ def test_memory_is_bounded_by_count_and_age():
 def test_sent_refuses_an_unknown_status():
     with pytest.raises(ValueError, match='status'):
         GoalBook(CONFIG).sent(0, 99, 0.0)
+
+
+SEND = GoalConfig(lead_time=0.1, send_sigma=0.02, send_margin=0.02, replan_period=0.02,
+                  lost_timeout=0.05)
+
+
+@pytest.mark.parametrize('sigma', [None, 0.0, 0.02])
+def test_a_first_goal_goes_out_at_once_when_the_strike_is_sure_or_its_sigma_unknown(sigma):
+    book = GoalBook(SEND)
+    a = book.on_prediction(0, 0.5, 0.5, request(t_hit=1.0), sigma)
+    assert a.kind == ACTION_PLAN, a
+
+
+def test_an_unsure_first_goal_is_held_until_sure_then_replans_as_before():
+    book = GoalBook(SEND)
+    a = book.on_prediction(0, 0.50, 0.50, request(t_hit=1.0), 0.05)
+    assert a.kind == ACTION_NONE and a.reason.startswith(FIRST_GOAL_HELD), a
+    assert '50 mm' in a.reason and '0.880 s' in a.reason      # send_by = 1.0 - 0.1 - 0.02
+    assert book.poll(0.52) == []                               # not its last moment yet
+    a = book.on_prediction(0, 0.54, 0.54, request(t_hit=1.0), 0.019)
+    assert a.kind == ACTION_PLAN                               # sure: at once
+    book.sent(0, OK, 0.54, a.request)
+    # from then on the covariance holds nothing back: the re-plan rules alone apply
+    assert book.on_prediction(0, 0.55, 0.55, request(t_hit=1.0), 0.5).kind == ACTION_NONE
+    a = book.on_prediction(0, 0.57, 0.57, request(t_hit=1.0), 0.5)
+    assert a.kind == ACTION_PLAN and a.reason == ''
+
+
+def test_an_unsure_first_goal_goes_out_at_its_last_moment():
+    book = GoalBook(SEND)
+    for now in (0.80, 0.85, 0.87):
+        a = book.on_prediction(0, now, now, request(t_hit=1.0), 0.05)
+        assert a.kind == ACTION_NONE and a.reason.startswith(FIRST_GOAL_HELD)
+    # the next prediction at or past send_by (0.88 s) plans, however unsure
+    a = book.on_prediction(0, 0.881, 0.881, request(t_hit=1.0), 0.05)
+    assert a.kind == ACTION_PLAN
+    # without a prediction, the poll plans the held request inside [send_by, deadline]
+    book = GoalBook(SEND)
+    book.on_prediction(1, 0.87, 0.87, request(t_hit=1.0, y=0.1), 0.05)
+    assert book.poll(0.879) == []
+    (a,) = book.poll(0.885)
+    assert a.kind == ACTION_PLAN and a.trajectory_id == 1 and a.request.hit_point[1] == 0.1
+    assert 'last moment' in a.reason
+    book.sent(1, OK, 0.885, a.request)
+    assert book.poll(0.89) == []                               # once only
+    assert book.on_prediction(1, 0.89, 0.89, request(t_hit=1.0, y=0.1), 0.05).kind == \
+        ACTION_NONE                                            # rate limited as any re-plan
+
+
+def test_a_held_first_goal_is_not_planned_by_the_poll_once_lost_or_past_the_deadline():
+    book = GoalBook(SEND)
+    book.on_prediction(0, 0.80, 0.80, request(t_hit=1.0), 0.05)
+    assert book.poll(0.885) == []                  # no prediction for 85 ms: lost_timeout
+    book = GoalBook(SEND)
+    book.on_prediction(0, 0.87, 0.87, request(t_hit=1.0), 0.05)
+    assert book.poll(0.901) == []                  # past the deadline: too late to plan
+    a = book.on_prediction(0, 0.905, 0.905, request(t_hit=1.0), 0.05)
+    assert a.kind == ACTION_TOO_LATE
+
+
+def test_a_held_first_goal_whose_prediction_is_withdrawn_is_never_planned():
+    book = GoalBook(SEND)
+    book.on_prediction(0, 0.85, 0.85, request(t_hit=1.0), 0.05)
+    a = book.on_prediction(0, 0.86, 0.86, None)
+    assert a.kind == ACTION_NONE                   # no goal was out: nothing to cancel
+    assert book.poll(0.885) == []
+
+
+def test_goal_config_refuses_a_bad_send_bound():
+    for key in ('send_sigma', 'send_margin'):
+        with pytest.raises(ValueError, match=key):
+            GoalConfig(**{key: -0.01})

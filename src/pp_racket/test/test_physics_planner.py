@@ -66,6 +66,8 @@ def _execute(request: StrikeRequest, plan):
 
 FREE_TARGETS = [(2.0, 0.0, 0.0), (2.5, -0.5, 0.0), (1.6, 0.5, 0.0)]
 FIXED_TARGETS = [(2.0, 0.0, 0.0), (1.6, 0.5, 0.0)]
+#: an apex limit high enough for the fixed speed's lobs: the solver tests, not the limits
+LOB_APEX = 3.0
 
 
 @pytest.mark.parametrize('serve', sorted(SERVES))
@@ -93,7 +95,7 @@ def test_free_speed_plans_land_on_target_within_a_millimetre(incoming, serve, ta
 @pytest.mark.parametrize('serve', sorted(SERVES))
 @pytest.mark.parametrize('target', FIXED_TARGETS)
 def test_fixed_speed_plans_land_on_target_within_a_millimetre(incoming, serve, target):
-    config = PlannerConfig(speed_mode=SPEED_FIXED)
+    config = PlannerConfig(speed_mode=SPEED_FIXED, max_apex_height=LOB_APEX)
     request = _request(incoming[serve], target)
     plan = PhysicsPlanner(config).plan(request)
     assert np.allclose(plan.racket_velocity, config.fixed_racket_velocity)
@@ -198,3 +200,116 @@ def test_bad_flight_times_name_the_field():
         outgoing.seed_velocity((0.4, 0.0, 0.2), (2.0, 0.0, 0.02), 0.0, BALL)
     with pytest.raises(ValueError, match='duration'):
         outgoing.fly((0.4, 0.0, 0.2), (4.0, 0.0, 1.0), (0.0, 0.0, 0.0), -1.0, BALL)
+
+
+# -- the return limits: apex and net clearance ----------------------------------------------
+
+def _generated_requests(n: int, seed: int):
+    """n (incoming ball at the strike plane, target) pairs: launcher-like serves of every
+    spin over the opponent half, targets anywhere on the robot's landing area."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        v = (rng.uniform(-7.0, -4.5), rng.uniform(-0.6, 0.6), rng.uniform(0.8, 1.9))
+        w = rng.uniform(-180.0, 180.0, 3) * np.array([0.3, 1.0, 0.6])
+        traj = simulate((2.9, rng.uniform(-0.3, 0.3), 0.3), v, w, BALL, TABLE, t_max=2.0)
+        if not traj.bounces or traj.bounces[0].side != 'robot':
+            continue
+        lo, hi = traj.bounces[0].t, float(traj.t[-1])
+        if traj.state_at(hi, BALL)[0][0] > STRIKE_X:
+            continue
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if traj.state_at(mid, BALL)[0][0] > STRIKE_X:
+                lo = mid
+            else:
+                hi = mid
+        target = (rng.uniform(TABLE.net_x + 0.15, TABLE.length - 0.05),
+                  rng.uniform(-TABLE.half_width + 0.05, TABLE.half_width - 0.05), 0.0)
+        out.append(((lo,) + traj.state_at(lo, BALL), target))
+    return out
+
+
+def _flown_apex_and_net_height(request: StrikeRequest, plan):
+    """The executed return (Eq. 2, then the 0.5 ms simulator up to its first contact):
+    its highest centre height and its centre height at the net plane [m]."""
+    v1, first, ret = _execute(request, plan)
+    before = ret.t <= first.t
+    at_net = ret.p[np.argmin(np.abs(ret.p[:, 0] - TABLE.net_x))]
+    return float(ret.p[before, 2].max()), float(at_net[2])
+
+
+@pytest.mark.parametrize('apex_limit', [0.5, 0.4])
+def test_free_speed_returns_stay_under_the_apex_limit_and_clear_the_net(apex_limit):
+    config = PlannerConfig(speed_mode=SPEED_FREE, max_apex_height=apex_limit)
+    planner = PhysicsPlanner(config)
+    planned = 0
+    for state, target in _generated_requests(60, seed=2212):
+        request = _request(state, target)
+        try:
+            plan = planner.plan(request)
+        except NoSolution as exc:
+            assert 'limit' in str(exc)
+            continue
+        planned += 1
+        assert plan.apex_height <= apex_limit
+        apex, net_z = _flown_apex_and_net_height(request, plan)
+        assert apex <= apex_limit + 1e-3          # the planned flight is the flown one
+        assert net_z >= TABLE.net_height + BALL.radius + config.min_net_clearance - 1e-3
+    assert planned >= 55          # the limit shapes the return; it rarely forbids one
+
+
+def test_the_apex_limit_lowers_the_free_speed_flight_it_would_break(incoming):
+    request = _request(incoming['backspin'], (2.6, 0.5, 0.0))
+    high = PhysicsPlanner(PlannerConfig(speed_mode=SPEED_FREE, max_apex_height=LOB_APEX))
+    free_apex = high.plan(request).apex_height
+    bound = 0.5 * (free_apex + request.hit_point[2] + 0.15)
+    low = PhysicsPlanner(PlannerConfig(speed_mode=SPEED_FREE, max_apex_height=bound))
+    plan = low.plan(request)
+    assert plan.apex_height <= bound < free_apex
+    assert plan.flight_time < high.plan(request).flight_time
+
+
+def test_fixed_speed_refuses_a_return_over_the_apex_limit(incoming):
+    request = _request(incoming['nospin'], (2.0, 0.0, 0.0))
+    lob = PhysicsPlanner(PlannerConfig(speed_mode=SPEED_FIXED, max_apex_height=LOB_APEX))
+    apex = lob.plan(request).apex_height
+    limited = PhysicsPlanner(PlannerConfig(speed_mode=SPEED_FIXED,
+                                           max_apex_height=apex - 0.01))
+    with pytest.raises(NoSolution, match='within the return limits'):
+        limited.plan(request)
+
+
+def test_fixed_speed_plans_never_break_the_return_limits():
+    planner = PhysicsPlanner(PlannerConfig(speed_mode=SPEED_FIXED))
+    planned = 0
+    for state, target in _generated_requests(30, seed=2213):
+        request = _request(state, target)
+        try:
+            plan = planner.plan(request)
+        except NoSolution as exc:
+            assert 'no return' in str(exc) or 'cannot send' in str(exc)
+            continue
+        assert plan.apex_height <= planner.config.max_apex_height
+        apex, net_z = _flown_apex_and_net_height(request, plan)
+        assert apex <= planner.config.max_apex_height + 1e-3
+        assert net_z >= TABLE.net_height + BALL.radius + planner.config.min_net_clearance \
+            - 1e-3
+        planned += 1
+    assert planned >= 3           # some drives are within reach of the fixed speed
+
+
+def test_the_apex_is_the_top_of_the_sampled_flight():
+    p1, v1, w1 = (0.4, 0.0, 0.2), (4.0, 0.0, 2.0), (0.0, 0.0, 0.0)
+    states = outgoing.fly(p1, v1, w1, 0.5, BALL)
+    dense = max(outgoing.fly(p1, v1, w1, t, BALL)[-1][2] for t in np.linspace(0.01, 0.5, 500))
+    assert abs(outgoing.apex_height(states, 0.5) - dense) < 2e-4
+    assert outgoing.apex_height(states, 0.5) >= max(s[2] for s in states)
+
+
+@pytest.mark.parametrize('kwargs,field', [(dict(max_apex_height=-0.1), 'max_apex_height'),
+                                          (dict(min_net_clearance=math.nan),
+                                           'min_net_clearance')])
+def test_bad_return_limits_name_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        PlannerConfig(**kwargs)

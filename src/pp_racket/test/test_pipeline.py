@@ -200,3 +200,42 @@ def test_a_bad_spin_source_is_refused_and_a_bad_spin_rejected():
     assert core.on_prediction(_prediction(1, 100.0, spin=(0.0, math.nan, 0.0))) == []
     assert core.counts['prediction rejected'] == 1 and not core.spin_used
     assert said[0].startswith('strike_spin is not finite')
+
+
+def _with_sigma(msg, sigma):
+    msg.strike_point_covariance = list(np.diag([1e-6, sigma ** 2, (sigma / 2) ** 2]).ravel())
+    return msg
+
+
+def test_an_unsure_first_goal_is_held_then_sent_by_the_poll_before_its_deadline():
+    clock = Clock()
+    ws = Workspace()
+    book = GoalBook(GoalConfig(lead_time=ws.lead_time, send_sigma=0.02, send_margin=0.02,
+                               replan_period=0.0, lost_timeout=0.25))
+    core = PlannerCore(Fixed(_plan()), 'fixed', PlannerConfig(), ws, book, TargetSelector(),
+                       clock)
+    t_hit = clock.t + 0.3
+    assert core.on_prediction(_with_sigma(_prediction(1, clock.t, ahead=0.3), 0.05)) == []
+    clock.t += 0.1
+    assert core.on_prediction(_with_sigma(_prediction(1, clock.t, ahead=t_hit - clock.t),
+                                          0.04)) == []
+    assert core.counts['first_goal_held'] == 1                # once per ball
+    assert core.poll() == []
+    clock.t = t_hit - ws.lead_time - 0.015                     # inside its last moment
+    (goal,) = core.poll()
+    assert goal.status == StrikeGoal.STATUS_OK, goal.reason
+    assert from_time(goal.header.stamp) == pytest.approx(clock.t)
+    assert from_time(goal.deadline) > clock.t
+    assert core.counts['first_goal_last_moment'] == 1
+    # a sure prediction of another ball goes out at once
+    (goal2,) = core.on_prediction(_with_sigma(_prediction(2, clock.t, ahead=0.5), 0.01))
+    assert goal2.status == StrikeGoal.STATUS_OK and goal2.trajectory_id == 2
+
+
+def test_a_malformed_strike_covariance_is_refused():
+    clock = Clock()
+    core = _core(Fixed(_plan()), clock)
+    msg = _prediction(1, clock.t)
+    msg.strike_point_covariance = [1.0, 2.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    assert core.on_prediction(msg) == []
+    assert core.counts['prediction rejected'] == 1

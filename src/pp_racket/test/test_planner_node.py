@@ -91,3 +91,27 @@ def test_the_spin_source_is_a_validated_parameter_and_its_use_is_logged(node):
     assert node.counts['spin_prediction'] == 1
     assert lines.warnings[-1] == ('plans take the incoming spin from: prediction '
                                   '(spin_source auto, ball 7)')
+
+
+def test_the_default_is_free_speed_within_the_return_limits(node):
+    from pp_racket.base import MAX_APEX_HEIGHT, MIN_NET_CLEARANCE, SPEED_FREE
+    assert node.get_parameter('planner').value == 'physics'
+    assert node.planner_config.speed_mode == SPEED_FREE
+    assert node.get_parameter('return.max_apex_height').value == MAX_APEX_HEIGHT
+    assert node.get_parameter('return.min_net_clearance').value == MIN_NET_CLEARANCE
+    assert node.planner_config.max_apex_height == MAX_APEX_HEIGHT
+    assert node.core.planner.config.min_net_clearance == MIN_NET_CLEARANCE
+
+
+def test_racket_yaml_asks_for_free_speed_and_the_default_return_limits():
+    from pathlib import Path
+
+    import yaml
+
+    from pp_racket.base import MAX_APEX_HEIGHT, MIN_NET_CLEARANCE
+    root = Path(__file__).resolve().parents[3]
+    params = yaml.safe_load((root / 'config' / 'racket.yaml').read_text())
+    params = params['planner']['ros__parameters']
+    assert (params['planner'], params['speed_mode']) == ('physics', 'free')
+    assert params['return.max_apex_height'] == MAX_APEX_HEIGHT
+    assert params['return.min_net_clearance'] == MIN_NET_CLEARANCE
