@@ -1,4 +1,5 @@
-"""The sim node in its own process: 1 kHz truth, world clock, referee, strike goals over DDS."""
+"""The sim node in its own process: 1 kHz truth, world clock, referee, strike goals over DDS
+(an OK goal kept through a rejected re-plan and dropped on a cancel)."""
 
 import dataclasses
 import re
@@ -32,6 +33,17 @@ def strike_goal(traj_id, goal_id, cmd, deadline):
     pos.x, pos.y, pos.z = map(float, racket_centre(cmd.hit_point, n, BallParams().radius))
     o.x, o.y, o.z, o.w = map(float, racket_quaternion(n))
     goal.racket_velocity.x, goal.racket_velocity.y, goal.racket_velocity.z = cmd.racket_velocity
+    goal.hit_point.x, goal.hit_point.y, goal.hit_point.z = map(float, cmd.hit_point)
+    goal.target_point.x = 2.1
+    return goal
+
+
+def rejected_goal(traj_id, goal_id, status, cmd, deadline, reason):
+    """A re-plan a planner node could not make: strike_valid, no pose (the identity)."""
+    goal = StrikeGoal(trajectory_id=traj_id, goal_id=goal_id, planner='test_oracle',
+                      status=status, reason=reason, strike_valid=True)
+    goal.hit_time, goal.deadline = to_time(cmd.t), to_time(deadline)
+    goal.racket_pose.orientation.w = 1.0
     goal.hit_point.x, goal.hit_point.y, goal.hit_point.z = map(float, cmd.hit_point)
     goal.target_point.x = 2.1
     return goal
@@ -99,3 +111,55 @@ def test_sim_node_truth_clock_referee_and_strike(tmp_path):
                and from_time(m.header.stamp) > cmd.t + 0.1) > 1.0
     ct = [from_time(c.clock) for c in clocks]
     assert ct == sorted(ct) and ct[-1] > FIRST_SERVE
+
+
+def test_a_rejected_replan_leaves_the_ok_goal_executed_and_a_cancel_withdraws(tmp_path):
+    # the node's world (same seed and configuration) says where ball 0 will be
+    world = World(WorldConfig(first_serve=FIRST_SERVE, launcher=LauncherConfig()), seed=SEED)
+    world.advance(FIRST_SERVE + 0.01)
+    cmd, expected = returning_goal(world.ball.flight, world.ball.serve)
+    deadline = cmd.t - 0.02
+    ok = strike_goal(0, 1, cmd, deadline)
+    # two re-plans for the same ball that found nothing executable (published by a
+    # planner for information): each must leave goal 1 held
+    no_solution = rejected_goal(0, 2, StrikeGoal.STATUS_NO_SOLUTION, cmd, deadline,
+                                'no return onto the target at 1.5 m/s')
+    limits = rejected_goal(0, 3, StrikeGoal.STATUS_REJECTED_LIMITS, cmd, deadline,
+                           'safety gate: racket speed above the limit')
+
+    with GraphHarness(tmp_path) as g:
+        g.start(NodeSpec('sim', 'pp_sim.sim_node', parameters={
+            'seed': SEED, 'n_balls': 2, 'first_serve': FIRST_SERVE, 'rate': 1.0}))
+        g.subscribe(BallState, 'ball/truth', qos=2000)
+        g.subscribe(RefereeResult, 'referee/result')
+        pub = g.publisher(StrikeGoal, 'strike_goal')
+        g.wait_for(lambda: pub.get_subscription_count() > 0, 'sim subscribed to strike_goal')
+        truth = g.received['ball/truth']
+        g.wait_for(lambda: truth and truth[-1].trajectory_id == 0, 'ball 0 in flight',
+                   timeout=30)
+        for goal in (ok, no_solution, limits):
+            pub.publish(goal)
+        # ball 1: an OK goal, a rejected re-plan, then a cancel (ball lost) before the
+        # deadline: nothing is executed
+        g.wait_for(lambda: truth and truth[-1].trajectory_id == 1, 'ball 1 in flight',
+                   timeout=30)
+        t1 = from_time(truth[-1].header.stamp)
+        cmd1 = dataclasses.replace(cmd, t=t1 + 0.4)
+        pub.publish(strike_goal(1, 4, cmd1, deadline=t1 + 0.3))
+        pub.publish(rejected_goal(1, 5, StrikeGoal.STATUS_NO_SOLUTION, cmd1, t1 + 0.3,
+                                  'no return over the net'))
+        cancel = StrikeGoal(trajectory_id=1, goal_id=6, planner='test_oracle',
+                            status=StrikeGoal.STATUS_CANCELLED, reason='ball lost')
+        pub.publish(cancel)
+        results = g.wait_for_messages('referee/result', 2, timeout=60)
+        codes = g.stop()
+    assert codes == {'sim': 0}
+    r0, r1 = results[:2]
+    # the OK goal was executed: the ball returned exactly as the oracle's stroke returns it
+    assert r0.trajectory_id == 0 and r0.outcome == RefereeResult.OUTCOME_RETURNED, r0.detail
+    assert r0.hit and r0.hit_distance < 1e-6
+    assert abs(r0.landing_point.x - expected.landing_point[0]) < 1e-6
+    assert abs(r0.landing_point.y - expected.landing_point[1]) < 1e-6
+    assert abs(r0.landing_error - expected.landing_error) < 1e-6
+    assert r1.trajectory_id == 1 and r1.outcome == RefereeResult.OUTCOME_NO_GOAL, r1.detail
+    assert not r1.hit and r1.detail == 'cancelled (goal 6: ball lost)', r1.detail

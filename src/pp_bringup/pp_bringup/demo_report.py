@@ -11,10 +11,10 @@ import numpy as np
 
 from pp_common.stamps import from_time
 from pp_msgs.msg import RefereeResult, StrikeGoal
+from pp_common.message_types import constant_names
 
 #: every RefereeResult OUTCOME_* code by its name in lower case (``unknown``, ``returned``, ...)
-OUTCOME_NAMES = {getattr(RefereeResult, n): n[len('OUTCOME_'):].lower()
-                 for n in dir(RefereeResult) if n.startswith('OUTCOME_')}
+OUTCOME_NAMES = constant_names(RefereeResult, 'OUTCOME_')
 #: the referee's verdicts, in the order of their codes (OUTCOME_UNKNOWN is none)
 OUTCOMES = [OUTCOME_NAMES[k] for k in sorted(OUTCOME_NAMES)
             if k != RefereeResult.OUTCOME_UNKNOWN]

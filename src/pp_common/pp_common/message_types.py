@@ -1,5 +1,5 @@
 """Message classes by their ROS name (`pp_msgs/msg/BallState`), for the tools that take a
-type from a bag, a parameter or a command line (no rclpy)."""
+type from a bag, a parameter or a command line, and a message's named constants (no rclpy)."""
 
 import importlib
 
@@ -16,3 +16,11 @@ def import_message(type_name: str):
         return getattr(module, parts[2])
     except (ImportError, AttributeError) as exc:
         raise ValueError(f'message type {type_name!r} cannot be imported: {exc}') from exc
+
+
+def constant_names(msg_class, prefix: str) -> dict:
+    """{value: name} of the message's constants named `prefix` + NAME, the name in lower
+    case without the prefix: ``constant_names(StrikeGoal, 'STATUS_')`` is ``{0: 'unset', 1:
+    'ok', ...}``."""
+    return {getattr(msg_class, n): n[len(prefix):].lower()
+            for n in dir(msg_class) if n.startswith(prefix)}

@@ -40,6 +40,7 @@ from pp_physics.params import BallParams, GRAVITY
 from pp_physics.racket_pose import racket_centre, racket_quaternion
 from pp_racket.base import RacketPlan, StrikeRequest
 from pp_racket.workspace import STATUSES
+from pp_common.message_types import constant_names
 
 #: [s] a finite-difference pair of predicted velocities must lie this close to the strike
 A_Z_WINDOW = 0.05
@@ -58,8 +59,7 @@ SPIN_USED = (SPIN_PREDICTION, SPIN_ESTIMATE, SPIN_NONE)
 #: pp_racket.workspace's status names -> pp_msgs/StrikeGoal STATUS_* codes
 STATUS_CODES = {name: getattr(StrikeGoal, f'STATUS_{name.upper()}') for name in STATUSES}
 #: every StrikeGoal STATUS_* code -> its name in lower case (``unset``, ``ok``, ...)
-STATUS_NAMES = {getattr(StrikeGoal, n): n[len('STATUS_'):].lower()
-                for n in dir(StrikeGoal) if n.startswith('STATUS_')}
+STATUS_NAMES = constant_names(StrikeGoal, 'STATUS_')
 
 
 def _vec(v) -> np.ndarray:
@@ -188,12 +188,6 @@ def strike_request(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
         w, used = spin_from_acceleration(est[1], est[0], ball), SPIN_ESTIMATE
     return StrikeRequest(hit_point=hit, ball_velocity=vel, target=target,
                          ball_acceleration_z=a_z, ball_spin=w, t_hit=t_hit), used
-
-
-def request_from_prediction(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
-                            spin_source: str = SPIN_AUTO) -> Optional[StrikeRequest]:
-    """The request of :func:`strike_request` (None when the prediction has no strike)."""
-    return strike_request(msg, target, ball, spin_source)[0]
 
 
 def target_from_msg(msg: PointStamped, frame_id: str) -> Optional[np.ndarray]:

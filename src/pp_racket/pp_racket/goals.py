@@ -116,6 +116,7 @@ class _Ball:
     planned_target: Optional[np.ndarray] = None
     ok_stands: bool = False                   #: a STATUS_OK goal sent, not cancelled since
     held: bool = False                        #: a first goal held for a surer prediction
+    was_held: bool = False                    #: ... at some time (counted once)
 
 
 def _moved(a: Optional[np.ndarray], b: np.ndarray, distance: float) -> bool:
@@ -129,6 +130,8 @@ class GoalBook:
         self.config = config
         self.balls: 'OrderedDict[int, _Ball]' = OrderedDict()
         self.last_goal_id = 0
+        #: balls whose first goal the book held for a surer prediction (each counted once)
+        self.first_goals_held = 0
 
     def __len__(self) -> int:
         return len(self.balls)
@@ -190,6 +193,9 @@ class GoalBook:
         elif (ball.status is None and sigma is not None and sigma > self.config.send_sigma
               and now < self.send_by(request.t_hit)):
             ball.held = True
+            if not ball.was_held:
+                ball.was_held = True
+                self.first_goals_held += 1
             return Action(ACTION_NONE, tid, request,
                           f'{FIRST_GOAL_HELD}: strike sigma {sigma * 1e3:.0f} mm above '
                           f'send_sigma {self.config.send_sigma * 1e3:.0f} mm, until '

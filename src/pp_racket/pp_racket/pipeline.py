@@ -43,8 +43,7 @@ from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_racket.adapters import (cancel_goal, check_spin_source, goal_to_msg, SPIN_AUTO,
                                 SPIN_USED, STATUS_CODES, strike_request, strike_sigma)
 from pp_racket.base import NoSolution, Planner, PlannerConfig
-from pp_racket.goals import (ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, FIRST_GOAL_HELD,
-                             GoalBook)
+from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook
 from pp_racket.safety import gate
 from pp_racket.targets import TargetSelector
 from pp_racket.workspace import (STATUS_NO_SOLUTION, STATUS_OK, STATUS_REJECTED_LIMITS,
@@ -93,7 +92,6 @@ class PlannerCore:
         self.spin_used = None   # the spin source of the latest plan (SPIN_USED)
         self._source = None     # the stamp (builtin_interfaces/Time) of the prediction in hand
         self._spin = None       # the spin source of the request in hand
-        self._held = set()      # balls whose first goal was held (counted once)
 
     def refuse(self, what: str, reason: str) -> None:
         """Count a refusal (``counts``, ``faults``) and report it."""
@@ -129,9 +127,9 @@ class PlannerCore:
         self._source, self._spin = msg.header.stamp, spin
         try:
             action = self.book.on_prediction(tid, now, stamp, request, sigma)
-            if action.reason.startswith(FIRST_GOAL_HELD) and tid not in self._held:
-                self._held.add(tid)
-                self.counts['first_goal_held'] += 1
+            held = self.book.first_goals_held - self.counts['first_goal_held']
+            if held:
+                self.counts['first_goal_held'] += held
             return self._act(action, now, stamp)
         finally:
             self._source = self._spin = None
@@ -145,7 +143,6 @@ class PlannerCore:
             if action.kind == ACTION_PLAN:
                 self.counts['first_goal_last_moment'] += 1
             out += self._act(action, now, now)
-        self._held &= set(self.book.balls)
         return out
 
     def _act(self, action, now: float, stamp: float) -> List[StrikeGoal]:

@@ -48,7 +48,7 @@ from pp_common.ros_params import declare_dataclass_parameters, descriptor, Valid
 from pp_common.ros_qos import reliable, RELIABLE_QOS
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_racket.adapters import (check_spin_source, pose_pair, SPIN_AUTO, SPIN_SOURCES,
-                                target_from_msg)
+                                STATUS_NAMES, target_from_msg)
 from pp_racket.base import MAX_APEX_HEIGHT, MIN_NET_CLEARANCE, PlannerConfig, SPEED_MODES
 from pp_racket.goals import GoalBook, GoalConfig
 from pp_racket.pipeline import PlannerCore
@@ -66,8 +66,6 @@ REPORT_PERIOD = 5.0
 _GOAL_PARAMS = ('send_sigma', 'send_margin', 'replan_period', 'replan_distance',
                 'lost_timeout')
 _TARGET_PARAMS = ('target_pattern', 'default_target')
-_STATUS_NAMES = {getattr(StrikeGoal, n): n[len('STATUS_'):].lower()
-                 for n in dir(StrikeGoal) if n.startswith('STATUS_')}
 
 
 class PlannerNode(Node):
@@ -281,7 +279,7 @@ class PlannerNode(Node):
             pose, twist = pose_pair(goal)
             self.pose_pub.publish(pose)
             self.twist_pub.publish(twist)
-        name = _STATUS_NAMES.get(goal.status, str(goal.status))
+        name = STATUS_NAMES.get(goal.status, str(goal.status))
         self.counts[name] += 1
         if goal.status == StrikeGoal.STATUS_OK:
             self.get_logger().debug(f'goal {goal.goal_id} for ball {goal.trajectory_id}')

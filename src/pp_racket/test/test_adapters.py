@@ -11,8 +11,8 @@ from pp_msgs.msg import PredictedTrajectory, StrikeGoal
 from pp_physics.flight import acceleration, rk4_step
 from pp_physics.params import BallParams
 from pp_physics.racket_pose import hit_point_of, racket_normal_from_quaternion
-from pp_racket.adapters import (cancel_goal, goal_to_msg, pose_pair, request_from_prediction,
-                                SPIN_SOURCES, spin_from_acceleration, strike_acceleration,
+from pp_racket.adapters import (cancel_goal, goal_to_msg, pose_pair, SPIN_SOURCES,
+                                spin_from_acceleration, strike_acceleration,
                                 strike_acceleration_z, strike_request, target_from_msg)
 from pp_racket.base import RacketPlan, StrikeRequest
 
@@ -43,17 +43,17 @@ def prediction(velocities=True, strike_valid=True, t_strike=T_STRIKE):
     return msg
 
 
-def test_request_from_prediction_takes_the_strike_and_estimates_a_z():
-    req = request_from_prediction(prediction(), (2.1, 0.0, 0.0))
+def test_strike_request_takes_the_strike_and_estimates_a_z():
+    req = strike_request(prediction(), (2.1, 0.0, 0.0))[0]
     assert req.hit_point.tolist() == [0.4, 0.05, 0.22]
     assert req.ball_velocity.tolist() == [-5.0, 0.1, 0.8]
     assert req.target.tolist() == [2.1, 0.0, 0.0]
     assert math.isclose(req.t_hit, T0 + T_STRIKE, abs_tol=1e-9)
     assert math.isclose(req.ball_acceleration_z, A_Z, abs_tol=1e-9)
     assert req.ball_spin is not None                 # what the flight model needs for a_z
-    assert request_from_prediction(prediction(), (2.1, 0.0, 0.0),
-                                   spin_source='none').ball_spin is None
-    no_velocities = request_from_prediction(prediction(velocities=False), (2.1, 0.0, 0.0))
+    assert strike_request(prediction(), (2.1, 0.0, 0.0),
+                          spin_source='none')[0].ball_spin is None
+    no_velocities = strike_request(prediction(velocities=False), (2.1, 0.0, 0.0))[0]
     assert no_velocities.ball_spin is None and no_velocities.ball_acceleration_z == -9.81
 
 
@@ -87,7 +87,7 @@ def test_request_from_a_sampled_true_flight_recovers_its_spin():
     msg.strike_time = to_time(T0 + 0.101)
     msg.strike_point = Point(x=0.4, y=0.1, z=0.2)
     msg.strike_velocity = Vector3(x=-5.0, y=0.2, z=0.5)
-    req = request_from_prediction(msg, (2.1, 0.0, 0.0), ball)
+    req = strike_request(msg, (2.1, 0.0, 0.0), ball)[0]
     k = 50                                         # the pair (0.100, 0.102) around 0.101
     vm = 0.5 * (samples[k] + samples[k + 1])
     w_perp = w - np.dot(w, vm) / np.dot(vm, vm) * vm
@@ -117,7 +117,7 @@ def test_the_predictions_spin_is_used_when_valid_and_the_estimate_otherwise():
     assert _spin('auto', spinning()) == (own, 'prediction')
     w, used = _spin('auto', prediction())
     assert used == 'estimate' and w == pytest.approx(estimate.tolist(), abs=1e-6)
-    assert request_from_prediction(spinning(), (2.1, 0.0, 0.0)).ball_spin.tolist() == own
+    assert strike_request(spinning(), (2.1, 0.0, 0.0))[0].ball_spin.tolist() == own
     # the flag decides, not the field: a spin given without strike_spin_valid is not read
     unflagged = spinning()
     unflagged.strike_spin_valid = False
@@ -167,15 +167,15 @@ def test_a_z_falls_back_to_minus_g_without_usable_velocities():
 
 
 def test_no_strike_is_none_and_bad_fields_are_named():
-    assert request_from_prediction(prediction(strike_valid=False), (2.1, 0.0, 0.0)) is None
+    assert strike_request(prediction(strike_valid=False), (2.1, 0.0, 0.0))[0] is None
     bad = prediction()
     bad.strike_point.y = float('nan')
     with pytest.raises(ValueError, match='strike_point'):
-        request_from_prediction(bad, (2.1, 0.0, 0.0))
+        strike_request(bad, (2.1, 0.0, 0.0))[0]
     bad = prediction()
     bad.strike_velocity = Vector3()
     with pytest.raises(ValueError, match='strike_velocity'):
-        request_from_prediction(bad, (2.1, 0.0, 0.0))
+        strike_request(bad, (2.1, 0.0, 0.0))[0]
 
 
 REQ = StrikeRequest(hit_point=(0.4, 0.05, 0.22), ball_velocity=(-5.0, 0.1, 0.8),

@@ -39,14 +39,14 @@ from pp_common.ros_params import descriptor
 from pp_common.ros_qos import best_effort, LATCHED_QOS, RELIABLE_QOS
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallState, PredictedTrajectory, RefereeResult, StrikeGoal
+from pp_common.message_types import constant_names
 
 #: best effort, keep last 10: the viz never holds a publisher of the streams back
 STREAM_VIEW_QOS = best_effort(10)
 _TYPES = {viz.SPHERE: Marker.SPHERE, viz.CUBE: Marker.CUBE, viz.CYLINDER: Marker.CYLINDER,
           viz.LINE_STRIP: Marker.LINE_STRIP, viz.LINE_LIST: Marker.LINE_LIST,
           viz.TEXT: Marker.TEXT_VIEW_FACING}
-OUTCOME_NAMES = {getattr(RefereeResult, n): n[len('OUTCOME_'):].lower()
-                 for n in dir(RefereeResult) if n.startswith('OUTCOME_')}
+OUTCOME_NAMES = constant_names(RefereeResult, 'OUTCOME_')
 _SIZES = ('rate', 'trail_duration', 'lifetime', 'result_lifetime', 'ball_diameter',
           'racket_diameter', 'racket_thickness', 'line_width')
 
