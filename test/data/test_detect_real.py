@@ -24,7 +24,7 @@ from pp_vision.presets import preset
 
 DATA = (Path(__file__).resolve().parents[2].parent / 'shared' / 'data' / 'real'
         / 'frames_amateur_rally')
-#: Held-out recall in the box when written (2026-12-15): white preset 27 / 30 (the issue's
+#: Held-out recall in the box when written (2026-12-15): white preset 27 / 30 (the
 #: target), calibration from 5 even frames 26 / 30, white preset with --background 26 / 30.
 REACHED_PRESET = 0.9
 REACHED_CALIBRATION = 0.85
