@@ -224,24 +224,32 @@ def _wait(g: GraphHarness, condition, what: str, timeout: float, stop=None) -> N
 def wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
                    stop: Optional[StopSignals] = None) -> List[NodeSpec]:
     """Start every node but the world, wait until they (and `monitors` probes of the
-    truth) listen, start the world (not after a signal `stop` records)."""
+    truth) listen and the monitors know the predictor's and the planner's publishers (a
+    reliable reader matched late loses what came before: the first ball's goals), start
+    the world (not after a signal `stop` records)."""
     world = [s for s in specs if s.module == 'pp_sim.sim_node']
     for spec in specs:
         if spec not in world and not stop:
             g.start(spec)
     count = {m: sum(1 for s in specs if s.module == m) for m in (
         'pp_sim.camera_node', 'pp_vision.fusion_node', 'pp_vision.detector_node',
-        'pp_bag.recorder_node')}
+        'pp_bag.recorder_node', 'pp_predict.predictor_node', 'pp_racket.planner_node')}
     subs, pubs = g.node.count_subscribers, g.node.count_publishers
     n_truth = count['pp_sim.camera_node'] + monitors
     _wait(g, lambda: subs('ball/truth') >= n_truth, f'{n_truth} subscriber(s) on ball/truth',
           60.0, stop)
     if count['pp_vision.fusion_node']:
         _wait(g, lambda: subs('ball/state') >= 2, '2 subscriber(s) on ball/state', 60.0, stop)
-    n_det = count['pp_vision.detector_node']
+    # the detections come from the detector nodes or, without them, from the cameras
+    n_det = count['pp_vision.detector_node'] or count['pp_sim.camera_node']
     if n_det:
         _wait(g, lambda: pubs('ball/detections') >= n_det,
               f'{n_det} publisher(s) on ball/detections', 60.0, stop)
+    for module, topic in (('pp_predict.predictor_node', 'ball/prediction'),
+                          ('pp_racket.planner_node', 'strike_goal')):
+        if monitors and count[module]:
+            _wait(g, lambda: pubs(topic) >= count[module],
+                  f'{count[module]} publisher(s) on {topic}', 60.0, stop)
     if count['pp_bag.recorder_node']:
         # the recorder subscribes to topics as their publishers appear
         _wait(g, lambda: subs('ball/state') >= 3, 'the recorder to subscribe to ball/state',
