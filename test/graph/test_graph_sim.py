@@ -98,6 +98,8 @@ def test_sim_node_truth_clock_referee_and_strike(tmp_path):
     r0, r1 = results[:2]
     assert r0.trajectory_id == 0 and r0.outcome == RefereeResult.OUTCOME_RETURNED, r0.detail
     assert r0.hit and r0.landed_on_opponent_half and r0.hit_distance < 1e-6
+    assert r0.goal_valid and r0.goal_id == 2          # the referee names the executed goal
+    assert not r1.goal_valid
     assert abs(r0.landing_point.x - expected.landing_point[0]) < 1e-6
     assert abs(r0.landing_error - expected.landing_error) < 1e-6
     assert r1.trajectory_id == 1 and r1.outcome == RefereeResult.OUTCOME_MISSED and not r1.hit
@@ -163,3 +165,21 @@ def test_a_rejected_replan_leaves_the_ok_goal_executed_and_a_cancel_withdraws(tm
     assert abs(r0.landing_error - expected.landing_error) < 1e-6
     assert r1.trajectory_id == 1 and r1.outcome == RefereeResult.OUTCOME_NO_GOAL, r1.detail
     assert not r1.hit and r1.detail == 'cancelled (goal 6: ball lost)', r1.detail
+
+
+def test_the_world_waits_until_its_clock_reaches_every_node_on_sim_time(tmp_path):
+    """clock_subscribers = 2 and one /clock subscription: world time stops at the hold
+    (first_serve - 0.3 s) and runs on, from there, once a second subscription matches."""
+    with GraphHarness(tmp_path) as g:
+        g.start(NodeSpec('sim', 'pp_sim.sim_node', parameters={
+            'seed': SEED, 'n_balls': 1, 'first_serve': 1.0, 'clock_subscribers': 2}))
+        g.subscribe(Clock, '/clock', qos=10)
+        clocks = g.received['/clock']
+        g.wait_for(lambda: len(clocks) >= 600, '600 /clock messages', timeout=30)
+        held = max(from_time(m.clock) for m in clocks)
+        assert held <= 0.7 + 1e-9       # running, 600 ticks of 2 ms would reach 1.2 s
+        second = []
+        g.node.create_subscription(Clock, '/clock', second.append, 10)
+        g.wait_for(lambda: second and from_time(second[-1].clock) > 1.0,
+                   'world time past the first serve', timeout=30)
+        assert g.stop() == {'sim': 0}

@@ -15,6 +15,7 @@ the figures).
 """
 
 import bisect
+import dataclasses
 import json
 import math
 import signal
@@ -121,7 +122,9 @@ class Monitor:
         goals = [self.goals[k] for k in mine]
         b.update(ball_report(truth, fused, preds))
         b['frames_seen'] = frames_seen(self.detections, t0, t1)
-        b.update(goal_report(truth, goals, [self.world_time(self.goal_sent[k]) for k in mine]))
+        executed = verdict.goal_id if verdict.goal_valid else None
+        b.update(goal_report(truth, goals, [self.world_time(self.goal_sent[k]) for k in mine],
+                             executed))
         b.update(verdict_report(verdict))
         b['_fused'] = fused
         b['_preds'] = preds
@@ -256,6 +259,12 @@ def wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
               60.0, stop)
     if stop:
         return world
+    # every node on sim time (and the monitors) must hear the world's clock before the
+    # first serve: a node matched late keeps time 0 and rejects the first ball's messages
+    # as from the future
+    n_clock = subs('/clock')
+    world = [dataclasses.replace(s, parameters=dict(s.parameters, clock_subscribers=n_clock))
+             for s in world]
     for spec in world:
         g.start(spec)
     _wait(g, lambda: pubs('referee/result') >= 1, '1 publisher(s) on referee/result', 30.0,

@@ -88,13 +88,16 @@ def ball_report(truth, fused, predictions, strike_x: float = 0.4) -> Dict[str, o
     return out
 
 
-def goal_report(truth, goals, sent: Optional[Sequence[float]] = None
-                ) -> Dict[str, object]:
+def goal_report(truth, goals, sent: Optional[Sequence[float]] = None,
+                executed: Optional[int] = None) -> Dict[str, object]:
     """The executed strike goal of a ball against where the ball truly was at its hit time.
 
-The executed goal is the last OK goal sent by its deadline and its hit time (the world's
-rule, pp_sim.world: an OK goal that comes later changes nothing), as far as `sent` [s,
-world clock] tells; without `sent`, the last OK goal.
+The executed goal is the one whose goal_id is `executed` (the referee names it); without
+it (or when no OK goal has that id), the last OK goal sent by its deadline and its hit time
+(the world's rule, pp_sim.world: an OK goal that comes later changes nothing), as far as
+`sent` [s, world clock] tells; without `sent`, the last OK goal. The monitor's `sent` is
+an estimate (the world receives a goal a little after it is sent), so near a deadline only
+`executed` is sure.
 
     `strike_error_mm`: distance between the goal's hit point and the true ball position
     at the goal's hit time (the truth of the incoming flight, before the racket touches
@@ -114,6 +117,8 @@ world clock] tells; without `sent`, the last OK goal.
         in_time = [goal for goal, t in zip(goals, sent) if goal.status == StrikeGoal.STATUS_OK
                    and not t > min(from_time(goal.deadline), from_time(goal.hit_time))]
         g = in_time[-1] if in_time else g
+    named = [goal for goal in ok if executed is not None and goal.goal_id == executed]
+    g = named[-1] if named else g
     i = next(k for k, goal in enumerate(goals) if goal.status == StrikeGoal.STATUS_OK)
     t = (sent[i] if sent is not None and math.isfinite(sent[i])
          else from_time(goals[i].header.stamp))

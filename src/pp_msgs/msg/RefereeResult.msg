@@ -24,6 +24,11 @@ uint8 outcome
 # Human-readable explanation of the outcome.
 string detail
 
+# The goal_id of the strike goal the world executed on this ball (see StrikeGoal), valid
+# when goal_valid (false when no goal was executed).
+bool goal_valid
+uint32 goal_id
+
 # True when the ball centre was within the paddle radius of the point where the goal expected
 # it (racket centre + ball radius along the face normal) at the hit time.
 bool hit

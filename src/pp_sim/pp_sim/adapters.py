@@ -62,8 +62,8 @@ def truth_to_msg(s: TruthSample, frame_id: str) -> BallState:
 
 
 def verdict_to_msg(v: Verdict, frame_id: str) -> RefereeResult:
-    """The referee's verdict as a RefereeResult: hit_distance, the landing point, the
-    target and the landing error each set (with its flag) only where the verdict has a
+    """The referee's verdict as a RefereeResult: the executed goal's id, hit_distance, the
+    landing point, the target and the landing error each set (with its flag) only where the verdict has a
     finite one."""
     msg = RefereeResult()
     msg.header.stamp = to_time(v.t)
@@ -72,6 +72,9 @@ def verdict_to_msg(v: Verdict, frame_id: str) -> RefereeResult:
     msg.outcome = OUTCOME_CODES[v.outcome]
     msg.detail = v.detail
     msg.hit = bool(v.hit)
+    if v.goal_id >= 0:
+        msg.goal_valid = True
+        msg.goal_id = int(v.goal_id)
     if math.isfinite(v.hit_distance):
         msg.hit_distance_valid = True
         msg.hit_distance = float(v.hit_distance)

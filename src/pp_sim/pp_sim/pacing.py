@@ -11,7 +11,8 @@ until N cameras have published or the caller sets `expect` to 0 (the sim node do
 camera processes are up: a camera skips the frames before its first message, so one
 that starts after the hold would wait for the world forever); without it a camera
 process that starts late would join with the world seconds ahead and miss the first
-ball.
+ball. While `gate` is False (the sim node opens it once its /clock has reached every node on
+sim time) world time waits at `hold` too.
 """
 
 from typing import Dict, Tuple
@@ -36,6 +37,7 @@ class Pacer:
         self.held = 0           #: times the world waited for a camera
         self.expect = expect
         self.hold = hold
+        self.gate = True        #: False: world time waits at `hold` (see the module doc)
         self.last = world0
 
     def observe(self, source: str, stamp: float, wall: float) -> None:
@@ -47,7 +49,7 @@ class Pacer:
     @property
     def waiting(self) -> bool:
         """Whether world time waits for cameras that have not published yet."""
-        return len(self._sources) < self.expect
+        return len(self._sources) < self.expect or not self.gate
 
     def lagging(self, wall: float) -> Dict[str, float]:
         """Newest frame stamp of each live camera."""
@@ -62,7 +64,7 @@ class Pacer:
     def now(self, wall: float) -> float:
         """World time at steady time `wall` (never earlier than the last answer)."""
         t = self._world0 + (wall - self._wall0) * self.rate
-        if len(self._sources) < self.expect and t > self.hold:
+        if self.waiting and t > self.hold:
             t = max(self.hold, self.last)
             self._world0, self._wall0 = t, wall
         elif self.max_lag > 0.0:

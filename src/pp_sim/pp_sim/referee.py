@@ -66,6 +66,7 @@ class Verdict:
     target: Optional[np.ndarray] = None
     landing_error: float = math.nan
     traj_id: int = -1                        #: the ball judged (set by the world)
+    goal_id: int = -1                        #: the goal executed on it (set by the world)
 
     @property
     def outcome_name(self) -> str:

@@ -14,7 +14,9 @@ Subscribes
 
 World time runs `rate` times as fast as the wall clock (1.0 = real time), or slower while
 a camera runs more than `max_camera_lag` behind it (lockstep with the slowest camera: on a
-loaded machine the world waits instead of the cameras losing the ball).
+loaded machine the world waits instead of the cameras losing the ball). Before the first
+serve it also waits, with `cameras` and `clock_subscribers`, for the camera processes and for
+every node on sim time to hear /clock (pp_sim.sim_settings).
 """
 
 import time
@@ -79,6 +81,7 @@ class SimNode(Node):
         self.result_pub = self.create_publisher(RefereeResult, 'referee/result', STREAM_QOS)
         self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_DEPTH)
                           if g('publish_clock').value else None)
+        self.pacer.gate = self.clock_pub is None or self.settings.clock_subscribers == 0
         self.goal_sub = self.create_subscription(StrikeGoal, 'strike_goal', self._on_goal,
                                                  STREAM_QOS)
         self.faults = FaultLog(SIM_FAULTS)
@@ -106,7 +109,9 @@ class SimNode(Node):
             self.get_logger().info(
                 f'world time held at {self.world.t:.2f} s until {self.pacer.expect} cameras '
                 f'publish on {self.camera_topic} (heard from '
-                f'{len(self.pacer.lagging(time.monotonic()))})')
+                f'{len(self.pacer.lagging(time.monotonic()))}) and /clock reaches '
+                f'{self.settings.clock_subscribers} subscriptions (has '
+                f'{self.clock_pub.get_subscription_count() if self.clock_pub else 0})')
         elif self.pacer.held:
             self.get_logger().info(
                 f'world time {self.world.t:.1f} s in {wall:.1f} s of wall time '
@@ -144,6 +149,9 @@ class SimNode(Node):
     def _tick(self):
         if self.pacer.waiting and self.count_publishers(self.camera_topic) >= self.pacer.expect:
             self.pacer.expect = 0            # every camera is up: from now on, lockstep
+        if not self.pacer.gate and (self.clock_pub.get_subscription_count()
+                                    >= self.settings.clock_subscribers):
+            self.pacer.gate = True           # every node on sim time hears the world's clock
         target = self.pacer.now(time.monotonic())
         served = self.world.served
         samples, verdicts = self.world.advance(max(target, self.world.t))

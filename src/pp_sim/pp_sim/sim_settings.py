@@ -82,6 +82,10 @@ class SimSettings:
         0, f'cameras to wait for: world time stops {CAMERA_HOLD_LEAD} s before the first '
         'serve until this many publishers of camera_topic exist or cameras have published '
         '(0: no wait)', (0, 64))
+    clock_subscribers: int = _field(
+        0, f'nodes on sim time to wait for: world time stops {CAMERA_HOLD_LEAD} s before the '
+        'first serve until /clock has matched this many subscriptions (a node that hears '
+        'no /clock keeps time 0 and drops what the world sends it; 0: no wait)', (0, 256))
     adopt_goal_ids: bool = _field(
         True, 'take a goal of a trajectory id first seen while a ball is in play for that '
         'ball (the vision numbers balls its own way); false: ids must match')

@@ -271,6 +271,7 @@ class World:
         verdict, ret = judge_strike(b.flight, b.command, b.serve.ball, b.serve.table,
                                     b.serve.racket)
         b.verdict = verdict
+        verdict.goal_id = b.goal.goal_id
         if ret is not None:
             keep = b.flight.t < b.command.t
             b.flight = type(ret)(np.concatenate([b.flight.t[keep], ret.t]),
@@ -283,7 +284,8 @@ class World:
 
     def _unstruck_verdict(self, b: ActiveBall) -> Verdict:
         if b.command is not None:
-            return Verdict(OUTCOME_MISSED, 'hit time never reached', b.t_end)
+            return Verdict(OUTCOME_MISSED, 'hit time never reached', b.t_end,
+                           goal_id=b.goal.goal_id)
         if b.miss is not None:
             return dataclasses.replace(b.miss, t=b.t_end)
         return Verdict(OUTCOME_NO_GOAL, 'no goal', b.t_end)

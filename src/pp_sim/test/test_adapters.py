@@ -133,12 +133,15 @@ def test_outcomes_map_by_name_onto_the_referee_result_constants():
 def test_a_verdict_s_unknown_numbers_go_out_as_unset_fields():
     returned = Verdict(OUTCOME_RETURNED, 'landed', 5.0, hit=True, hit_distance=0.01,
                        landing_point=np.array([2.0, 0.1, 0.0]),
-                       target=np.array([2.1, 0.0, 0.0]), landing_error=0.14, traj_id=3)
+                       target=np.array([2.1, 0.0, 0.0]), landing_error=0.14, traj_id=3,
+                       goal_id=7)
     msg = verdict_to_msg(returned, 'table')
     assert msg.outcome == RefereeResult.OUTCOME_RETURNED and msg.trajectory_id == 3
+    assert msg.goal_valid and msg.goal_id == 7
     assert msg.hit_distance_valid and msg.landing_valid and msg.target_valid
     assert (msg.hit_distance, msg.landing_error, msg.target_point.x) == (0.01, 0.14, 2.1)
     none = verdict_to_msg(Verdict(OUTCOME_NO_GOAL, 'no goal', 6.0, traj_id=4), 'table')
     assert none.outcome == RefereeResult.OUTCOME_NO_GOAL
-    assert not (none.hit_distance_valid or none.landing_valid or none.target_valid)
+    assert not (none.hit_distance_valid or none.landing_valid or none.target_valid
+                or none.goal_valid)
     assert (none.hit_distance, none.landing_error) == (0.0, 0.0)     # never NaN

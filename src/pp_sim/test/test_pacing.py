@@ -53,3 +53,13 @@ def test_world_waits_at_hold_until_the_expected_cameras_publish():
     p.observe('b', 0.1, 6.0)
     assert not p.waiting
     assert p.now(6.05) == pytest.approx(0.15)      # runs on from the hold, no jump
+
+
+def test_a_closed_gate_holds_the_world_until_it_opens():
+    p = Pacer(rate=1.0, hold=0.2)
+    p.gate = False
+    assert p.now(3.0) == pytest.approx(0.2) and p.waiting
+    assert p.now(4.0) == pytest.approx(0.2)
+    p.gate = True
+    assert not p.waiting
+    assert p.now(4.1) == pytest.approx(0.3)        # runs on from the hold, no jump

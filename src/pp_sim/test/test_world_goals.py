@@ -82,6 +82,7 @@ def test_no_goal():
     world = served_world()
     verdict = run_out(world)
     assert verdict.outcome == OUTCOME_NO_GOAL and verdict.detail == 'no goal'
+    assert verdict.goal_id == -1                # no goal executed
 
 
 def test_a_late_goal_leaves_the_held_one(stroke):
@@ -89,7 +90,8 @@ def test_a_late_goal_leaves_the_held_one(stroke):
     assert world.receive(ok_goal(stroke, 1), 0.6) == ACCEPTED
     late = ok_goal(missing(stroke), 2)
     assert world.receive(late, late.deadline + 0.001) == LATE
-    assert run_out(world).outcome == OUTCOME_RETURNED
+    verdict = run_out(world)
+    assert verdict.outcome == OUTCOME_RETURNED and verdict.goal_id == 1   # the held one
 
 
 def test_a_newer_goal_replaces_and_an_older_one_is_ignored(stroke):
@@ -100,7 +102,7 @@ def test_a_newer_goal_replaces_and_an_older_one_is_ignored(stroke):
     assert world.receive(ok_goal(missing(stroke), 2), 0.57) == STALE
     assert world.receive(ok_goal(missing(stroke), 4), 0.57) == STALE
     verdict = run_out(world)
-    assert verdict.outcome == OUTCOME_RETURNED, verdict.detail
+    assert verdict.outcome == OUTCOME_RETURNED and verdict.goal_id == 4, verdict.detail
 
 
 def test_a_cancel_withdraws_the_earlier_goals(stroke):
