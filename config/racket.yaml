@@ -4,7 +4,7 @@ planner:
     # the simulated world's /clock is the time of the predictions' stamps; on a robot whose
     # stamps are the system clock set this false
     use_sim_time: true
-    planner: physics                  # physics, cascade or lwr; switchable at run time
+    planner: physics                  # physics, cascade, cascade_paper, cascade_spin or lwr; switchable at run time
     # free: the planner chooses the racket speed (<= max_racket_speed) and the flight time
     # (physics in free mode is the best row of `pp bench racket`, docs/BENCHMARKS.md);
     # fixed: paper 004's robot swings at racket_speed (the value is ours) (read-only)

@@ -44,7 +44,9 @@ def test_the_physics_planner_returns_balls_on_the_true_feed():
     # the racket the planner assumes lands the ball nearer than the per-ball racket
     assert (res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm']
             < res['by_feed']['true']['physics_free']['mean_error_mm'])
-    assert res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm'] < 30.0
+    # the calibrated simulator's balls spread their drag (C_D 0.29-0.55) around the 0.48 the
+    # planner assumes: about 45 mm on the distilled cascade's validation rows
+    assert res['by_feed']['true_nominal_racket']['physics_free']['mean_error_mm'] < 70.0
     # the planned returns' apex, under the planner's limit
     from pp_racket.base import MAX_APEX_HEIGHT
     apex = res['by_feed']['true']['physics_free']['apex_height_m']
@@ -75,7 +77,7 @@ def test_bad_arguments_are_refused():
         bench_racket(balls_per_target=4, layout='grid7')
     with pytest.raises(ValueError, match='balls per target'):
         bench_racket(balls_per_target=2)
-    assert set(VARIANTS) >= {'physics', 'cascade', 'lwr'}
+    assert set(VARIANTS) >= {'physics', 'physics_free', 'cascade', 'cascade_paper', 'lwr'}
 
 
 def test_the_command_line_writes_the_contract_shape(tmp_path):
@@ -93,3 +95,20 @@ def test_the_command_line_writes_the_contract_shape(tmp_path):
         assert math.isfinite(row['p50_plan_ms'])
     assert 'returned_rate' in data['by_feed']['predicted']['physics_free']
     assert '| physics_free |' in res.stdout
+
+
+def test_the_paper_protocol_section_takes_the_all_learned_rows_of_the_ablation():
+    from pp_bench.racket import format_paper_protocol, paper_protocol, PAPER_FIGURES_MM
+
+    def row(mean):
+        return {'mean_mm': mean, 'sd_mm': 1.0, 'p95_mm': 2.0 * mean, 'landed': 0.5}
+    ab = {'test_file': 'f.npz', 'test_seed': 3002, 'n': 900, 'rows': {
+        'cascade_paper': {'0001': row(10.0), '1111': row(250.0)},
+        'cascade_spin': {'1111': row(40.0)},
+        'lwr': {'001': row(30.0), '111': row(420.0)}}}
+    pp = paper_protocol(ab)
+    assert pp['test_seed'] == 3002 and set(pp['rows']) == {'cascade_paper', 'lwr'}
+    assert pp['rows']['cascade_paper']['mean_error_mm'] == 250.0
+    assert pp['rows']['lwr']['mean_error_mm'] == 420.0
+    assert pp['rows']['lwr']['paper_mean_error_mm'] == PAPER_FIGURES_MM['lwr'] == 285.2
+    assert '| cascade_paper | 250.0 |' in format_paper_protocol(pp)

@@ -180,9 +180,13 @@ def test_planner_node_goals_pose_pair_targets_and_switching(tmp_path):
         refused = set_param(g, client, 'planner', 'no_such_planner')
         assert not refused.successful and 'physics' in refused.reason
         assert probe.send(44, strikes[1]).planner == 'physics'
-        for name in ('cascade', 'lwr', 'physics'):
+        for name in ('cascade_paper', 'lwr', 'physics'):
             assert set_param(g, client, 'planner', name).successful, name
             assert probe.send(50 + len(probe.goals), strikes[1]).planner == name
+        # the distilled cascade plans the racket speed: a fixed-speed node refuses it
+        refused = set_param(g, client, 'planner', 'cascade')
+        assert not refused.successful and 'free speed' in refused.reason
+        assert probe.send(50 + len(probe.goals), strikes[1]).planner == 'physics'
         assert not set_param(g, client, 'default_target', [0.5, 0.0, 0.0]).successful
 
         drain = time.monotonic() + 0.3

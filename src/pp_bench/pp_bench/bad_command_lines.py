@@ -146,7 +146,7 @@ CASES: List[Case] = [
        '--from-model', '{d}/bad.json'),
     _c('train_test_seed', 2, '--seed 2001: training seeds are 1000-1999', 'train',
        'dual-ann', '--seed', '2001'),
-    _c('train_racket_n_per_cell_0', 2, '--n-per-cell must be > 0', 'train', 'cascade',
+    _c('train_racket_n_per_cell_0', 2, '--n-per-cell must be > 0', 'train', 'cascade-paper',
        '--n-per-cell', '0'),
     _c('train_unknown_preset', 2, "--preset 'nosuch': unknown", 'train', 'dual-ann',
        '--preset', 'nosuch'),

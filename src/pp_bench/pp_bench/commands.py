@@ -143,7 +143,8 @@ def add_bench_parser(sub):
                             'predicted_spin_estimate: the predictor, the spin always the one '
                             'its velocities imply (default: the first three)')
     bench.add_argument('--no-ablation', action='store_true',
-                       help="skip paper 004's ablation on the strike test set (racket)")
+                       help="skip paper 004's ablation and own protocol on the strike test set "
+                            '(racket)')
     bench.add_argument('--balls', type=int, default=10, help='balls per path (e2e)')
     bench.add_argument('--path', action='append', choices=['in_camera', 'images'],
                        help='only these detection paths (e2e; repeatable)')

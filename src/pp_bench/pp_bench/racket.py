@@ -1,7 +1,8 @@
 """`pp bench racket`: the racket planners on paper 004's landing protocol, side by side.
 
 Incoming balls come from the simulated launcher (pp_sim.launcher: per-ball randomized drag,
-Magnus, restitution and friction) in four spin classes (topspin, backspin, nospin,
+Magnus, restitution and friction, with the C_D, e and mu spreads calibrated on real flights,
+`pp sim calibrate-real`) in four spin classes (topspin, backspin, nospin,
 sidespin); each is hit where its true flight crosses the strike plane x = 0.4 m after its
 bounce (paper 004's hit plane). For every target of a layout (paper 004's 3x3 grid of the
 opponent's half, or the 6-target layout) the same `balls_per_target` incoming balls (a
@@ -32,6 +33,11 @@ error is the distance in the table plane from the target. Balls that do not land
 (net, out, missed by the racket, no plan) count against every success rate and the
 returned rate, and are left out of the error statistics, which the table says with `n`
 landed.
+
+Beside the grid, ``paper_protocol``: cascade_paper and lwr on paper 004's own test protocol
+(strikes of the strike data test set aimed at their own recorded landings), with the
+paper's figures, and ``ablation``, paper 004's Part ablation on the same strikes (both
+skipped with ``--no-ablation``).
 """
 
 import math
@@ -41,26 +47,17 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from std_msgs.msg import Header
-
+from pp_bringup.strike_balls import (execute, IncomingBall, incoming_balls,
+                                     predicted_request, SPIN_CLASSES, STRIKE_X, true_request)
 from pp_common import seeds
-from pp_common.stamps import to_time
-from pp_physics.flight import acceleration
 from pp_physics.params import RacketParams
-from pp_physics.simulate import Trajectory
-from pp_predict.adapters import prediction_to_msg
-from pp_racket.adapters import SPIN_AUTO, SPIN_ESTIMATE, SPIN_USED, strike_request
-from pp_racket.base import NoSolution, PlannerConfig, StrikeRequest
+from pp_racket.adapters import SPIN_AUTO, SPIN_ESTIMATE, SPIN_USED
+from pp_racket.base import NoSolution, PlannerConfig
 from pp_racket.registry import make_planner
-from pp_sim.dataset import ObservationConfig, observe
-from pp_sim.flight_samples import strike_crossing
-from pp_sim.launcher import Launcher, LauncherConfig, Serve
-from pp_sim.strike_dataset import PRE_CALIBRATION_SPREAD
-from pp_sim.referee import judge_strike, OUTCOME_RETURNED, StrikeCommand
+from pp_sim.referee import OUTCOME_RETURNED
 
-STRIKE_X = 0.4                      #: [m] paper 004's hit plane (X = 400 mm)
-SPIN_CLASSES = ('topspin', 'backspin', 'nospin', 'sidespin')
 BLOCKS_CM = (40, 30, 20)
+
 
 #: paper 004 §3.4: centres of the 3x3 grid of the opponent's half (x in [1.37, 2.74],
 #: |y| <= 0.7625), numbered row by row from the net, robot's left first
@@ -75,11 +72,14 @@ LAYOUTS = {'grid9': GRID9, 'grid6': GRID6}
 VARIANTS = {
     'physics': ('physics', 'fixed'),
     'physics_free': ('physics', 'free'),
-    'cascade': ('cascade', 'fixed'),
-    'cascade_free': ('cascade', 'free'),
+    'cascade': ('cascade', 'free'),              # distilled from physics_free
+    'cascade_paper': ('cascade_paper', 'fixed'),  # paper 004's, a_iz as the spin
+    'cascade_free': ('cascade_paper', 'free'),
     'cascade_spin': ('cascade_spin', 'fixed'),
     'lwr': ('lwr', 'fixed'),
 }
+#: paper 004's own figures on its own test protocol (Table III: landing error [mm])
+PAPER_FIGURES_MM = {'cascade_paper': 52.2, 'lwr': 285.2}
 #: the feeds: 'true', 'predicted' and 'predicted_spin_estimate' as above;
 #: 'true_nominal_racket' is 'true' with the racket the planners assume (no per-ball draw):
 #: the in-model figure beside the others
@@ -90,89 +90,10 @@ DEFAULT_FEEDS = ('true', 'predicted', 'true_nominal_racket')
 PREDICTED_FEEDS = {'predicted': SPIN_AUTO, 'predicted_spin_estimate': SPIN_ESTIMATE}
 
 
-@dataclass
-class IncomingBall:
-    """One served ball and its true state where it crosses the hit plane."""
-
-    serve: Serve
-    spin_class: str
-    t_hit: float
-    p: np.ndarray
-    v: np.ndarray
-    w: np.ndarray
-    a_z: float
-
-    @property
-    def trajectory(self) -> Trajectory:
-        return self.serve.trajectory
-
-
-def incoming_balls(n_per_class: int, seed: int) -> List[IncomingBall]:
-    """`n_per_class` balls of each spin class that cross the hit plane after their bounce."""
-    out = []
-    for k, cls in enumerate(SPIN_CLASSES):
-        launcher = Launcher(LauncherConfig(presets=(cls,), preset_weights=(1.0,),
-                                           spread=PRE_CALIBRATION_SPREAD),
-                            seed=seed * 10 + k)
-        got = 0
-        while got < n_per_class:
-            serve = launcher.serve()
-            c = strike_crossing(serve.trajectory, STRIKE_X)
-            if c is None:
-                continue
-            t = float(c['t'])
-            p, v, w = serve.trajectory.state_at(t, serve.ball)
-            a_z = float(acceleration(v, w, serve.ball)[2])
-            out.append(IncomingBall(serve, cls, t, p, v, w, a_z))
-            got += 1
-    return out
-
-
 def racket_for(rng: np.random.Generator, nominal: RacketParams) -> RacketParams:
     """The coefficients of the simulated racket for one ball (the planners know `nominal`)."""
     from pp_physics.randomize import sample_racket
     return sample_racket(rng, nominal)
-
-
-def true_request(ball: IncomingBall, target) -> StrikeRequest:
-    """The planner's request from the truth at the hit."""
-    return StrikeRequest(hit_point=ball.p, ball_velocity=ball.v, target=target,
-                         ball_acceleration_z=ball.a_z, ball_spin=ball.w, t_hit=ball.t_hit)
-
-
-def predicted_request(ball: IncomingBall, target, predictor, lead_time: float,
-                      rng: np.random.Generator, spin_source: str = SPIN_AUTO
-                      ) -> Tuple[Optional[StrikeRequest], str]:
-    """(the planner's request from the predictor's output when the goal must be sent, the
-    spin source it used: pp_racket.adapters.SPIN_USED, '' without a request)."""
-    times, pts = observe(ball.trajectory, ObservationConfig(), rng)
-    keep = times <= ball.t_hit - lead_time
-    if keep.sum() < 10:
-        return None, ''
-    try:
-        pred = predictor.predict(times[keep], pts[keep], STRIKE_X)
-    except ValueError:
-        return None, ''
-    # the planner node's own path: the prediction as the message it would publish (its
-    # strike_spin included), the request as the node's adapter makes it
-    header = Header()
-    header.stamp = to_time(float(pred.t_ref))
-    msg = prediction_to_msg(pred, header, 0, STRIKE_X, 0.0)
-    try:
-        req, used = strike_request(msg, target, spin_source=spin_source)
-    except ValueError:
-        return None, ''
-    return req, (used if req is not None else '')
-
-
-def execute(ball: IncomingBall, request: StrikeRequest, plan, target,
-            racket: RacketParams):
-    """The referee's verdict on the plan, executed at the request's hit time and point."""
-    cmd = StrikeCommand(t=request.t_hit, hit_point=tuple(request.hit_point),
-                        orientation=tuple(plan.normal),
-                        racket_velocity=tuple(plan.racket_velocity), target=tuple(target))
-    verdict, _ = judge_strike(ball.trajectory, cmd, ball.serve.ball, ball.serve.table, racket)
-    return verdict
 
 
 @dataclass
@@ -326,6 +247,7 @@ def bench_racket(balls_per_target: int = 100, layout: str = 'grid9',
         result['by_feed'][feed] = rows
     if ablation:
         result['ablation'] = bench_ablation(progress=progress)
+        result['paper_protocol'] = paper_protocol(result['ablation'])
     return result
 
 
@@ -337,23 +259,17 @@ def bench_ablation(n_per_cell: int = 100, progress=None) -> Dict[str, object]:
     aimed at its own landing, Parts replaced by the sample's truth (bit 0) or learned (1),
     executed with the nominal racket as the data were made. The set is generated into
     build/data/ when missing."""
-    from pp_bringup.paths import repo_root
+    from pp_bringup.data_sets import strike_data
     from pp_racket import cascade, cascade_train, lwr
     from pp_racket.strike_data import load
-    from pp_sim.strike_dataset import generate
     from pp_common.config import find_config_file
 
-    name = f'strike_fixed_seed{seeds.RACKET_TEST}_n{n_per_cell}.npz'
-    path = repo_root() / 'build' / 'data' / name
-    if not path.is_file():
-        if progress:
-            progress(f'generating the test set {path.name}')
-        generate(n_per_cell, seeds.RACKET_TEST, 'fixed', path)
+    path = strike_data('fixed', seeds.RACKET_TEST, n_per_cell, progress)
     ds = load(path)
     out: Dict[str, object] = {'test_file': path.name, 'test_seed': seeds.RACKET_TEST, 'n': len(ds),
                               'rows': {}}
     for name, module, trainer, bits in (
-            ('cascade', cascade, cascade_train, cascade_train.ABLATION),
+            ('cascade_paper', cascade, cascade_train, cascade_train.ABLATION),
             ('cascade_spin', cascade, cascade_train, cascade_train.ABLATION),
             ('lwr', lwr, lwr, lwr.ABLATION)):
         if progress:
@@ -361,6 +277,35 @@ def bench_ablation(n_per_cell: int = 100, progress=None) -> Dict[str, object]:
         model = module.load_model(find_config_file(f'models/{name}.npz'))
         out['rows'][name] = trainer.landing_ablation(model, ds, bits)
     return out
+
+
+def paper_protocol(ab: Dict[str, object]) -> Dict[str, object]:
+    """Paper 004's own test protocol (test strikes aimed at their own recorded landings,
+    where a solution exists by construction) for cascade_paper and lwr, every Part
+    learned, beside the paper's figures."""
+    out: Dict[str, object] = {'test_file': ab['test_file'], 'test_seed': ab['test_seed'],
+                              'n': ab['n'], 'rows': {}}
+    for name in ('cascade_paper', 'lwr'):
+        rows = ab['rows'][name]
+        full = rows['1111' if name.startswith('cascade') else '111']
+        out['rows'][name] = {'mean_error_mm': full['mean_mm'], 'sd_error_mm': full['sd_mm'],
+                             'p95_error_mm': full.get('p95_mm', math.nan),
+                             'landed': full['landed'],
+                             'paper_mean_error_mm': PAPER_FIGURES_MM[name]}
+    return out
+
+
+def format_paper_protocol(pp: Dict[str, object]) -> str:
+    """The paper-protocol figures as a Markdown table."""
+    lines = [f"Paper 004's own protocol (strike test set seed {pp['test_seed']}, {pp['n']} "
+             'strikes, each aimed at its own recorded landing, nominal racket):', '',
+             '| planner | mean [mm] | SD [mm] | p95 [mm] | landed | paper 004 mean [mm] |',
+             '|---|---|---|---|---|---|']
+    for name, r in pp['rows'].items():
+        lines.append(f'| {name} | {r["mean_error_mm"]:.1f} | {r["sd_error_mm"]:.1f} | '
+                     f'{r["p95_error_mm"]:.1f} | {r["landed"] * 100:.1f}% | '
+                     f'{r["paper_mean_error_mm"]:.1f} |')
+    return '\n'.join(lines)
 
 
 def format_ablation_table(ab: Dict[str, object]) -> str:
@@ -421,6 +366,9 @@ def format_racket_tables(res: Dict[str, object]) -> str:
         for name, r in rows.items():
             lines.append(f'| {name} | ' + ' | '.join(
                 f'{t["success_40cm"] * 100:.0f}%' for t in r['by_target']) + ' |')
+        lines.append('')
+    if 'paper_protocol' in res:
+        lines.append(format_paper_protocol(res['paper_protocol']))
         lines.append('')
     if 'ablation' in res:
         lines.append(format_ablation_table(res['ablation']))

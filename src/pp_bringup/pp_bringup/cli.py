@@ -15,8 +15,8 @@ Commands:
   bench msgs            rclpy's serialize + deserialize of every pp_msgs type
   train dual-ann        train the dual network predictor (writes config/models/)
   train uncertainty     fit the strike covariance of papers 000/002/003 on validation flights
-  train cascade         train the racket planner's cascade network (also cascade-free,
-                        cascade-spin, lwr, lwr-free)
+  train cascade         distil the physics planner into the cascade network (also
+                        cascade-paper, cascade-free, cascade-spin, lwr, lwr-free)
   eval-predict FILE     score predictors on a trajectory CSV
   detect --images DIR   run the ball detector on images or a video (--labels: score it)
   calibrate ball        learn a ball's colour and size from labelled images

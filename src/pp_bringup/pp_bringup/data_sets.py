@@ -12,6 +12,9 @@ OOM_FILE_TAG = 'oom2'      # oom2: the same laws, serves of the calibrated launc
 #: tag of the in-model sets (sim2: the simulator calibrated on real flights; a change of the
 #: simulator's defaults needs a new tag, so a cached set is never stale)
 SIM_FILE_TAG = 'sim2'
+#: tag of the strike data sets (strike2: serves of the calibrated launcher, whose C_D, e and
+#: mu spreads come from `pp sim calibrate-real`; strike_*: the pre-calibration spreads)
+STRIKE_FILE_TAG = 'strike2'
 
 
 def dataset(n: int, seed: int, out_dir: Optional[Path] = None,
@@ -25,4 +28,17 @@ def dataset(n: int, seed: int, out_dir: Optional[Path] = None,
     path = Path(out_dir) / f'{stem}.csv'
     if not path.exists():
         generate(GeneratorConfig(n=n, seed=seed, truth=truth), path)
+    return path
+
+
+def strike_data(mode: str, seed: int, n_per_cell: int, progress=None) -> Path:
+    """A strike data set (pp_sim.strike_dataset, speed `mode` 'fixed' or 'free'),
+    generated once into build/data/ and then reused; `progress` gets one line per step."""
+    from pp_sim.strike_dataset import generate
+    name = f'{STRIKE_FILE_TAG}_{mode}_seed{seed}_n{n_per_cell}.npz'
+    path = repo_root() / 'build' / 'data' / name
+    if not path.is_file():
+        if progress:
+            progress(f'generating {path.name} ({n_per_cell} samples per cell, seed {seed})')
+        generate(n_per_cell, seed, mode, path, progress=progress)
     return path

@@ -47,6 +47,15 @@ RACKET_TEST = 3002          #: `pp bench racket`'s ablation, run once
 #: (training, validation, test), as `pp train` and `pp bench racket` use them
 RACKET_SEEDS = (RACKET_TRAIN, RACKET_VALIDATION, RACKET_TEST)
 
+# --- the distilled cascade: teacher data (pp_bringup.distill_data: launcher serves, the
+# free-speed physics planner's plans for random targets)
+
+RACKET_DISTILL_TRAIN = 3100        #: `pp train cascade` fits on it
+RACKET_DISTILL_HARD = 3101         #: the pool its hard examples come from (also fitted)
+RACKET_DISTILL_VALIDATION = 3102   #: every choice of its configuration
+#: (training, hard-example pool, validation); its test is `pp bench racket` (RACKET_BENCH)
+RACKET_DISTILL_SEEDS = (RACKET_DISTILL_TRAIN, RACKET_DISTILL_HARD, RACKET_DISTILL_VALIDATION)
+
 # --- benchmarks
 
 #: `pp bench racket`: the incoming balls (launcher serves) every planner is scored on
@@ -85,6 +94,8 @@ FAMILIES: Dict[str, Roles] = {
                     'test': (PREDICT_TEST, PREDICT_TEST_OUT_OF_MODEL)},
     'racket_strikes': {'train': (RACKET_TRAIN,), 'validation': (RACKET_VALIDATION,),
                        'test': (RACKET_TEST,)},
+    'racket_distill': {'train': (RACKET_DISTILL_TRAIN, RACKET_DISTILL_HARD),
+                       'validation': (RACKET_DISTILL_VALIDATION,), 'test': (RACKET_BENCH,)},
     'racket_bench': {'train': (), 'validation': (), 'test': (RACKET_BENCH,)},
     'vision': {'train': (VISION_BENCH + VISION_SEARCH_CALIBRATION_OFFSET,),
                'validation': VISION_TUNING, 'test': (VISION_BENCH,)},

@@ -53,7 +53,7 @@ def test_the_predictors_seed_ranges():
 def test_every_named_seed_has_a_role():
     """A seed constant must be in FAMILIES (ranges and the offset are not seeds)."""
     not_seeds = {'PREDICT_TRAIN_SEEDS', 'PREDICT_TEST_FIRST', 'RACKET_SEEDS',
-                 'VISION_SEARCH_CALIBRATION_OFFSET', 'VISION_TUNING'}
+                 'RACKET_DISTILL_SEEDS', 'VISION_SEARCH_CALIBRATION_OFFSET', 'VISION_TUNING'}
     used = {s for role in ROLES for s in all_seeds(role)}
     for name, value in vars(seeds).items():
         if name.isupper() and name not in not_seeds and name != 'FAMILIES':
@@ -80,7 +80,12 @@ def test_the_shipped_models_record_these_seeds():
         assert meta['data']['generator']['seed'] == seeds.PREDICT_TRAIN, name
         assert meta['evaluation']['validation_data']['generator']['seed'] == \
             seeds.PREDICT_VALIDATION, name
-    for name in ('cascade', 'cascade_free', 'cascade_spin', 'lwr', 'lwr_free'):
+    distilled = _json('cascade_distilled')
+    assert distilled['seeds'] == {'train': seeds.RACKET_DISTILL_TRAIN,
+                                  'hard': seeds.RACKET_DISTILL_HARD,
+                                  'validation': seeds.RACKET_DISTILL_VALIDATION,
+                                  'test': seeds.RACKET_BENCH}
+    for name in ('cascade_paper', 'cascade_free', 'cascade_spin', 'lwr', 'lwr_free'):
         data = _json(name)['data']
         got = tuple(d['seed'] if isinstance(d, dict) else d
                     for d in (data['train'], data['validation'], data['test_seed']))

@@ -98,6 +98,23 @@ class RacketPlan:
         object.__setattr__(self, 'racket_velocity',
                            _vec3('racket_velocity', self.racket_velocity))
 
+    @classmethod
+    def trusted(cls, normal: np.ndarray, racket_velocity: np.ndarray,
+                outgoing_velocity: np.ndarray, predicted_landing: np.ndarray,
+                flight_time: float, apex_height: float) -> 'RacketPlan':
+        """The fast path of a planner that has validated its numbers once: float arrays of
+        shape (3,), a finite unit ``normal``, a finite ``racket_velocity``, taken as they
+        are (no copies, no checks: a caller's promise; the planner's tests hold it to it)."""
+        plan = object.__new__(cls)
+        put = object.__setattr__
+        put(plan, 'normal', normal)
+        put(plan, 'racket_velocity', racket_velocity)
+        put(plan, 'outgoing_velocity', outgoing_velocity)
+        put(plan, 'predicted_landing', predicted_landing)
+        put(plan, 'flight_time', flight_time)
+        put(plan, 'apex_height', apex_height)
+        return plan
+
     @property
     def angles(self):
         """Paper 003's face angles (alpha, beta) [rad] of the normal."""

@@ -1,4 +1,6 @@
-"""Paper 004's cascade network planner (section 2.2, Table II), numpy inference.
+"""Paper 004's cascade network planner (section 2.2, Table II), numpy inference: the
+registry's ``cascade_paper`` (and ``cascade_spin``; the registry's ``cascade`` is the
+distilled one, :mod:`pp_racket.distilled`).
 
 Four Parts, each a small net trained on its own truth (:mod:`pp_racket.cascade_train`):
 
@@ -21,7 +23,7 @@ Our deviation, ``inputs = 'spin'`` in a model's metadata: Parts 1 and 4 also rea
 incoming spin (the request's ``ball_spin``, zero when unknown). Paper 004 lets a_iz stand
 for the spin, which holds for pure topspin and backspin; the launcher's balls also spin
 sideways and about tilted axes, and the racket's friction turns any spin into a change of
-direction (docs/RACKET.md gives the figures). The shipped ``cascade`` and
+direction (docs/RACKET.md gives the figures). The shipped ``cascade_paper`` and
 ``cascade_free`` have the paper's inputs.
 
 ``plan(request, truth=sample, parts='0111')`` is paper 004's ablation: bit i (Part 1..4)
@@ -51,7 +53,7 @@ MODEL_FORMAT = 'pp-cascade-model/1'
 HIDDEN = (9, 12, 12, 14)
 #: the Parts' inputs: paper 004's ('paper'), or with the incoming spin added to Parts 1 and 4
 INPUTS = ('paper', 'spin')
-MODEL_FILES = {SPEED_FIXED: 'models/cascade.npz', SPEED_FREE: 'models/cascade_free.npz'}
+MODEL_FILES = {SPEED_FIXED: 'models/cascade_paper.npz', SPEED_FREE: 'models/cascade_free.npz'}
 SPIN_MODEL_FILE = 'models/cascade_spin.npz'     #: inputs 'spin', fixed racket speed
 ALL_NETS = '1111'
 
@@ -314,11 +316,11 @@ def load_model(path: PathLike) -> CascadeModel:
 class CascadePlanner(Planner):
     """Paper 004's cascade: target and incoming ball to racket angles (and speed)."""
 
-    name = 'cascade'
+    name = 'cascade_paper'
 
     def __init__(self, model: CascadeModel, config: Optional[PlannerConfig] = None) -> None:
         self.config = config or PlannerConfig(speed_mode=model.speed_mode)
-        check_speed_setting(model.metadata, self.config, 'cascade')
+        check_speed_setting(model.metadata, self.config, 'cascade_paper')
         self.model = model
         self._radius = float(self.config.ball.radius)
         self._fixed_velocity = self.config.fixed_racket_velocity
@@ -385,7 +387,7 @@ class CascadePlanner(Planner):
 
 def make(config: Optional[PlannerConfig] = None) -> CascadePlanner:
     """The cascade planner of the shipped model for `config`'s speed mode
-    (config/models/cascade.npz, or cascade_free.npz for SPEED_FREE); ValueError when the
+    (config/models/cascade_paper.npz, or cascade_free.npz for SPEED_FREE); ValueError when the
     file is missing or the config asks for another racket speed than the model's."""
     config = config or PlannerConfig()
     return CascadePlanner(load_model(find_config_file(MODEL_FILES[config.speed_mode])),

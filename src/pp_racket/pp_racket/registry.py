@@ -13,7 +13,8 @@ from pp_racket.base import Planner, PlannerConfig
 #: name -> module[:factory]
 PLANNERS = {
     'physics': 'pp_racket.physics_planner',
-    'cascade': 'pp_racket.cascade',
+    'cascade': 'pp_racket.distilled',
+    'cascade_paper': 'pp_racket.cascade',
     'cascade_spin': 'pp_racket.cascade:make_spin',
     'lwr': 'pp_racket.lwr',
 }

@@ -224,7 +224,7 @@ def test_model_file_round_trip(tmp_path):
         load_model(tmp_path / 'bad.npz')
 
 
-@pytest.mark.parametrize('name', ['models/cascade.npz', 'models/cascade_free.npz',
+@pytest.mark.parametrize('name', ['models/cascade_paper.npz', 'models/cascade_free.npz',
                                   'models/cascade_spin.npz'])
 def test_shipped_models_are_there(name):
     path = find_config_file(name)                 # fails (not skips) when missing
@@ -242,8 +242,8 @@ def test_shipped_models_are_there(name):
 def test_shipped_planner_returns_the_ball_forward():
     """The shipped fixed-speed cascade, asked for the grid's centre from a typical ball,
     turns the face toward the opponent and plans a flight of a plausible duration."""
-    planner = make_planner('cascade', PlannerConfig())
-    assert planner.parameter_count() == 478
+    planner = make_planner('cascade_paper', PlannerConfig())
+    assert planner.parameter_count() == 478 and planner.name == 'cascade_paper'
     plan = planner.plan(StrikeRequest(hit_point=(0.4, 0.0, 0.25), ball_velocity=(-5.0, 0.0, 1.5),
                                       target=(2.055, 0.0, 0.0), ball_acceleration_z=-10.5))
     assert plan.normal[0] > 0.7
@@ -264,7 +264,7 @@ def test_missing_model_file_fails_clearly(tmp_path, monkeypatch):
     from pp_common import config as config_module
     monkeypatch.setattr(config_module, 'candidates', lambda: [('test', tmp_path)])
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(ValueError, match='cascade.npz'):
+    with pytest.raises(ValueError, match='cascade_paper.npz'):
         make(PlannerConfig())
 
 
@@ -274,10 +274,12 @@ sys.modules['torch'] = None
 from pp_racket.base import PlannerConfig, StrikeRequest
 from pp_racket.registry import make_planner
 import pp_racket.cascade_train
+import pp_racket.distill_train
 req = StrikeRequest(hit_point=(0.4, 0.0, 0.25), ball_velocity=(-5.0, 0.0, 1.5),
                     target=(2.0, 0.0, 0.0), ball_acceleration_z=-10.0)
-for name in ('cascade', 'lwr'):
+for name in ('cascade_paper', 'lwr'):
     make_planner(name, PlannerConfig()).plan(req)
+make_planner('cascade', PlannerConfig(speed_mode='free')).plan(req)
 assert 'torch' not in [m.split('.')[0] for m, v in sys.modules.items() if v is not None]
 print('planned without torch')
 '''

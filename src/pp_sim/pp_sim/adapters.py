@@ -63,8 +63,8 @@ def truth_to_msg(s: TruthSample, frame_id: str) -> BallState:
 
 def verdict_to_msg(v: Verdict, frame_id: str) -> RefereeResult:
     """The referee's verdict as a RefereeResult: the executed goal's id, hit_distance, the
-    landing point, the target and the landing error each set (with its flag) only where the verdict has a
-    finite one."""
+    landing point, the target and the landing error each set (with its flag) only where
+    the verdict has a finite one."""
     msg = RefereeResult()
     msg.header.stamp = to_time(v.t)
     msg.header.frame_id = frame_id

@@ -54,10 +54,9 @@ from pp_sim.flight_samples import strike_crossing
 from pp_physics.randomize import CoefficientSpread
 from pp_sim.launcher import Launcher, LauncherConfig, PRESETS, Serve
 
-#: The coefficient spreads the racket data sets keep: those of the simulator before its
-#: calibration on real flights (C_D nominal +-5 %, e 0.90-0.96, mu 0.10-0.30). The shipped
-#: racket models were trained and benchmarked on them; retraining them on the calibrated
-#: spreads (pp_physics.randomize's defaults) is left to the racket stage.
+#: The coefficient spreads of the simulator before its calibration on real flights (C_D
+#: nominal +-5 %, e 0.90-0.96, mu 0.10-0.30), which the racket data sets and models used
+#: before 2026-12-24; they now use the calibrated ones (pp_physics.randomize's defaults).
 PRE_CALIBRATION_SPREAD = CoefficientSpread(drag_range=None, restitution_range=(0.90, 0.96),
                                            friction_range=(0.10, 0.30))
 
@@ -93,7 +92,7 @@ class StrikeDataConfig:
     max_serves_per_sample: int = 20             #: give up after this many serves per sample
     racket: RacketParams = field(default_factory=RacketParams)  #: nominal impact
     launcher: LauncherConfig = field(default_factory=lambda: LauncherConfig(
-        preset_weights=(0.25, 0.25, 0.25, 0.25), dt=0.001, spread=PRE_CALIBRATION_SPREAD))
+        preset_weights=(0.25, 0.25, 0.25, 0.25), dt=0.001))
 
     def __post_init__(self) -> None:
         if self.speed_mode not in SPEED_MODES:

@@ -81,7 +81,8 @@ def read_model_metadata(path) -> dict:
 
 #: `pp train WHAT` for the racket planners: (speed mode, trainer, model file, options)
 RACKET_MODELS = {
-    'cascade': ('fixed', 'cascade', 'cascade', {}),
+    'cascade': ('free', 'distilled', 'cascade_distilled', {}),
+    'cascade-paper': ('fixed', 'cascade', 'cascade_paper', {}),
     'cascade-free': ('free', 'cascade', 'cascade_free', {}),
     'cascade-spin': ('fixed', 'cascade', 'cascade_spin', {'spin_input': True}),
     'lwr': ('fixed', 'lwr', 'lwr', {}),
@@ -103,21 +104,15 @@ def cmd_train_uncertainty(args):
 
 
 def cmd_train_racket(args):
-    from pp_bringup.paths import repo_root
-    from pp_sim.strike_dataset import generate
+    from pp_bringup.data_sets import strike_data
 
     mode, trainer, name, options = RACKET_MODELS[args.what]
+    if trainer == 'distilled':
+        return cmd_train_distilled(args, config_path(f'models/{args.name or name}.npz'))
     check_positive(args.n_per_cell, '--n-per-cell', ' samples')
-    data_dir = repo_root() / 'build' / 'data'
-    paths = []
-    for seed in seeds.RACKET_SEEDS[:2]:
-        path = data_dir / f'strike_{mode}_seed{seed}_n{args.n_per_cell}.npz'
-        if not path.is_file():
-            print(f'generating {path.name} ({args.n_per_cell} samples per cell, seed {seed})',
-                  flush=True)
-            generate(args.n_per_cell, seed, mode, path,
-                     progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
-        paths.append(path)
+    paths = [strike_data(mode, seed, args.n_per_cell,
+                         progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
+             for seed in seeds.RACKET_SEEDS[:2]]
     out = config_path(f'models/{args.name or name}.npz')
     if trainer == 'cascade':
         from pp_racket.cascade_train import CascadeTrainConfig, train_and_save
@@ -129,6 +124,16 @@ def cmd_train_racket(args):
                             test_seed=seeds.RACKET_SEEDS[2])
     took = meta.get('training_time_s')
     print(f'wrote {out} (+ .json)' + (f'; training time {took:.1f} s' if took else ''))
+    return 0
+
+
+def cmd_train_distilled(args, out):
+    """`pp train cascade`: the distilled cascade (pp_bringup.distill)."""
+    from pp_bringup.distill import distill, model_summary
+    from pp_racket.distilled import load_model
+    meta = distill(out, progress=lambda m: print(m, flush=True))
+    print(f'wrote {out} (+ .json): {model_summary(load_model(out))}; total time '
+          f'{meta["total_time_s"]:.0f} s')
     return 0
 
 
@@ -148,7 +153,9 @@ def add_train_parser(sub):
     tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty']
                     + list(RACKET_MODELS))
     tr.add_argument('--n-per-cell', type=int, default=100,
-                    help='strike samples per landing cell of the 3x3 grid (racket planners)')
+                    help='strike samples per landing cell of the 3x3 grid (the racket '
+                         'planners trained on strike data: cascade-paper, cascade-free, '
+                         'cascade-spin, lwr, lwr-free)')
     tr.add_argument('--n', type=int, default=4000, help='training trajectories')
     tr.add_argument('--seed', type=int, default=seeds.PREDICT_TRAIN,
                     help='data seed (1000-1999)')
