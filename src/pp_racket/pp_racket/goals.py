@@ -181,9 +181,13 @@ class GoalBook:
                 return Action(ACTION_NONE, tid, ball.request, 'past the deadline; settled')
             return Action(ACTION_TOO_LATE, tid, ball.request or request,
                           self._late_reason(now, ball.t_hit))
-        ball.request, ball.t_hit = request, request.t_hit
         if now > self.deadline(request.t_hit):
+            # too late for this hit time; an OK goal that stands keeps its own (the world
+            # executes it, and a cancel or a lost ball is still judged by its deadline)
+            if not ball.ok_stands:
+                ball.request, ball.t_hit = request, request.t_hit
             return Action(ACTION_TOO_LATE, tid, request, self._late_reason(now, request.t_hit))
+        ball.request, ball.t_hit = request, request.t_hit
         if ball.status in _PLANNED:
             d = self.config.replan_distance
             moved = (_moved(ball.planned_hit, request.hit_point, d)

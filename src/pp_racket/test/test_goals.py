@@ -103,6 +103,24 @@ def test_an_ok_goal_stands_through_rejected_replans_until_a_cancel():
     assert a.kind == ACTION_CANCEL and 'withdrawn' in a.reason
 
 
+def test_a_too_late_replan_with_an_earlier_hit_leaves_the_ok_goals_deadline():
+    # an OK goal for a hit at 1.0 s; a re-plan says the hit comes at 0.65 s, whose deadline
+    # (0.55 s) has passed: too late, and the OK goal (deadline 0.9 s) still stands, so a
+    # lost ball is cancelled and a later prediction is re-planned as before
+    book = GoalBook(CONFIG)
+    plan_and_send(book, 0, 0.50, 0.50, request(t_hit=1.0))
+    a = book.on_prediction(0, 0.60, 0.60, request(t_hit=0.65))
+    assert a.kind == ACTION_TOO_LATE
+    book.sent(0, StrikeGoal.STATUS_TOO_LATE, 0.60, a.request)
+    (lost,) = book.poll(0.66)
+    assert lost.kind == ACTION_CANCEL and 'lost' in lost.reason
+    book2 = GoalBook(CONFIG)
+    plan_and_send(book2, 0, 0.50, 0.50, request(t_hit=1.0))
+    a = book2.on_prediction(0, 0.60, 0.60, request(t_hit=0.65))
+    book2.sent(0, StrikeGoal.STATUS_TOO_LATE, 0.60, a.request)
+    assert book2.on_prediction(0, 0.62, 0.62, request(t_hit=1.0, y=0.1)).kind == ACTION_PLAN
+
+
 def test_a_withdrawn_prediction_cancels_once_and_a_new_one_plans_again():
     book = GoalBook(CONFIG)
     plan_and_send(book, 0, 0.5, 0.5, request())
