@@ -78,12 +78,12 @@ class CascadeTrainConfig:
             check_bits(bits, 4)
 
 
-def import_torch():
-    """The torch module; ImportError saying that training needs it."""
+def import_torch(what: str = 'the cascade'):
+    """The torch module; ImportError saying that training `what` needs it."""
     try:
         import torch
     except ImportError as exc:  # pragma: no cover - torch is a training-only dependency
-        raise ImportError('training the cascade needs torch (pip install torch)') from exc
+        raise ImportError(f'training {what} needs torch (pip install torch)') from exc
     return torch
 
 

@@ -16,6 +16,7 @@ from typing import Callable, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
+from pp_racket import cascade_train
 from pp_racket.distilled import DistilledModel, INPUTS, net_rows, NET_INPUTS, OUTPUTS
 
 #: loss weight of each of the net's outputs (NET_OUTPUTS: the corrections of v x, y, z and
@@ -40,11 +41,7 @@ class DistillTrainConfig:
 
 def import_torch():
     """The torch module; ImportError saying that training needs it."""
-    try:
-        import torch
-    except ImportError as exc:  # pragma: no cover - torch is a training-only dependency
-        raise ImportError('training the distilled cascade needs torch') from exc
-    return torch
+    return cascade_train.import_torch('the distilled cascade')
 
 
 def _normalization(x: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:

@@ -14,7 +14,7 @@ A cascade of three stages:
    return limits) aims for, with the planned flight time and apex. It stands for paper
    004's Parts 1-3 (flight time, reverse trajectory, outgoing vertical velocity);
 3. the *impact inversion*: paper 003's Eq. 2 inverted in closed form for the racket
-   moving along its normal (:func:`pp_racket.impact.face_direction`, plain floats), in
+   moving along its normal (:func:`pp_racket.impact.face_direction_floats`), in
    place of paper 004's Part 4, a net that learned that same inversion.
 
 The net has ``layers`` tanh hidden layers and a linear output; its inputs and outputs are
@@ -42,11 +42,10 @@ import numpy as np
 
 from pp_common.config import find_config_file
 from pp_common.model_files import open_model_file, save_model_file
-from pp_physics.geometry import on_table
 from pp_physics.params import BallParams, TableParams
 from pp_racket.base import NoSolution, Planner, PlannerConfig, RacketPlan, SPEED_FREE, \
     StrikeRequest
-from pp_racket.impact import face_direction
+from pp_racket.impact import face_direction_floats
 from pp_racket.outgoing import FLIGHT_TIME_RANGE
 
 MODEL_FORMAT = 'pp-distilled-cascade/1'
@@ -206,6 +205,7 @@ class DistilledCascadePlanner(Planner):
         self._kv, self._ke = float(config.racket.k_v), float(config.racket.k_e)
         self._b = self._kv * self._r
         self._net_x, self._length = float(t.net_x), float(t.length)
+        self._half_width = float(t.half_width)
         self._max_speed = float(config.max_racket_speed)
         self._max_apex = float(config.max_apex_height)
         self._table = t
@@ -223,21 +223,23 @@ class DistilledCascadePlanner(Planner):
         """The racket for `request` (see the module docstring for what is refused)."""
         p1, target, v0 = request.hit_point, request.target, request.ball_velocity
         tx, ty = float(target[0]), float(target[1])
-        if not (tx > self._net_x and on_table(tx, ty, self._table)):
+        hw = self._half_width               # pp_physics.geometry.on_table, in floats
+        if not (self._net_x < tx <= self._length and abs(ty) <= hw):
             raise NoSolution(f'target ({tx:.2f}, {ty:.2f}) m is not on the opponent half')
         px, py, pz = float(p1[0]), float(p1[1]), float(p1[2])
         if not px < self._net_x:
             raise NoSolution(f'hit point x {px:.2f} m is not on the robot side of the net')
-        if pz < self._r and on_table(px, py, self._table):
+        if pz < self._r and 0.0 <= px and abs(py) <= hw:
             raise NoSolution(f'hit point z {pz:.3f} m is inside the table')
         w0 = request.ball_spin
         x = self._x
         x[0], x[1], x[2], x[3], x[4] = px, py, pz, tx, ty
         x[5:8] = v0
         if w0 is None:
-            x[8] = x[9] = x[10] = 0.0
+            wx = wy = wz = 0.0
         else:
-            x[8:11] = w0
+            wx, wy, wz = float(w0[0]), float(w0[1]), float(w0[2])
+        x[8], x[9], x[10] = wx, wy, wz
         # stage 1, the closed-form flight (:func:`prior`, float for float)
         k, r = self._k, self._r
         dx, dy = tx - px, ty - py
@@ -258,9 +260,8 @@ class DistilledCascadePlanner(Planner):
         # Eq. 2 inverted (pp_racket.impact.invert_free, in plain floats)
         v0x, v0y, v0z = float(v0[0]), float(v0[1]), float(v0[2])
         kv1 = 1.0 - self._kv
-        n, _ = face_direction((v1x - kv1 * v0x, v1y - kv1 * v0y, v1z - kv1 * v0z),
-                              x[8:11], self._b)
-        nx, ny, nz = n.tolist()
+        nx, ny, nz, _ = face_direction_floats(v1x - kv1 * v0x, v1y - kv1 * v0y,
+                                              v1z - kv1 * v0z, wx, wy, wz, self._b)
         v0n = v0x * nx + v0y * ny + v0z * nz
         s = (v1x * nx + v1y * ny + v1z * nz + self._ke * v0n) / (1.0 + self._ke)
         if not v0n - s < 0.0:
@@ -269,7 +270,7 @@ class DistilledCascadePlanner(Planner):
             raise NoSolution(f'cascade: racket speed {abs(s):.2f} m/s over the limit '
                              f'{self._max_speed:.2f} m/s' if math.isfinite(s)
                              else 'cascade: the network gave a non-finite result')
-        return RacketPlan.trusted(n, np.array([s * nx, s * ny, s * nz]),
+        return RacketPlan.trusted(np.array([nx, ny, nz]), np.array([s * nx, s * ny, s * nz]),
                                   np.array([v1x, v1y, v1z]), np.array([tx, ty, 0.0]),
                                   t_flight, apex)
 

@@ -85,8 +85,14 @@ def face_direction(a, w0, b: float) -> Tuple[np.ndarray, float]:
     Raises:
         NoSolution: when a vanishes (no velocity change to make).
     """
-    ax, ay, az = (float(c) for c in a)
-    wx, wy, wz = (float(c) for c in w0)
+    nx, ny, nz, lam = face_direction_floats(*(float(c) for c in a),
+                                            *(float(c) for c in w0), b)
+    return np.array([nx, ny, nz]), lam
+
+
+def face_direction_floats(ax: float, ay: float, az: float, wx: float, wy: float, wz: float,
+                          b: float) -> Tuple[float, float, float, float]:
+    """:func:`face_direction` in plain floats: (n_x, n_y, n_z, lam)."""
     aa = ax * ax + ay * ay + az * az
     bw2 = b * b * (wx * wx + wy * wy + wz * wz)
     wa = wx * ax + wy * ay + wz * az
@@ -101,7 +107,7 @@ def face_direction(a, w0, b: float) -> Tuple[np.ndarray, float]:
     ny = mu * ay - lb * (wz * ax - wx * az) + bbw * wy
     nz = mu * az - lb * (wx * ay - wy * ax) + bbw * wz
     norm = math.sqrt(nx * nx + ny * ny + nz * nz)
-    return np.array([nx / norm, ny / norm, nz / norm]), lam
+    return nx / norm, ny / norm, nz / norm, lam
 
 
 def face_directions(a, w0, b: float) -> Tuple[np.ndarray, np.ndarray]:
