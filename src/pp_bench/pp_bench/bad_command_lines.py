@@ -148,6 +148,8 @@ CASES: List[Case] = [
        'dual-ann', '--seed', '2001'),
     _c('train_racket_n_per_cell_0', 2, '--n-per-cell must be > 0', 'train', 'cascade-paper',
        '--n-per-cell', '0'),
+    _c('train_distilled_n_per_cell', 2, '--n-per-cell: pp train cascade draws its own',
+       'train', 'cascade', '--n-per-cell', '50'),
     _c('train_unknown_preset', 2, "--preset 'nosuch': unknown", 'train', 'dual-ann',
        '--preset', 'nosuch'),
     # pp bag

@@ -108,7 +108,13 @@ def cmd_train_racket(args):
 
     mode, trainer, name, options = RACKET_MODELS[args.what]
     if trainer == 'distilled':
+        if args.n_per_cell is not None:
+            raise ValueError('--n-per-cell: pp train cascade draws its own teacher data '
+                             '(pp_bringup.distill.SIZES); the option is for cascade-paper, '
+                             'cascade-free, cascade-spin, lwr and lwr-free')
         return cmd_train_distilled(args, config_path(f'models/{args.name or name}.npz'))
+    if args.n_per_cell is None:
+        args.n_per_cell = 100
     check_positive(args.n_per_cell, '--n-per-cell', ' samples')
     paths = [strike_data(mode, seed, args.n_per_cell,
                          progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
@@ -152,10 +158,10 @@ def add_train_parser(sub):
                                       'simulated data')
     tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty']
                     + list(RACKET_MODELS))
-    tr.add_argument('--n-per-cell', type=int, default=100,
-                    help='strike samples per landing cell of the 3x3 grid (the racket '
-                         'planners trained on strike data: cascade-paper, cascade-free, '
-                         'cascade-spin, lwr, lwr-free)')
+    tr.add_argument('--n-per-cell', type=int, default=None,
+                    help='strike samples per landing cell of the 3x3 grid, default 100 (the '
+                         'racket planners trained on strike data: cascade-paper, '
+                         'cascade-free, cascade-spin, lwr, lwr-free)')
     tr.add_argument('--n', type=int, default=4000, help='training trajectories')
     tr.add_argument('--seed', type=int, default=seeds.PREDICT_TRAIN,
                     help='data seed (1000-1999)')
