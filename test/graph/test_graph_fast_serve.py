@@ -19,7 +19,11 @@ from pp_sim.launcher import Launcher, LauncherConfig
 #: the cameras' frame rate (config/rigs/paper000.yaml): one fused state per frame
 RATE = 169.0
 LEAD_TIME = 0.1        # workspace.lead_time of config/racket.yaml
-SEND_MARGIN = 0.04
+#: the held goal's last moment, this long before the deadline [s]: the window in which the
+#: planner's 10 ms poll (or a prediction) must run. 40 ms lost a ball once in a fresh
+#: clone's full run on 2 cores, the planner's process starved by the predictor's and this
+#: test's; 80 ms leaves room for such a stall
+SEND_MARGIN = 0.08
 
 
 def fast_serves(n, seed=5):
