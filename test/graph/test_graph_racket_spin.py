@@ -1,7 +1,8 @@
 """The predictor's spin reaches the planner over DDS: the EKF predictor process fed a
 topspin ball's states publishes its spin at the strike in the PredictedTrajectory, and the
 planner process plans with it (spin_source auto), or with the estimate from the predicted
-velocities once spin_source is set to estimate."""
+velocities once spin_source is set to estimate; every published OK goal's racket, flown
+again in the planner's model, returns the ball under the apex bound."""
 
 import re
 import time
@@ -17,8 +18,10 @@ from pp_common.config import config_path
 from pp_common.stamps import to_time
 from pp_common.trajectory_io import read_trajectories
 from pp_msgs.msg import BallState, PredictedTrajectory, StrikeGoal
+from pp_physics.contacts import racket_rebound
 from pp_physics.racket_pose import racket_normal_from_quaternion
 from pp_racket.adapters import strike_request
+from pp_racket.outgoing import fly as fly_free
 from pp_racket.base import PlannerConfig
 from pp_racket.registry import make_planner
 from pp_sim.dataset import GeneratorConfig, generate
@@ -57,6 +60,22 @@ def states(traj, t_strike, tid, now):
 def normal_of(goal):
     o = goal.racket_pose.orientation
     return racket_normal_from_quaternion([o.x, o.y, o.z, o.w])
+
+
+def return_apex(goal, req, config):
+    """The apex [m, ball centre above the table] of the return the goal's racket makes of
+    the request's ball, flown in the planner's nominal model until it comes down to the
+    table surface (independent of the planner's own flight time)."""
+    v = goal.racket_velocity
+    v1, w1 = racket_rebound(req.ball_velocity, req.ball_spin, normal_of(goal),
+                            np.array([v.x, v.y, v.z]), config.racket, config.ball)
+    states = fly_free(req.hit_point, v1, w1, 1.5, config.ball)
+    top = states[0][2]
+    for s in states[1:]:
+        if s[2] < config.ball.radius and s[5] < 0.0:
+            break
+        top = max(top, s[2])
+    return top
 
 
 def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
@@ -113,6 +132,9 @@ def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
                 want, other = (physics.plan(strike_request(pred, target, config.ball, s)[0])
                                for s in (source, contrary))
                 assert np.allclose(normal_of(goal), want.normal, atol=1e-9)
+                # the return limit holds for the racket as published (a drive, not a lob)
+                req = strike_request(pred, target, config.ball, source)[0]
+                assert return_apex(goal, req, config) <= config.max_apex_height + 1e-3
                 # late in the flight the estimate can come close to the prediction's spin:
                 # the two plans must differ for some goal, not for every one
                 differs += not np.allclose(normal_of(goal), other.normal, atol=1e-4)
