@@ -73,13 +73,15 @@ def test_every_message_type_crosses_processes(tmp_path):
         for name, pub in pubs.items():
             g.wait_for(lambda p=pub: p.get_subscription_count() > 0, f'relay of {name}')
             g.wait_for_publishers(f'out/{name}')
-        for name, pub in pubs.items():
-            pub.publish(sent[name])
         for cls in TYPES:
             name = cls.__name__
-            g.wait_for(lambda: any(isinstance(m, bytes) for m in g.received[f'out/{name}']) and
-                       any(isinstance(m, cls) for m in g.received[f'out/{name}']),
-                       f'object and raw copies of {name}')
+            # discovery matches each direction on its own: the relay's copy of a message it
+            # got before its publisher matched our subscriptions is lost, so the same
+            # message goes again until both copies come back
+            g.warm_up(lambda k, n=name: pubs[n].publish(sent[n]),
+                      lambda: any(isinstance(m, bytes) for m in g.received[f'out/{name}']) and
+                      any(isinstance(m, cls) for m in g.received[f'out/{name}']),
+                      f'object and raw copies of {name}', tries=20, timeout=1.0, drain=0.0)
             objs = [m for m in g.received[f'out/{name}'] if isinstance(m, cls)]
             raws = [m for m in g.received[f'out/{name}'] if isinstance(m, bytes)]
             assert objs[0] == sent[name], name
