@@ -8,10 +8,10 @@ from dataclasses import replace
 import numpy as np
 
 from pp_bringup.processes import NodeSpec
-from pp_bringup.graph_harness import GraphHarness
+from pp_bringup.graph_harness import GraphHarness, position_states
 from pp_common.config import config_path
 from pp_common.ros_qos import RELIABLE_QOS, STREAM_QOS
-from pp_common.stamps import from_time, to_time
+from pp_common.stamps import from_time
 from pp_msgs.msg import BallState, StrikeGoal
 from pp_sim.flight_samples import sample_truth, strike_crossing
 from pp_sim.launcher import Launcher, LauncherConfig
@@ -46,14 +46,10 @@ def fly(g, tid, serve, crossing, rng):
     times = np.arange(0.0, crossing['t'] - 0.5 / RATE, 1.0 / RATE)
     p = sample_truth(serve.trajectory, times)[0] + rng.normal(0.0, 0.001, (len(times), 3))
     t0 = time.time() + 0.02
-    for t, q in zip(times, p):
-        due = t0 + t
+    for msg in position_states(tid, t0 + times, p):
+        due = from_time(msg.header.stamp)
         while time.time() < due:
             g.spin_once(timeout=max(0.0, due - time.time()))
-        msg = BallState(trajectory_id=tid)
-        msg.header.stamp = to_time(t0 + t)
-        msg.header.frame_id = 'table'
-        msg.position.x, msg.position.y, msg.position.z = map(float, q)
         g.pub.publish(msg)
     return t0 + crossing['t']
 

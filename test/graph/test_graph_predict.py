@@ -7,21 +7,16 @@ from rclpy.qos import QoSProfile
 from rclpy.parameter_client import AsyncParameterClient
 
 from pp_bringup.processes import NodeSpec
-from pp_bringup.graph_harness import GraphHarness
+from pp_bringup.graph_harness import GraphHarness, position_states
 from pp_msgs.msg import BallState, PredictedTrajectory
-from pp_common.stamps import from_time, to_time
+from pp_common.stamps import from_time
 from pp_sim.dataset import GeneratorConfig, generate
 from pp_sim.flight_samples import load_meta
 from pp_common.trajectory_io import read_trajectories
 
 
 def states(traj, traj_id):
-    for t, p in zip(traj.t, traj.p):
-        msg = BallState(trajectory_id=traj_id)
-        msg.header.stamp = to_time(100.0 + t)
-        msg.header.frame_id = 'table'
-        msg.position.x, msg.position.y, msg.position.z = map(float, p)
-        yield msg
+    return position_states(traj_id, 100.0 + traj.t, traj.p)
 
 
 def set_param(g, client, name, value):

@@ -13,7 +13,7 @@ import pytest
 from rclpy.qos import QoSProfile
 
 from pp_bringup.processes import NodeSpec
-from pp_bringup.graph_harness import GraphHarness
+from pp_bringup.graph_harness import GraphHarness, position_states
 from pp_common.domains import ensure_private_domain
 from pp_common.config import config_path
 from pp_common.stamps import from_time, to_time
@@ -46,14 +46,9 @@ def flight(tmp_path):
 def states(traj, t_strike, tid, now):
     """The states of `traj` up to AHEAD s before its strike, stamped so that the last one
     is `now` [s] (the probe's clock, the planner's too)."""
-    keep = [k for k, t in enumerate(traj.t) if t <= t_strike - AHEAD]
-    shift = now - traj.t[keep[-1]]
-    for k in keep:
-        msg = BallState(trajectory_id=tid)
-        msg.header.stamp = to_time(shift + traj.t[k])
-        msg.header.frame_id = 'table'
-        msg.position.x, msg.position.y, msg.position.z = map(float, traj.p[k])
-        yield msg
+    keep = traj.t <= t_strike - AHEAD
+    t = traj.t[keep]
+    return position_states(tid, now - t[-1] + t, traj.p[keep])
 
 
 class Goals:

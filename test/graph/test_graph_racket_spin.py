@@ -12,10 +12,9 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile
 
-from pp_bringup.graph_harness import GraphHarness
+from pp_bringup.graph_harness import GraphHarness, position_states
 from pp_bringup.processes import NodeSpec
 from pp_common.config import config_path
-from pp_common.stamps import to_time
 from pp_common.trajectory_io import read_trajectories
 from pp_msgs.msg import BallState, PredictedTrajectory, StrikeGoal
 from pp_physics.contacts import racket_rebound
@@ -47,14 +46,9 @@ def topspin_flight(tmp_path):
 
 def states(traj, t_strike, tid, now):
     """The states of `traj` up to AHEAD s before its strike, the last one stamped `now`."""
-    keep = [k for k, t in enumerate(traj.t) if t <= t_strike - AHEAD]
-    shift = now - traj.t[keep[-1]]
-    for k in keep:
-        msg = BallState(trajectory_id=tid)
-        msg.header.stamp = to_time(shift + traj.t[k])
-        msg.header.frame_id = 'table'
-        msg.position.x, msg.position.y, msg.position.z = map(float, traj.p[k])
-        yield msg
+    keep = traj.t <= t_strike - AHEAD
+    t = traj.t[keep]
+    return position_states(tid, now - t[-1] + t, traj.p[keep])
 
 
 def normal_of(goal):

@@ -13,7 +13,7 @@ passes, and fails at once, with the node's last output, when a node process dies
 
 import time
 from pathlib import Path
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, Iterator, List, Optional
 
 import rclpy
 from rclpy.context import Context
@@ -22,6 +22,21 @@ from rclpy.executors import SingleThreadedExecutor
 from pp_bringup.processes import NodeSpec, ProcessGroup
 from pp_common.domains import ensure_private_domain
 from pp_common.ros_qos import RELIABLE_QOS
+from pp_common.stamps import to_time
+from pp_msgs.msg import BallState
+
+
+def position_states(trajectory_id: int, stamps, positions,
+                    frame_id: str = 'table') -> Iterator[BallState]:
+    """BallState messages of a track that gives positions only (no velocity, no
+    covariance), as a ball state stream fed to a predictor: one per (stamp [s], position
+    [m]) pair."""
+    for t, p in zip(stamps, positions):
+        msg = BallState(trajectory_id=int(trajectory_id))
+        msg.header.stamp = to_time(float(t))
+        msg.header.frame_id = frame_id
+        msg.position.x, msg.position.y, msg.position.z = map(float, p)
+        yield msg
 
 
 class GraphTimeout(AssertionError):

@@ -42,7 +42,7 @@ from rclpy.serialization import deserialize_message
 from pp_bench.fuzz.messages import (ball_image, detections, flight, Fuzzer, KIND_SHARES,
                                     prediction, TOPICS)
 from pp_bringup.processes import NodeDied, NodeSpec
-from pp_bringup.graph_harness import GraphHarness, GraphTimeout
+from pp_bringup.graph_harness import GraphHarness, GraphTimeout, position_states
 from pp_common.config import config_path
 from pp_common.stamps import from_time, to_time
 from pp_common import seeds
@@ -235,13 +235,8 @@ def _ping(run: _Run, i: int) -> bool:
         answered = functools.partial(lambda s: any(d.header.stamp.sec == s for d in box),
                                      msg.header.stamp.sec)
     else:
-        from pp_msgs.msg import BallState
         traj, tid, box = _good_flight(), 7000 + i, g.received['ball/prediction']
-        for t, p in zip(traj.t[:10], traj.p[:10]):
-            msg = BallState(trajectory_id=tid)
-            msg.header.stamp = to_time(20_000.0 + 10.0 * i + t)
-            msg.header.frame_id = 'table'
-            msg.position.x, msg.position.y, msg.position.z = map(float, p)
+        for msg in position_states(tid, 20_000.0 + 10.0 * i + traj.t[:10], traj.p[:10]):
             run.publish('ball/state', msg)
         answered = functools.partial(lambda t: any(m.trajectory_id == t for m in box), tid)
     try:
@@ -266,14 +261,9 @@ def _predictor(run: _Run, tid: int, t0: float) -> bool:
     """20 states of a flight: the prediction after the 20th equals what a fresh
     physics/ekf predictor makes of them (strike within 1 um)."""
     from pp_predict.registry import make_predictor
-    from pp_msgs.msg import BallState
     traj = _good_flight()
     box = run.g.received['ball/prediction']
-    for t, p in zip(traj.t[:20], traj.p[:20]):
-        msg = BallState(trajectory_id=tid)
-        msg.header.stamp = to_time(t0 + t)
-        msg.header.frame_id = 'table'
-        msg.position.x, msg.position.y, msg.position.z = map(float, p)
+    for msg in position_states(tid, t0 + traj.t[:20], traj.p[:20]):
         run.publish('ball/state', msg)
     try:
         run.g.wait_for(lambda: any(m.trajectory_id == tid and m.observations_used == 20
