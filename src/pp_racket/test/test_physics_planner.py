@@ -32,14 +32,20 @@ def _incoming(name: str):
     traj = simulate((2.9, 0.0, 0.3), v, w, BALL, TABLE, t_max=2.0)
     bounce = traj.bounces[0]
     assert bounce.side == 'robot'
-    lo, hi = bounce.t, float(traj.t[-1])
-    for _ in range(60):
+    t = _plane_crossing(traj, bounce.t, float(traj.t[-1]), 60)
+    return (t,) + traj.state_at(t, BALL)
+
+
+def _plane_crossing(traj, lo: float, hi: float, steps: int) -> float:
+    """The time in [lo, hi] where the flight crosses x = STRIKE_X toward the robot
+    (bisection, `steps` halvings; the ball beyond the plane at lo, before it at hi)."""
+    for _ in range(steps):
         mid = 0.5 * (lo + hi)
         if traj.state_at(mid, BALL)[0][0] > STRIKE_X:
             lo = mid
         else:
             hi = mid
-    return (lo,) + traj.state_at(lo, BALL)
+    return lo
 
 
 @pytest.fixture(scope='module')
@@ -218,12 +224,7 @@ def _generated_requests(n: int, seed: int):
         lo, hi = traj.bounces[0].t, float(traj.t[-1])
         if traj.state_at(hi, BALL)[0][0] > STRIKE_X:
             continue
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            if traj.state_at(mid, BALL)[0][0] > STRIKE_X:
-                lo = mid
-            else:
-                hi = mid
+        lo = _plane_crossing(traj, lo, hi, 50)
         target = (rng.uniform(TABLE.net_x + 0.15, TABLE.length - 0.05),
                   rng.uniform(-TABLE.half_width + 0.05, TABLE.half_width - 0.05), 0.0)
         out.append(((lo,) + traj.state_at(lo, BALL), target))
