@@ -113,12 +113,13 @@ an estimate (the world receives a goal a little after it is sent), so near a dea
     if not ok:
         return out
     g = ok[-1]
-    if sent is not None:
+    named = [goal for goal in ok if executed is not None and goal.goal_id == executed]
+    if named:
+        g = named[-1]
+    elif sent is not None:
         in_time = [goal for goal, t in zip(goals, sent) if goal.status == StrikeGoal.STATUS_OK
                    and not t > min(from_time(goal.deadline), from_time(goal.hit_time))]
         g = in_time[-1] if in_time else g
-    named = [goal for goal in ok if executed is not None and goal.goal_id == executed]
-    g = named[-1] if named else g
     i = next(k for k, goal in enumerate(goals) if goal.status == StrikeGoal.STATUS_OK)
     t = (sent[i] if sent is not None and math.isfinite(sent[i])
          else from_time(goals[i].header.stamp))

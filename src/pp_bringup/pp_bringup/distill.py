@@ -124,9 +124,8 @@ def distill(out: Path, config: DistillTrainConfig = DistillTrainConfig(),
 def model_summary(model: DistilledModel) -> str:
     """One line: layers, parameters, the kept round's validation figures."""
     m = model.metadata
-    v = m.get('validation_executed', {}).get(
-        'after_hard_round' if m.get('kept') == 'after_hard_round' else 'before_hard_round',
-        {}).get('all', {})
+    v = m.get('validation_executed', {}).get(m.get('kept', 'before_hard_round'),
+                                             {}).get('all', {})
     return (f'layers {m.get("layers")}, {model.n_parameters} parameters; validation: '
             f'{100 * v.get("landed", float("nan")):.1f} % landed, '
             f'{v.get("mean_error_mm", float("nan")):.1f} mm mean')

@@ -160,8 +160,16 @@ def generate(n_per_class: int, seed: int, targets_per_ball: int = 8,
     rng = np.random.default_rng([seed, 11])
     teach = teacher()
     predictor = make_predictor('physics/ekf') if predicted_share > 0 else None
-    xs, ys, bi, pr, sc, tg, th, az = [], [], [], [], [], [], [], []
+    rows: List[tuple] = []
     no_solution = no_prediction = 0
+
+    def add(i: int, req: StrikeRequest, plan, target, predicted: bool) -> None:
+        """A row: the request's inputs, the plan's numbers (for a predicted request, the
+        truth's plan)."""
+        x, y = _row(req, plan)
+        rows.append((x, y, i, predicted, SPIN_CLASSES.index(balls[i].spin_class), target,
+                     req.t_hit, req.ball_acceleration_z))
+
     for i, ball in enumerate(balls):
         targets = random_targets(rng, targets_per_ball)
         plans = []
@@ -172,10 +180,7 @@ def generate(n_per_class: int, seed: int, targets_per_ball: int = 8,
             except NoSolution:
                 no_solution += 1
                 continue
-            x, y = _row(req, plans[-1][1])
-            xs.append(x), ys.append(y), bi.append(i), pr.append(False)
-            sc.append(SPIN_CLASSES.index(ball.spin_class)), tg.append(target)
-            th.append(req.t_hit), az.append(req.ball_acceleration_z)
+            add(i, req, plans[-1][1], target, False)
         if predictor is not None and plans and rng.random() < predicted_share:
             lead = float(rng.uniform(*LEAD_TIME))
             for target, plan in plans:
@@ -183,21 +188,20 @@ def generate(n_per_class: int, seed: int, targets_per_ball: int = 8,
                 if req is None:
                     no_prediction += 1
                     break
-                x, y = _row(req, plan)      # the predicted inputs, the truth's plan
-                xs.append(x), ys.append(y), bi.append(i), pr.append(True)
-                sc.append(SPIN_CLASSES.index(ball.spin_class)), tg.append(target)
-                th.append(req.t_hit), az.append(req.ball_acceleration_z)
+                add(i, req, plan, target, True)
         if progress and (i + 1) % 500 == 0:
-            progress(f'teacher data seed {seed}: {i + 1}/{len(balls)} balls, {len(xs)} rows')
+            progress(f'teacher data seed {seed}: {i + 1}/{len(balls)} balls, {len(rows)} rows')
     info = {'seed': seed, 'n_per_class': n_per_class, 'balls': len(balls),
             'targets_per_ball': targets_per_ball, 'predicted_share': predicted_share,
             'hit_x': list(HIT_X), 'target_margin_m': TARGET_MARGIN,
-            'lead_time_s': list(LEAD_TIME), 'rows': len(xs),
-            'predicted_rows': int(sum(pr)), 'teacher_no_solution': no_solution,
+            'lead_time_s': list(LEAD_TIME), 'rows': len(rows),
+            'predicted_rows': sum(1 for r in rows if r[3]), 'teacher_no_solution': no_solution,
             'no_prediction': no_prediction, 'teacher': 'physics (free speed, defaults)',
             'generation_s': round(time.perf_counter() - t_start, 1)}
-    return TeacherSet(np.array(xs), np.array(ys), np.array(bi), np.array(pr, dtype=bool),
-                      np.array(sc), np.array(tg), np.array(th), np.array(az), info, balls)
+    columns = list(zip(*rows)) or [()] * 8
+    x, y, ball, predicted, spin_class, targets, t_hit, a_z = (np.array(c) for c in columns)
+    return TeacherSet(x, y, ball, predicted.astype(bool), spin_class, targets, t_hit, a_z,
+                      info, balls)
 
 
 def executed_errors(planner, data: TeacherSet, rows: Optional[Sequence[int]] = None,

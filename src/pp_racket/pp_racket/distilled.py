@@ -208,7 +208,6 @@ class DistilledCascadePlanner(Planner):
         self._half_width = float(t.half_width)
         self._max_speed = float(config.max_racket_speed)
         self._max_apex = float(config.max_apex_height)
-        self._table = t
         self._k, self._g = float(b.k_d), float(b.gravity)
         if not self._k > 0.0:
             raise ValueError('cascade (distilled): the closed-form flight needs drag (k_d > 0)')
