@@ -240,23 +240,31 @@ def _flown_apex_and_net_height(request: StrikeRequest, plan):
     return float(ret.p[before, 2].max()), float(at_net[2])
 
 
-@pytest.mark.parametrize('apex_limit', [0.5, 0.4])
-def test_free_speed_returns_stay_under_the_apex_limit_and_clear_the_net(apex_limit):
-    config = PlannerConfig(speed_mode=SPEED_FREE, max_apex_height=apex_limit)
-    planner = PhysicsPlanner(config)
+def _plans_within_the_limits(planner, n: int, seed: int, refusals) -> int:
+    """Plans `planner` makes for n generated requests, each one's planned and flown apex
+    within the limit and its flight over the net by the clearance; a refusal must name one
+    of `refusals`. Returns how many it planned."""
+    config = planner.config
     planned = 0
-    for state, target in _generated_requests(60, seed=2212):
+    for state, target in _generated_requests(n, seed=seed):
         request = _request(state, target)
         try:
             plan = planner.plan(request)
         except NoSolution as exc:
-            assert 'limit' in str(exc)
+            assert any(r in str(exc) for r in refusals), str(exc)
             continue
         planned += 1
-        assert plan.apex_height <= apex_limit
+        assert plan.apex_height <= config.max_apex_height
         apex, net_z = _flown_apex_and_net_height(request, plan)
-        assert apex <= apex_limit + 1e-3          # the planned flight is the flown one
+        assert apex <= config.max_apex_height + 1e-3      # the planned flight is the flown one
         assert net_z >= TABLE.net_height + BALL.radius + config.min_net_clearance - 1e-3
+    return planned
+
+
+@pytest.mark.parametrize('apex_limit', [0.5, 0.4])
+def test_free_speed_returns_stay_under_the_apex_limit_and_clear_the_net(apex_limit):
+    planner = PhysicsPlanner(PlannerConfig(speed_mode=SPEED_FREE, max_apex_height=apex_limit))
+    planned = _plans_within_the_limits(planner, 60, 2212, ['limit'])
     assert planned >= 55          # the limit shapes the return; it rarely forbids one
 
 
@@ -283,20 +291,7 @@ def test_fixed_speed_refuses_a_return_over_the_apex_limit(incoming):
 
 def test_fixed_speed_plans_never_break_the_return_limits():
     planner = PhysicsPlanner(PlannerConfig(speed_mode=SPEED_FIXED))
-    planned = 0
-    for state, target in _generated_requests(30, seed=2213):
-        request = _request(state, target)
-        try:
-            plan = planner.plan(request)
-        except NoSolution as exc:
-            assert 'no return' in str(exc) or 'cannot send' in str(exc)
-            continue
-        assert plan.apex_height <= planner.config.max_apex_height
-        apex, net_z = _flown_apex_and_net_height(request, plan)
-        assert apex <= planner.config.max_apex_height + 1e-3
-        assert net_z >= TABLE.net_height + BALL.radius + planner.config.min_net_clearance \
-            - 1e-3
-        planned += 1
+    planned = _plans_within_the_limits(planner, 30, 2213, ['no return', 'cannot send'])
     assert planned >= 3           # some drives are within reach of the fixed speed
 
 
