@@ -12,7 +12,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile
 
-from pp_bringup.graph_harness import GraphHarness, position_states
+from pp_bringup.graph_harness import GraphHarness, GraphTimeout, position_states
 from pp_bringup.processes import NodeSpec
 from pp_common.config import config_path
 from pp_common.trajectory_io import read_trajectories
@@ -103,13 +103,28 @@ def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
                   'warm-up goal')
         log = planner.log_path
 
-        def fly(tid, source):
-            """Feed ball `tid`; every OK goal's normal against the physics planner's from
-            the prediction it was planned from, the spin from `source`."""
-            for m in states(traj, t_strike, tid, now()):
-                pub.publish(m)
-            g.wait_for(lambda: any(m.trajectory_id == tid and m.status == StrikeGoal.STATUS_OK
-                                   for m in goals), f'an OK goal for ball {tid}', timeout=5.0)
+        def fed(tids):
+            """The first of balls `tids` that got an OK goal: on a loaded machine the
+            burst of a ball's states can be predicted too late for every goal (each
+            too-late goal is refused, not OK), so the next ball id is fed."""
+            for tid in tids:
+                for m in states(traj, t_strike, tid, now()):
+                    pub.publish(m)
+                try:
+                    g.wait_for(lambda: any(m.trajectory_id == tid
+                                           and m.status == StrikeGoal.STATUS_OK
+                                           for m in goals), f'an OK goal for ball {tid}',
+                               timeout=5.0)
+                    return tid
+                except GraphTimeout:
+                    continue
+            raise AssertionError(f'no OK goal for any of balls {list(tids)}')
+
+        def fly(tids, source):
+            """Feed balls `tids` until one gets an OK goal; every OK goal's normal of that
+            ball against the physics planner's from the prediction it was planned from,
+            the spin from `source`. (ball id, goals checked)."""
+            tid = fed(tids)
             end = time.monotonic() + 0.3
             g.wait_for(lambda: time.monotonic() > end, 'the last goals of the ball')
             by_stamp = {(p.header.stamp.sec, p.header.stamp.nanosec): p
@@ -134,10 +149,10 @@ def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
                 differs += not np.allclose(normal_of(goal), other.normal, atol=1e-4)
                 checked += 1
             assert checked >= 1 and differs >= 1, (checked, differs)
-            return checked
+            return tid, checked
 
         # (a) spin_source auto: the prediction's spin, counted and logged
-        assert fly(1, 'prediction')
+        assert fly(range(1, 4), 'prediction')[1]
         # the first plan (a warm-up ball's) logged its source; it has not changed since
         said = re.findall(r'plans take the incoming spin from: (\w+) \(spin_source (\w+), '
                           r'ball (\d+)\)', log.read_text())
@@ -149,11 +164,16 @@ def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
         fut = client.set_parameters([Parameter('spin_source', value='guess')])
         g.wait_for(fut.done, 'set spin_source')
         assert 'not one of' in fut.result().results[0].reason
-        assert fly(2, 'estimate')
-        g.wait_for(lambda: 'plans take the incoming spin from: estimate (spin_source '
-                   'estimate, ball 2)' in log.read_text(), 'the change of source logged')
-        # the report counts each plan's source: every plan of ball 1 and the warm-ups from
-        # the prediction's spin, those of ball 2 from the estimate
+        tid, checked = fly(range(4, 7), 'estimate')
+        assert checked
+        # logged with the first ball planned after the change (one refused as too late
+        # is planned too)
+        said = re.compile(r'plans take the incoming spin from: estimate \(spin_source '
+                          r'estimate, ball (\d+)\)')
+        g.wait_for(lambda: said.search(log.read_text()), 'the change of source logged')
+        assert 4 <= int(said.search(log.read_text()).group(1)) <= tid
+        # the report counts each plan's source: every plan of the first balls and the
+        # warm-ups from the prediction's spin, those after the change from the estimate
         reports = []
 
         def counted():

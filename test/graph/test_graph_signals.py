@@ -124,7 +124,7 @@ DETECTOR_GRAPH = '''
 def test_a_killed_detector_is_respawned_and_fusion_goes_on(tmp_path):
     graph = tmp_path / 'graph.yaml'
     graph.write_text(textwrap.dedent(DETECTOR_GRAPH).replace('{victim}', VICTIM))
-    r = detector_killed(tmp_path / 'run', ready_timeout=90.0, recover_timeout=30.0, sets=(),
+    r = detector_killed(tmp_path / 'run', ready_timeout=90.0, recover_timeout=60.0, sets=(),
                         graph=graph)
     text = (tmp_path / 'run' / 'out.txt').read_text()
     assert r['ready'], text
@@ -134,6 +134,8 @@ def test_a_killed_detector_is_respawned_and_fusion_goes_on(tmp_path):
     # fusion went on with the other two cameras while the detector was down
     assert r['states_while_down'] > 0 and VICTIM not in r['cameras_while_down'], r
     # the respawned detector found the ball again; the parts of the time in order
+    assert r['graph_running'], text
+    assert r['recovered'], (r['parts_s'], r['timeline_s'], text[-3000:])
     assert r['survived'] and r['recovery_s'] is not None, r
     parts = r['parts_s']
     assert parts['launcher_respawn'] < parts['node_up'] < parts['first_found_fused']

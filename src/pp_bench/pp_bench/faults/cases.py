@@ -304,7 +304,8 @@ def detector_killed(work: Path, ready_timeout: float = 120.0, recover_timeout: f
         return None if t is None else round(t - t_kill, 3)
     return {'survived': bool(ready and recovered and running and down),
             'recovery_s': since(min(proofs) if proofs else None), 'lost': lost,
-            'ready': ready, 'respawned_pid': new.get('pid'),
+            'ready': ready, 'recovered': bool(recovered), 'graph_running': running,
+            'respawned_pid': new.get('pid'),
             'warm_standby': warm and re.search(
                 rf'{victim}: restarted \(respawn 1 of \d+, warm standby', launched) is not None,
             'parts_s': {'launcher_respawn': since(new.get('seen')),
