@@ -13,7 +13,7 @@ fresh predictor given the same arrays; `reset()` drops any such state.
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional, Tuple
+from typing import Callable, Optional, Tuple
 
 import numpy as np
 
@@ -53,6 +53,18 @@ class Prediction:
     #: why there is no strike when the predictor declined (e.g. inputs outside a network's
     #: training range), else None
     reason: Optional[str] = None
+    #: the position covariance (3, 3) [m^2] of the predicted flight at a time [s] (same
+    #: clock) after the last observation, or None where the predictor has no model of it
+    #: (used by pp_predict.hit for a hit chosen in the hit volume)
+    covariance_at: Optional[Callable[[float], Optional[np.ndarray]]] = None
+    #: the spin (3,) [rad/s] of the predicted flight at a time [s], or None (a predictor
+    #: that estimates the spin: ``physics/ekf``)
+    spin_at: Optional[Callable[[float], Optional[np.ndarray]]] = None
+    #: the hit policy the strike was chosen by (pp_physics.hit.POLICIES), and the
+    #: predictor's probability [0, 1] that the ball enters the hit volume after its
+    #: bounce (1.0 for a hit on the predicted flight; None: the plane protocol)
+    hit_policy: str = 'plane'
+    hit_probability: Optional[float] = None
 
 
 class Predictor:
@@ -61,6 +73,10 @@ class Predictor:
     name = 'base'
     #: fewest observations the predictor accepts
     min_observations = 3
+    #: [m] None: the flight is sampled to the strike plane (paper 000's protocol); else
+    #: through the hit volume, until the ball is past x = end_x after its bounce (set by
+    #: pp_predict.hit.HitChooser from the box)
+    end_x: Optional[float] = None
 
     def predict(self, t: np.ndarray, p: np.ndarray, strike_x: float = 0.4) -> Prediction:
         """Predict the rest of the flight from observations `t` (K,), `p` (K, 3)."""

@@ -22,6 +22,7 @@ from typing import Callable, Dict, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from pp_common.config import find_config_file
+from pp_physics.params import BallParams, GRAVITY
 from pp_predict.ann.model import AnnModel, input_features, load_model
 from pp_predict.ann.poly import descending_root, pv_matrix
 from pp_predict.base import check_strike_x, FlightEvent, Prediction, Predictor
@@ -176,6 +177,11 @@ class AnnPredictor(Predictor):
         bounce = None if tb is None else _crossing(m1, tb, t0)
         strike = None if ts is None else _crossing(m2, ts, t0)
         t_end = ts if ts is not None else tb
+        if self.end_x is not None and tb is not None:
+            # through the hit volume: until the post-bounce flight is past x = end_x
+            te = descending_root(x2, x1, x0 - min(self.end_x, strike_x))
+            if te is not None and te > tb:
+                t_end = te
         if t_end is None or t_end <= t_now:
             return Prediction(self.name, float(t[-1]), k, bounce=bounce, strike=strike)
         dt = self.config.sample_dt
@@ -221,7 +227,36 @@ class AnnPredictor(Predictor):
         pred.sample_times = np.array([ts + t0])
         pred.points = point[None, :].copy()
         pred.velocities = v[None, :].copy()
+        if self.end_x is not None:
+            _ballistic_through_volume(pred, self.end_x, self.config.sample_dt)
         return pred
+
+
+_RADIUS = BallParams().radius
+
+
+def _ballistic_through_volume(pred: Prediction, end_x: float, dt: float) -> None:
+    """A single-output prediction's flight through the hit volume: the net knows only
+    the state at its plane, so the flight is the gravity-only parabola through it, from
+    where it comes up from the table (its bounce: the ball centre one radius above it on the
+    way back in time) until it is past x = ``end_x``."""
+    p, v = pred.strike.point, pred.strike.velocity
+    g = GRAVITY
+    # back in time to the table: z + vz tau - g tau^2 / 2 = r, tau < 0
+    disc = v[2] * v[2] + 2.0 * g * (p[2] - _RADIUS)
+    if not (v[0] < 0.0 and disc >= 0.0):
+        return
+    tau_b = (v[2] - math.sqrt(disc)) / g
+    tau_e = max((end_x - p[0]) / v[0], 0.0)
+    tau = np.arange(tau_b, tau_e + dt, dt)
+    tau = tau[tau > tau_b]
+    ts = pred.strike.t
+    pred.sample_times = ts + tau
+    pred.points = p + np.outer(tau, v) + np.outer(0.5 * tau * tau, [0.0, 0.0, -g])
+    pred.velocities = v + np.outer(tau, [0.0, 0.0, -g])
+    b = p + tau_b * v + 0.5 * tau_b * tau_b * np.array([0.0, 0.0, -g])
+    after = v + tau_b * np.array([0.0, 0.0, -g])
+    pred.bounce = FlightEvent(ts + tau_b, b, after * np.array([1.0, 1.0, -1.0]))
 
 
 def default_model_path(name: str) -> Path:

@@ -180,11 +180,14 @@ class FitRolloutPredictor(Predictor):
         ts, ps, bounce, bounced = self.window(t, p)
         t0, state = self.start_state(ts, ps)
         ro = rollout(state, t0, float(t[-1]), sx, self._step, self._rebound, c.table,
-                     c.ball.radius, c.rollout, bounced)
+                     c.ball.radius, c.rollout, bounced, self.end_x)
         pred = prediction_from_rollout(self.name, t[-1], len(ts), ro, bounce)
-        if self.uncertainty is not None and pred.strike is not None:
-            pred.strike_covariance = self.uncertainty.covariance(
-                window_features(ts, ps, bounced), pred.strike.t, bounce_lead(pred))
+        if self.uncertainty is not None:
+            features, lead, model = window_features(ts, ps, bounced), bounce_lead(pred), \
+                self.uncertainty
+            if pred.strike is not None:
+                pred.strike_covariance = model.covariance(features, pred.strike.t, lead)
+            pred.covariance_at = lambda t_s: model.point_covariance(features, t_s, lead)
         return pred
 
     def window(self, t: np.ndarray, p: np.ndarray

@@ -135,8 +135,13 @@ class EkfPredictor(Predictor):
         k_d = float(x[9])
         step = self._step if f.drag_sd == 0.0 else standard_step(f.ball, k_d)
         ro = rollout(state, ekf.t, ekf.t, sx, step, self._rebound, f.table,
-                     f.ball.radius, c.rollout, bounce is not None)
+                     f.ball.radius, c.rollout, bounce is not None, self.end_x)
         pred = prediction_from_rollout(self.name, ekf.t, ekf.n, ro, bounce)
+        pred.spin_at = lambda t_s: spin_at(ro, step, t_s)
+        if c.covariance:
+            P0, t0, x0 = ekf.P.copy(), ekf.t, tuple(ekf.x.tolist())
+            pred.covariance_at = lambda t_s: self._covariance_at(P0, t0, x0, ro, k_d,
+                                                                 t_s)[0:3, 0:3].copy()
         if ro.strike is not None:
             pred.strike_spin = strike_spin(ro, step)
             if c.covariance:
@@ -149,10 +154,21 @@ class EkfPredictor(Predictor):
         """Filter covariance carried along the rollout (at its drag ``k_d`` [1/m]) to the
         strike: (position block projected on the strike plane [m^2], spin block
         [rad^2/s^2])."""
+        cov = self._covariance_at(ekf.P, ekf.t, tuple(ekf.x.tolist()), ro, k_d, ro.strike.t)
+        v = ro.strike.velocity
+        j = np.eye(3)
+        if abs(v[0]) > 1e-6:
+            j[:, 0] -= v / v[0]          # slide each perturbed point along v to the plane
+        return j @ cov[0:3, 0:3] @ j.T, cov[6:9, 6:9].copy()
+
+    def _covariance_at(self, P: np.ndarray, t_ekf: float, x_ekf: Tuple[float, ...],
+                       ro: Rollout, k_d: float, t_s: float) -> np.ndarray:
+        """The filter covariance ``P`` of state ``x_ekf`` at time ``t_ekf`` carried along the rollout (at its
+        drag ``k_d`` [1/m], through its table contacts) to ``t_s`` [s]: the full state
+        covariance there."""
         f = self.config.filter
         ball = f.ball
-        cov = ekf.P.copy()
-        t_s = ro.strike.t
+        cov = P.copy()
         # knots: every n-th sample, the contacts (before/after) and the strike time
         knots: List[Tuple[float, TableState, Optional[TableState]]] = []
         every = max(1, self.config.covariance_every)
@@ -163,10 +179,10 @@ class EkfPredictor(Predictor):
             if k % every == 0 and tk not in contact_times:
                 knots.append((tk, sk, None))
         for ct, before, after in ro.contacts:
-            if ekf.t <= ct < t_s:
+            if t_ekf <= ct < t_s:
                 knots.append((ct, before, after))
         knots.sort(key=lambda x: x[0])
-        t_prev, s_prev = ekf.t, tuple(ekf.x.tolist())
+        t_prev, s_prev = t_ekf, x_ekf
         for tk, sk, after in knots:
             h = tk - t_prev
             if h > 0.0:
@@ -184,17 +200,11 @@ class EkfPredictor(Predictor):
         if h > 0.0:
             fm = transition_matrix(np.array(s_prev[3:6]), np.array(s_prev[6:9]), h, ball, k_d)
             cov = fm @ cov @ fm.T
-        v = ro.strike.velocity
-        j = np.eye(3)
-        if abs(v[0]) > 1e-6:
-            j[:, 0] -= v / v[0]          # slide each perturbed point along v to the plane
-        return j @ cov[0:3, 0:3] @ j.T, cov[6:9, 6:9].copy()
+        return cov
 
 
-def strike_spin(ro: Rollout, step) -> np.ndarray:
-    """The spin of a rollout's state at its strike [rad/s]: the last state at or before
-    the strike time (after a contact there, the state just after it), stepped to it."""
-    t_s = ro.strike.t
+def spin_at(ro: Rollout, step, t_s: float) -> np.ndarray:
+    """The spin of a rollout's state at ``t_s`` [rad/s] (see :func:`strike_spin`)."""
     t_k, s_k = ro.times[0], ro.states[0]
     for tk, sk in zip(ro.times, ro.states):
         if tk > t_s:
@@ -202,6 +212,12 @@ def strike_spin(ro: Rollout, step) -> np.ndarray:
         t_k, s_k = tk, sk
     h = t_s - t_k
     return np.array((step(s_k, h) if h > 0.0 else s_k)[6:9], dtype=float)
+
+
+def strike_spin(ro: Rollout, step) -> np.ndarray:
+    """The spin of a rollout's state at its strike [rad/s]: the last state at or before
+    the strike time (after a contact there, the state just after it), stepped to it."""
+    return spin_at(ro, step, ro.strike.t)
 
 
 def observation_covariances(covariances, t_in, k: int) -> np.ndarray:

@@ -61,8 +61,11 @@ class Rollout:
 
 def rollout(state: RolloutState, t0: float, t_ref: float, strike_x: float, step: StepFn,
             rebound: ReboundFn, table: TableParams = TableParams(), radius: float = 0.02,
-            config: RolloutConfig = RolloutConfig(), bounced: bool = False) -> Rollout:
-    """Integrate a 9-tuple state from ``t0`` with table contacts until past the strike plane.
+            config: RolloutConfig = RolloutConfig(), bounced: bool = False,
+            end_x: Optional[float] = None) -> Rollout:
+    """Integrate a 9-tuple state from ``t0`` with table contacts until past the strike plane
+    (``end_x`` None), or through the hit volume: until the ball, after its robot-side
+    bounce, is past x = ``end_x`` or comes down on the table again.
 
     Args:
         state: (px, py, pz, vx, vy, vz, s1, s2, s3) at ``t0``; the last three are whatever
@@ -76,6 +79,8 @@ def rollout(state: RolloutState, t0: float, t_ref: float, strike_x: float, step:
         radius: ball radius [m] (contact at z = radius).
         config: step, horizon and contact limit.
         bounced: the robot-side bounce has already happened (strike search active).
+        end_x: [m] sample the flight after the bounce until x < ``end_x`` (the hit volume's
+            far side, pp_physics.hit), the strike-plane crossing found on the way.
     """
     r = radius
     t, s = float(t0), tuple(state)
@@ -94,6 +99,8 @@ def rollout(state: RolloutState, t0: float, t_ref: float, strike_x: float, step:
             tau = hermite_root(s[2], s[5], new[2], new[5], h, r)
             sc = step(s, tau) if tau > 0.0 else s
             if sc[5] < 0.0 and on_table(sc[0], sc[1], table):
+                if end_x is not None and robot_bounced:
+                    break       # down on the table again: the played flight is over
                 after = rebound(sc)
                 t = t + tau
                 out.contacts.append((t, sc, after))
@@ -106,7 +113,7 @@ def rollout(state: RolloutState, t0: float, t_ref: float, strike_x: float, step:
                 if t >= t_ref:
                     out.times.append(t)
                     out.states.append(s)
-                if out.strike is not None:
+                if out.strike is not None and end_x is None:
                     s = step(s, config.dt)
                     out.times.append(t + config.dt)
                     out.states.append(s)
@@ -114,20 +121,25 @@ def rollout(state: RolloutState, t0: float, t_ref: float, strike_x: float, step:
                 if len(out.contacts) >= config.max_contacts:
                     break
                 continue
-        if robot_bounced and s[0] >= strike_x > new[0]:
+        if robot_bounced and out.strike is None and s[0] >= strike_x > new[0]:
             tau = hermite_root(s[0], s[3], new[0], new[3], h, strike_x)
             sc = step(s, tau) if tau > 0.0 else s
             out.strike = FlightEvent(t + tau, np.array(sc[0:3]), np.array(sc[3:6]))
             t, s = t + h, new
             out.times.append(t)
             out.states.append(s)
-            break
+            if end_x is None:
+                break
+            continue
         t, s = t + h, new
         if t >= t_ref - 1e-12:
             out.times.append(t)
             out.states.append(s)
-        if s[2] < -r or s[3] >= 0.0 or s[0] < strike_x - 1.0:
-            break            # under the table plane, moving away, or well past the plane
+        if s[2] < -r or s[3] >= 0.0:
+            break            # under the table plane, or moving away
+        if s[0] < (strike_x - 1.0 if end_x is None else min(end_x, strike_x - 1e-9)) and (
+                end_x is None or robot_bounced):
+            break            # well past the plane, or through the hit volume
     return out
 
 

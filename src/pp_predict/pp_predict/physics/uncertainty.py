@@ -163,6 +163,16 @@ class StrikeUncertainty:
         out[1:3, 1:3] = self.yz_covariance(f, t_strike, bounce_lead)
         return out
 
+    def point_covariance(self, f: WindowFeatures, t_hit: float,
+                         bounce_lead: float = math.inf) -> np.ndarray:
+        """The (3, 3) covariance [m^2] of the predicted ball centre at time ``t_hit``
+        (a hit in the hit volume, not on a plane): the y-z block of :meth:`covariance`
+        there and, for x (along the flight, where a timing error shows, a component the
+        plane model does not fit), the larger of the y and z variances, uncorrelated."""
+        out = self.covariance(f, t_hit, bounce_lead)
+        out[0, 0] = max(out[1, 1], out[2, 2])
+        return out
+
 
 def default_uncertainty_model_path() -> Path:
     """models/physics_uncertainty.json under the config directory (need not exist)."""

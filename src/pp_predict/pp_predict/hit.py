@@ -1,0 +1,154 @@
+"""The hit a prediction carries: chosen in the hit volume by a policy (pp_physics.hit).
+
+:class:`HitChooser` is what the predictor node and the evaluation put after every
+predictor: it has the predictor sample its flight through the hit volume (``end_x``:
+the box's far side, less :data:`END_MARGIN`), then replaces the prediction's strike (the
+strike-plane crossing the predictor found) by the policy's hit on the sampled flight
+after the bounce, with its position covariance there (``Prediction.covariance_at``) and
+its spin (``Prediction.spin_at``). Under the ``plane`` policy the predictor's own
+crossing stays (paper 000's protocol, unchanged).
+
+Never silent: when the predicted flight does not enter the box after its bounce but the
+predictor gives a covariance, the chance that the ball enters anyway is estimated (each
+sampled point of the played flight: the product over x, y, z of the normal probability
+that the coordinate lies within the box's range, at the point's variances; the largest
+over the points). Below ``1 - no_hit_confidence`` the prediction says "no hit" (no
+strike, the reason and the probability); otherwise its hit is the point where that chance
+is largest, with its covariance: a ball that may come is planned for, and the planner's
+workspace check says whether it can be reached. A hit on the predicted flight has
+``hit_probability`` 1.
+"""
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from pp_physics.hit import (choose_hit, HIT, HitBox, HitPolicy, played_part, POLICY_PLANE,
+                            UNDETERMINED)
+from pp_predict.base import FlightEvent, Prediction, Predictor
+
+#: [m] the flight is sampled this far past the box's far side (x < x_min)
+END_MARGIN = 0.05
+#: the default confidence of a "no hit": at most 5 % chance that the ball enters
+NO_HIT_CONFIDENCE = 0.95
+#: every how many sampled points the chance of entering is evaluated
+PROBABILITY_EVERY = 3
+
+
+def _phi(z: float) -> float:
+    return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+
+
+def inside_probability(point: np.ndarray, covariance: np.ndarray, box: HitBox) -> float:
+    """The chance [0, 1] that a normal point (mean ``point``, ``covariance`` (3, 3)) lies
+    in ``box``, the coordinates taken as independent (the diagonal)."""
+    prob = 1.0
+    for k, (lo, hi) in enumerate((box.x_range, box.y_range, box.z_range)):
+        sd = math.sqrt(max(float(covariance[k, k]), 0.0))
+        x = float(point[k])
+        if sd == 0.0:
+            prob *= 1.0 if lo <= x <= hi else 0.0
+        else:
+            prob *= _phi((hi - x) / sd) - _phi((lo - x) / sd)
+    return prob
+
+
+@dataclass
+class HitChooser:
+    """The hit of each prediction in ``box`` by ``policy`` (see the module doc)."""
+
+    box: HitBox = field(default_factory=HitBox)
+    policy: HitPolicy = field(default_factory=HitPolicy)
+    no_hit_confidence: float = NO_HIT_CONFIDENCE
+
+    def __post_init__(self) -> None:
+        c = self.no_hit_confidence
+        if not (isinstance(c, (int, float)) and 0.5 <= c < 1.0):
+            raise ValueError(f'no_hit_confidence must lie in [0.5, 1), got {c!r}')
+
+    @property
+    def end_x(self) -> Optional[float]:
+        """[m] where the predictors' sampled flight may end (None: the plane protocol)."""
+        if self.policy.name == POLICY_PLANE:
+            return None
+        return self.box.x_range[0] - END_MARGIN
+
+    def prepare(self, predictor: Predictor) -> Predictor:
+        """``predictor``, set to sample its flight through the box."""
+        predictor.end_x = self.end_x
+        return predictor
+
+    def apply(self, pred: Prediction) -> Prediction:
+        """``pred`` with its hit by the policy (in place; returned)."""
+        pred.hit_policy = self.policy.name
+        if self.policy.name == POLICY_PLANE:
+            return pred
+        if not len(pred.sample_times) and pred.strike is None and pred.reason:
+            return pred                 # declined by the predictor, with its reason
+        bounce_t = None if pred.bounce is None else float(pred.bounce.t)
+        status, choice = choose_hit(pred.sample_times, pred.points, pred.velocities,
+                                    bounce_t, self.box, self.policy)
+        plane_spin_cov = pred.strike_spin_covariance
+        pred.strike, pred.strike_covariance = None, None
+        pred.strike_spin, pred.strike_spin_covariance = None, None
+        if status == HIT:
+            pred.hit_probability = 1.0
+            self._set(pred, choice.t, choice.point, choice.velocity, plane_spin_cov)
+            pred.reason = None
+            return pred
+        if status == UNDETERMINED:
+            pred.hit_probability = None
+            pred.reason = (f'{pred.predictor}: the predicted flight ends inside the hit '
+                           'volume before the hit policy\'s point')
+            return pred
+        best = self._most_likely(pred, bounce_t)
+        if best is None:
+            pred.hit_probability = None if pred.bounce is not None else 0.0
+            pred.reason = (f"{pred.predictor}: no hit: the predicted flight has no bounce on "
+                           "the robot's half" if pred.bounce is None else
+                           f'{pred.predictor}: no hit: the predicted flight does not enter '
+                           'the hit volume after its bounce (no covariance to weigh it)')
+            return pred
+        prob, k = best
+        pred.hit_probability = prob
+        if prob < 1.0 - self.no_hit_confidence:
+            pred.reason = (f'{pred.predictor}: no hit: the predicted flight does not enter '
+                           f'the hit volume after its bounce (chance it does: {prob:.1%}, '
+                           f'confidence {self.no_hit_confidence:g})')
+            return pred
+        v = None if pred.velocities is None else pred.velocities[k]
+        self._set(pred, float(pred.sample_times[k]), pred.points[k], v, plane_spin_cov)
+        pred.reason = None
+        return pred
+
+    def _set(self, pred: Prediction, t: float, point, velocity, spin_cov) -> None:
+        if velocity is None:
+            return
+        pred.strike = FlightEvent(float(t), np.asarray(point, dtype=float).copy(),
+                                  np.asarray(velocity, dtype=float).copy())
+        if pred.covariance_at is not None:
+            pred.strike_covariance = pred.covariance_at(float(t))
+        if pred.spin_at is not None:
+            pred.strike_spin = pred.spin_at(float(t))
+            pred.strike_spin_covariance = spin_cov
+
+    def _most_likely(self, pred: Prediction, bounce_t: Optional[float]):
+        """(chance, sample index) of the played point likeliest inside the box, or None
+        without a bounce, a played flight or a covariance."""
+        if bounce_t is None or pred.covariance_at is None:
+            return None
+        part = played_part(np.asarray(pred.sample_times), np.asarray(pred.points), bounce_t)
+        idx = list(range(part.start, part.stop, PROBABILITY_EVERY))
+        if not idx:
+            return None
+        best = None
+        for k in idx:
+            cov = pred.covariance_at(float(pred.sample_times[k]))
+            if cov is None:
+                return None
+            prob = inside_probability(pred.points[k], cov, self.box)
+            if best is None or prob > best[0]:
+                best = (prob, k)
+        return best
