@@ -11,7 +11,9 @@ from pp_common.jsonio import check_writable, plain
 from pp_common.config import config_path
 from pp_common.trajectory_io import ObservedTrajectory, read_trajectories
 from pp_predict.base import check_strike_x
+from pp_physics.hit import check_policy, DEFAULT_POLICY, HitBox, HitPolicy
 from pp_predict.evaluate import check_protocol, duplicate_stamps, evaluate, find_reference
+from pp_predict.evaluate_hit import evaluate_hit
 from pp_predict.registry import make_predictor, predictor_names
 
 COLUMNS = [('n', 'n', '{:d}'), ('skipped', 'skipped', '{:d}'),
@@ -30,6 +32,19 @@ TABLE_NOTE = ('mean and SD over the successful predictions; a failed prediction 
               'strikes inside the predicted 95 % y-z ellipse (- = no covariance); p50/p99: '
               "a fresh call on the flight's observations; step p99: the call at one new "
               "observation after a call on all but it (the predictor node's cost per state)")
+#: the columns of the hit-volume protocol: the plane's, with the hit and false-hit rates
+HIT_COLUMNS = (COLUMNS[:9] + [('hit_rate', 'hit rate', '{:.1%}'),
+                              ('false_hit_rate', 'false hits', '{:.1%}')] + COLUMNS[9:])
+#: the figures' definitions of the hit-volume protocol, under its tables
+HIT_TABLE_NOTE = ('error: 3D distance between the predicted hit and the recorded ball at the '
+                  'predicted hit time; mean and SD over the successful predictions; a failed '
+                  'prediction (no hit for a ball whose recording has one, a hit time outside '
+                  'the recording) counts as an infinite error in median, p95, >0.5 m and '
+                  'success; hit rate: share of those balls with a predicted hit; false hits: '
+                  'share of the balls that never enter the box with a predicted hit; cov. '
+                  '95 %: share of hits inside the predicted 95 % ellipsoid (- = no '
+                  'covariance); p50/p99 and step p99 as in the plane protocol, with the hit '
+                  'choice')
 #: bytes of a trajectory file looked at for a binary (NUL) byte before it is parsed
 SNIFF_BYTES = 4096
 
@@ -92,18 +107,72 @@ def check_eval_arguments(names: Optional[Sequence[str]], use_all: bool = False,
     return names, observations, lead_time
 
 
+def parse_hit_box(value: str) -> HitBox:
+    """The hit box of ``--hit-box XMIN,XMAX,ZMIN,ZMAX`` [m] (y: the box default), or of
+    ``default`` (the workspace box); ValueError names a bad value."""
+    text = str(value).strip()
+    if text.lower() == 'default':
+        return HitBox()
+    parts = text.split(',')
+    try:
+        v = [float(x) for x in parts]
+    except ValueError:
+        v = None
+    if v is None or len(v) != 4:
+        raise ValueError(f'--hit-box must be four numbers XMIN,XMAX,ZMIN,ZMAX [m] or '
+                         f"'default', got {value!r}")
+    if not all(math.isfinite(x) for x in v) or v[0] >= v[1] or v[2] >= v[3]:
+        raise ValueError(f'--hit-box {value}: the numbers must be finite with XMIN < XMAX '
+                         'and ZMIN < ZMAX')
+    return HitBox((v[0], v[1]), HitBox().y_range, (v[2], v[3]))
+
+
+def check_hit_arguments(hit_box: Optional[str], hit_policy: Optional[str],
+                        strike_x_given: bool = False
+                        ) -> Tuple[Optional[HitBox], Optional[HitPolicy]]:
+    """(box, policy) of the hit-volume protocol of `pp eval-predict`, (None, None) for the
+    plane protocol; ValueError names a bad or conflicting argument."""
+    if hit_box is None:
+        if hit_policy is not None:
+            raise ValueError('--hit-policy needs --hit-box (the hit-volume protocol)')
+        return None, None
+    if strike_x_given:
+        raise ValueError('--strike-x and --hit-box are mutually exclusive: choose the plane '
+                         'or the hit-volume protocol')
+    box = parse_hit_box(hit_box)
+    return box, HitPolicy(check_policy(DEFAULT_POLICY if hit_policy is None else hit_policy))
+
+
+def hit_title(box: HitBox, policy: HitPolicy) -> str:
+    """The hit-volume protocol in words: the box and the policy."""
+    (x0, x1), (y0, y1), (z0, z1) = box.x_range, box.y_range, box.z_range
+    what = {'plane': f'plane x = {policy.plane_x:g} m',
+            'rising': f'rising through z = {policy.height:g} m',
+            'falling': f'falling through z = {policy.height:g} m'}.get(policy.name, '')
+    return (f'hit box x [{x0:g}, {x1:g}] y [{y0:g}, {y1:g}] z [{z0:g}, {z1:g}] m, '
+            f'policy {policy.name}' + (f' ({what})' if what else ''))
+
+
 def eval_file(path, names: Sequence[str], observations: Optional[int] = None,
               strike_x: float = 0.4, lead_time: Optional[float] = None,
-              trajectories: Optional[Sequence[ObservedTrajectory]] = None
+              trajectories: Optional[Sequence[ObservedTrajectory]] = None,
+              hit_box: Optional[HitBox] = None, hit_policy: Optional[HitPolicy] = None
               ) -> Dict[str, Dict[str, object]]:
     """Evaluate each named predictor on a trajectory CSV (or on `trajectories` read from
-    it) under one protocol (:mod:`pp_predict.evaluate`); figures by predictor name."""
+    it) under one protocol (:mod:`pp_predict.evaluate`; with ``hit_box``, the hit-volume
+    protocol of :mod:`pp_predict.evaluate_hit` by ``hit_policy``, default
+    ``DEFAULT_POLICY``, instead of the strike plane); figures by predictor name."""
     if trajectories is None:
         trajectories = read_trajectory_file(path)
     out = {}
     for name in names:
-        res = evaluate(make_predictor(name), trajectories, observations, strike_x, lead_time,
-                       step_latency=True)
+        if hit_box is not None:
+            res = evaluate_hit(make_predictor(name), trajectories, hit_box,
+                               hit_policy or HitPolicy(), observations, lead_time,
+                               step_latency=True)
+        else:
+            res = evaluate(make_predictor(name), trajectories, observations, strike_x,
+                           lead_time, step_latency=True)
         res['training_time_s'] = training_time(name)
         out[name] = res
     return out
@@ -111,13 +180,22 @@ def eval_file(path, names: Sequence[str], observations: Optional[int] = None,
 
 def eval_document(results: Dict[str, Dict[str, object]], path, strike_x: float,
                   observations: Optional[int], lead_time: Optional[float],
-                  stamps: Optional[Dict[str, object]] = None) -> Dict[str, object]:
+                  stamps: Optional[Dict[str, object]] = None,
+                  hit_box: Optional[HitBox] = None, hit_policy: Optional[HitPolicy] = None
+                  ) -> Dict[str, object]:
     """The `pp eval-predict --json` document: ``{"predictors": {NAME: figures}, ...}``,
-    with null for an infinite or undefined figure (JSON has no infinity)."""
+    with null for an infinite or undefined figure (JSON has no infinity). With
+    ``hit_box`` (the hit-volume protocol) it has ``hit_box`` [x_min, x_max, y_min, y_max,
+    z_min, z_max] and ``hit_policy`` too (``strike_x``: the caller's, None but for the
+    ``plane`` policy)."""
     protocol = ({'lead_time_s': lead_time} if lead_time is not None
                 else {'observations': observations})
     doc = {'predictors': results, 'file': str(path), 'strike_x': strike_x,
            'protocol': protocol, 'input': stamps, 'figures': TABLE_NOTE}
+    if hit_box is not None:
+        policy = hit_policy or HitPolicy()
+        doc.update(hit_box=hit_box.as_list(), hit_policy=policy.name,
+                   figures=HIT_TABLE_NOTE)
     return plain(doc)
 
 
@@ -154,16 +232,18 @@ def _cell(value, fmt: str) -> str:
 
 
 def format_table(results: Dict[str, Dict[str, object]], title: str = '',
-                 note: bool = True) -> str:
-    """Markdown table of eval_file results, one row per predictor (figures' note below)."""
+                 note: bool = True, hit: bool = False) -> str:
+    """Markdown table of eval_file results, one row per predictor (figures' note below);
+    ``hit``: the hit-volume protocol's columns and note."""
+    columns = HIT_COLUMNS if hit else COLUMNS
     lines = [title, ''] if title else []
-    lines.append('| predictor | ' + ' | '.join(h for _, h, _ in COLUMNS) + ' |')
-    lines.append('|---' * (len(COLUMNS) + 1) + '|')
+    lines.append('| predictor | ' + ' | '.join(h for _, h, _ in columns) + ' |')
+    lines.append('|---' * (len(columns) + 1) + '|')
     for name, r in results.items():
-        cells = [_cell(r.get(key), fmt) for key, _, fmt in COLUMNS]
+        cells = [_cell(r.get(key), fmt) for key, _, fmt in columns]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
     if note:
-        lines += ['', TABLE_NOTE]
+        lines += ['', HIT_TABLE_NOTE if hit else TABLE_NOTE]
     return '\n'.join(lines)
 
 

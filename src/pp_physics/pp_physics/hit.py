@@ -4,8 +4,11 @@ on the ball's flight through it after its bounce on the robot's half.
 The hit volume (:class:`HitBox`) is the box of the ball centre the robot can reach at the
 hit, in the ``table`` frame (REP 103: +x toward the opponent, +y to the robot's left, +z
 up; z over the playing surface). Its defaults are the racket planner's workspace box
-(pp_racket.workspace.Workspace takes them from here): x in [-0.2, 0.8] m (behind the
-robot's end line to 0.8 m into its half), |y| <= 0.9 m, z in [0.0, 0.8] m.
+(pp_racket.workspace.Workspace takes it from here: x in [-0.2, 0.8] m, behind the robot's
+end line to 0.8 m into its half, |y| <= 0.9 m, z in [0.0, 0.8] m) less
+:data:`HIT_MARGIN` (0.02 m) on every side, since that box bounds the racket centre too,
+one ball radius from the ball centre: x in [-0.18, 0.78] m, |y| <= 0.88 m, z in [0.02,
+0.78] m.
 
 A flight is given as samples: times (N,) [s], ball centres (N, 3) [m] and, where known,
 velocities (N, 3) [m/s], with the time of the bounce on the robot's half. Only the part
@@ -40,10 +43,19 @@ import numpy as np
 
 Range = Tuple[float, float]
 
-#: [m] the hit volume's defaults (the racket planner's workspace box)
+#: [m] the racket planner's workspace box (pp_racket.workspace.Workspace's defaults)
 X_RANGE: Range = (-0.2, 0.8)
 Y_RANGE: Range = (-0.9, 0.9)
 Z_RANGE: Range = (0.0, 0.8)
+#: [m] the racket centre lies one ball radius from the ball centre along the face normal,
+#: and the workspace box bounds both: the hit volume is the box less this on every side
+HIT_MARGIN = 0.02
+
+
+def inset(r: Range, margin: float = HIT_MARGIN) -> Range:
+    """The range ``r`` less ``margin`` at both ends."""
+    return (round(r[0] + margin, 9), round(r[1] - margin, 9))
+
 
 POLICY_PLANE, POLICY_RISING, POLICY_APEX, POLICY_FALLING = 'plane', 'rising', 'apex', 'falling'
 POLICIES = (POLICY_PLANE, POLICY_RISING, POLICY_APEX, POLICY_FALLING)
@@ -72,9 +84,9 @@ def _range(name: str, value) -> Range:
 class HitBox:
     """The box of the ball centre at the hit [m], table frame."""
 
-    x_range: Range = X_RANGE
-    y_range: Range = Y_RANGE
-    z_range: Range = Z_RANGE
+    x_range: Range = inset(X_RANGE)
+    y_range: Range = inset(Y_RANGE)
+    z_range: Range = inset(Z_RANGE)
 
     def __post_init__(self) -> None:
         for name in ('x_range', 'y_range', 'z_range'):
@@ -157,8 +169,10 @@ def played_part(times: np.ndarray, points: np.ndarray, t_bounce: float) -> slice
     return slice(start, stop)
 
 
-def _at(times, points, velocities, i: int, a: float) -> Tuple[float, np.ndarray,
-                                                                Optional[np.ndarray]]:
+_Point = Tuple[float, np.ndarray, Optional[np.ndarray]]
+
+
+def _at(times, points, velocities, i: int, a: float) -> _Point:
     """The flight a fraction ``a`` of the way from sample i to sample i + 1."""
     t = float(times[i] + a * (times[i + 1] - times[i]))
     p = points[i] + a * (points[i + 1] - points[i])
@@ -168,9 +182,9 @@ def _at(times, points, velocities, i: int, a: float) -> Tuple[float, np.ndarray,
     return t, p, v
 
 
-def _sample(times, points, velocities, i: int):
-    return float(times[i]), points[i].copy(), (None if velocities is None
-                                                 else velocities[i].copy())
+def _sample(times, points, velocities, i: int) -> _Point:
+    v = None if velocities is None else velocities[i].copy()
+    return float(times[i]), points[i].copy(), v
 
 
 def _crossing(times, points, velocities, axis: int, level: float, direction: int,
@@ -245,12 +259,16 @@ def _boundary(times, points, velocities, box: HitBox, i: int, entering: bool):
 
 
 def choose_hit(times, points, velocities, t_bounce: Optional[float], box: HitBox,
-               policy: HitPolicy) -> Tuple[str, Optional[HitChoice]]:
+               policy: HitPolicy, t_min: Optional[float] = None
+               ) -> Tuple[str, Optional[HitChoice]]:
     """(:data:`HIT`, the hit) of a sampled flight under ``policy``, else
     (:data:`NEVER_ENTERS` or :data:`UNDETERMINED`, None); see the module doc.
 
     ``times`` (N,) [s], ``points`` (N, 3) [m], ``velocities`` (N, 3) [m/s] or None;
-    ``t_bounce``: the bounce on the robot's half (None: no bounce, never enters)."""
+    ``t_bounce``: the bounce on the robot's half (None: no bounce, never enters);
+    ``t_min`` [s]: the earliest time the robot can hit (its lead time from now): the
+    flight before it is not played, so that the policy's point, or the entry into the
+    box, is the earliest reachable one."""
     if t_bounce is None or len(times) == 0:
         return NEVER_ENTERS, None
     times = np.asarray(times, dtype=float)
@@ -261,6 +279,8 @@ def choose_hit(times, points, velocities, t_bounce: Optional[float], box: HitBox
             velocities = None
     part = played_part(times, points, float(t_bounce))
     i0, i1 = part.start, part.stop
+    if t_min is not None:
+        i0 = max(i0, int(np.searchsorted(times, t_min, side='left')))
     if i1 - i0 < 2:
         return UNDETERMINED, None
     if policy.name == POLICY_PLANE:

@@ -94,9 +94,10 @@ def samples(values, name: str = 'positions') -> np.ndarray:
 
 
 def prediction_to_msg(pred: Prediction, header, trajectory_id: int, strike_x: float,
-                      processing_time: float) -> PredictedTrajectory:
+                      processing_time: float, hit=None) -> PredictedTrajectory:
     """A Prediction as a PredictedTrajectory, stamped like the latest state used;
-    ``processing_time`` [s] is the predictor's compute time."""
+    ``processing_time`` [s] is the predictor's compute time; ``hit``: the
+    pp_predict.hit.HitChooser that chose its hit (its box and height go with it)."""
     msg = PredictedTrajectory()
     msg.header = header
     msg.trajectory_id = int(trajectory_id)
@@ -128,5 +129,12 @@ def prediction_to_msg(pred: Prediction, header, trajectory_id: int, strike_x: fl
         msg.strike_spin = Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2]))
         if pred.strike_spin_covariance is not None:
             msg.strike_spin_covariance = flat(pred.strike_spin_covariance)
+    msg.hit_policy = pred.hit_policy
+    if hit is not None and pred.hit_policy != 'plane':
+        msg.hit_box = [float(v) for v in hit.box.as_list()]
+        msg.hit_height = float(hit.policy.height)
+    if pred.hit_probability is not None:
+        msg.hit_probability_valid = True
+        msg.hit_probability = float(pred.hit_probability)
     msg.processing_time = float(processing_time)
     return msg

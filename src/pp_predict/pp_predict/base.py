@@ -65,6 +65,9 @@ class Prediction:
     #: bounce (1.0 for a hit on the predicted flight; None: the plane protocol)
     hit_policy: str = 'plane'
     hit_probability: Optional[float] = None
+    #: the ball will not enter the hit volume after its bounce (pp_predict.hit): the
+    #: prediction's answer, not a refusal
+    no_hit: bool = False
 
 
 class Predictor:

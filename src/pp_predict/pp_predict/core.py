@@ -25,7 +25,15 @@ can drive it with any sequence of states:
      published;
    * a prediction without a strike that says why (``Prediction.reason``, e.g. a network's
      inputs outside its training range): published without the strike, counted in
-     ``declined`` and reported through ``on_decline``.
+     ``declined`` and reported through ``on_decline``;
+   * a "no hit" (``Prediction.no_hit``: the ball will not enter the hit volume after its
+     bounce, with the stated confidence; pp_predict.hit): published without the strike,
+     counted in ``no_hit``, not warned about (a ball that does not come is no fault).
+
+5. its hit (``hit``, a pp_predict.hit.HitChooser): under a volume policy the point the
+   policy chooses on the flight sampled through the hit volume, with its covariance;
+   under ``plane`` the predictor's crossing of x = ``strike_x``. Under a volume policy
+   a flight is over once past the box's far side (x < x_min) after its bounce.
 
 Bad input is counted in ``faults`` (a FaultLog of ``PREDICTOR_FAULTS``; the node logs the
 lines it says are due). ``predictor``, ``strike_x``, ``observations`` and
@@ -42,8 +50,10 @@ from pp_msgs.msg import BallState, PredictedTrajectory
 from pp_physics.envelope import Envelope
 from pp_predict.adapters import (prediction_problem, prediction_to_msg,
                                  state_covariance_from_msg, state_from_msg)
+from pp_physics.hit import HitPolicy, POLICY_PLANE
 from pp_predict.base import Predictor
 from pp_predict.flights import FLIGHT_FAULTS, FlightBook, MAX_STAMP_JUMP, MIN_FLIGHT_SPEED
+from pp_predict.hit import HitChooser
 
 #: the kinds of bad input the core counts: a message it cannot read, the flight book's
 #: kinds, a malformed covariance (the state is kept, with the default noise), numpy
@@ -70,11 +80,15 @@ class PredictorCore:
                  observations: int = OBSERVATIONS, max_observations: int = MAX_OBSERVATIONS,
                  envelope: Optional[Envelope] = None, max_jump: float = MAX_STAMP_JUMP,
                  min_speed: float = MIN_FLIGHT_SPEED, on_failure: Report = _ignore,
-                 on_decline: Report = _ignore, timer: Callable[[], float] = time.perf_counter):
+                 on_decline: Report = _ignore, timer: Callable[[], float] = time.perf_counter,
+                 hit: Optional[HitChooser] = None):
         """``envelope``, ``max_jump`` [s], ``min_speed`` [m/s]: the flight book's checks
         (pp_predict.flights.FlightBook). ``on_failure``, ``on_decline``: where the warning
-        line of a failed and of a declined prediction goes (with the running count)."""
-        self.predictor = predictor
+        line of a failed and of a declined prediction goes (with the running count).
+        ``hit``: how the hit is chosen (pp_predict.hit.HitChooser; None: the strike plane
+        x = ``strike_x``, paper 000's protocol)."""
+        self.hit = hit if hit is not None else HitChooser(policy=HitPolicy(POLICY_PLANE))
+        self.predictor = self.hit.prepare(predictor)
         self.faults = FaultLog(PREDICTOR_FAULTS)
         self.flights = FlightBook(envelope=envelope, max_jump=max_jump, min_speed=min_speed,
                                   faults=self.faults)
@@ -85,11 +99,17 @@ class PredictorCore:
         self.received = 0           #: states (and unreadable messages) seen
         self.failures = 0           #: predictions the predictor refused (ValueError)
         self.declined = 0           #: predictions published without a strike, with a reason
+        self.no_hit = 0             #: predictions saying the ball will not enter the volume
 
     def switch(self, predictor: Predictor) -> None:
         """Use ``predictor`` from now on; every kept flight is predicted again."""
-        self.predictor = predictor
+        self.predictor = self.hit.prepare(predictor)
         self.flights.restart()
+
+    def set_hit(self, hit: HitChooser) -> None:
+        """Choose the hit by ``hit`` from now on (the predictor samples its flight for it)."""
+        self.hit = hit
+        self.hit.prepare(self.predictor)
 
     def on_malformed(self, topic: str, exc: Exception) -> None:
         """Count a message on ``topic`` that could not be read as a BallState."""
@@ -116,7 +136,9 @@ class PredictorCore:
         except BadInput:
             return None                             # counted by the flight book
         strike_x = self.strike_x
-        window = self.flights.window(traj_id, strike_x, self.observations,
+        # the flight is over past the strike plane, or under a volume policy past the box
+        done_x = strike_x if self.hit.end_x is None else self.hit.box.x_range[0]
+        window = self.flights.window(traj_id, done_x, self.observations,
                                      self.max_observations, with_covariances=True)
         if window is None:
             return None
@@ -136,24 +158,29 @@ class PredictorCore:
             self.faults.add('numeric', f'prediction of flight {traj_id} failed: {exc!r}; '
                             'not published')
             return None
+        pred = self.hit.apply(pred)
         processing_time = self.timer() - t0
         problem = prediction_problem(pred)
         if problem is not None:
             self.faults.add('non_finite_prediction', f'prediction of flight {traj_id} by '
                             f'{pred.predictor}: {problem}; not published')
             return None
-        if pred.strike is None and pred.reason:
+        if pred.strike is None and pred.no_hit:
+            self.no_hit += 1            # the ball will not come: said in the message
+        elif pred.strike is None and pred.reason:
             self.declined += 1
             why = pred.reason
             if not why.startswith(pred.predictor):
                 why = f'{pred.predictor}: {why}'
             self.on_decline(f'no strike for flight {traj_id}, published without: {why} '
                             f'({self.declined} so far)')
-        return prediction_to_msg(pred, msg.header, traj_id, strike_x, processing_time)
+        return prediction_to_msg(pred, msg.header, traj_id, strike_x, processing_time,
+                                 self.hit)
 
     def report(self) -> Optional[str]:
         """The periodic summary line, or None while nothing went wrong."""
         if self.faults.total or self.failures or self.declined:
+            no_hit = f', no hit {self.no_hit}' if self.no_hit else ''
             return (f'received {self.received} states, bad input {self.faults.counts}, '
-                    f'failed predictions {self.failures}, declined {self.declined}')
+                    f'failed predictions {self.failures}, declined {self.declined}{no_hit}')
         return None

@@ -16,7 +16,8 @@ over the points). Below ``1 - no_hit_confidence`` the prediction says "no hit" (
 strike, the reason and the probability); otherwise its hit is the point where that chance
 is largest, with its covariance: a ball that may come is planned for, and the planner's
 workspace check says whether it can be reached. A hit on the predicted flight has
-``hit_probability`` 1.
+``hit_probability`` 1; so has one whose sampled flight ends inside the box before the
+policy's point (its last sampled point there is the hit).
 """
 
 import math
@@ -99,21 +100,30 @@ class HitChooser:
             pred.reason = None
             return pred
         if status == UNDETERMINED:
-            pred.hit_probability = None
-            pred.reason = (f'{pred.predictor}: the predicted flight ends inside the hit '
-                           'volume before the hit policy\'s point')
+            # the sampled flight ends in the box before the policy's point (a horizon):
+            # the ball comes, so its last sampled point in the box is the hit
+            part = played_part(np.asarray(pred.sample_times), np.asarray(pred.points),
+                               bounce_t)
+            k = part.stop - 1
+            v = None if pred.velocities is None else pred.velocities[k]
+            pred.hit_probability = 1.0
+            self._set(pred, float(pred.sample_times[k]), pred.points[k], v, plane_spin_cov)
+            pred.reason = None if pred.strike is not None else (
+                f'{pred.predictor}: the predicted flight has no velocities to hit by')
             return pred
         best = self._most_likely(pred, bounce_t)
         if best is None:
-            pred.hit_probability = None if pred.bounce is not None else 0.0
-            pred.reason = (f"{pred.predictor}: no hit: the predicted flight has no bounce on "
-                           "the robot's half" if pred.bounce is None else
+            pred.no_hit = True
+            pred.hit_probability = None
+            pred.reason = (f'{pred.predictor}: no hit: the predicted flight has no bounce on '
+                           'its way to the robot' if pred.bounce is None else
                            f'{pred.predictor}: no hit: the predicted flight does not enter '
                            'the hit volume after its bounce (no covariance to weigh it)')
             return pred
         prob, k = best
         pred.hit_probability = prob
         if prob < 1.0 - self.no_hit_confidence:
+            pred.no_hit = True
             pred.reason = (f'{pred.predictor}: no hit: the predicted flight does not enter '
                            f'the hit volume after its bounce (chance it does: {prob:.1%}, '
                            f'confidence {self.no_hit_confidence:g})')

@@ -2,9 +2,8 @@
 
 Subscribes `state_topic` (pp_msgs/BallState), collects each flight by its trajectory id,
 predicts as soon as `observations` states of it have arrived and again on every new
-state, until the ball is past the strike plane; publishes `prediction_topic`
-(pp_msgs/PredictedTrajectory, stamped like the latest state used, with the strike-plane
-crossing).
+state, until the ball is past the hit volume; publishes `prediction_topic`
+(pp_msgs/PredictedTrajectory, stamped like the latest state used, with the hit).
 
 Each state's `position_covariance` goes with it to the predictor
 (`Predictor.predict_with_covariance`: `physics/ekf` uses it as the measurement noise, the
@@ -30,6 +29,13 @@ time: the node switches without restarting; an unknown name is refused with the 
 known ones and the old predictor stays. `strike_x`, `observations` and `max_observations`
 may change at run time too.
 
+The hit (pp_predict.hit): `hit_policy` (pp_physics.hit.POLICIES, default `rising`)
+chooses it on the flight sampled through the hit volume `hit_box` (read-only, the
+planner's workspace box), `hit_height` is the height of `rising` and `falling`, and a
+prediction says "no hit" (no strike, `hit_probability` below 1 - `no_hit_confidence`)
+only for a ball that will not enter the volume after its bounce; `plane` is paper 000's
+strike plane x = `strike_x`. All but the box may change at run time.
+
 All of this is pp_predict.core.PredictorCore (no rclpy); the node declares the parameters,
 subscribes and publishes, passes each message to the core and logs what it reports.
 """
@@ -45,12 +51,16 @@ from pp_common.ros_qos import STREAM_QOS
 from pp_msgs.msg import BallState, PredictedTrajectory
 from pp_physics.envelope import Envelope, ENVELOPE_PARAMETERS
 from pp_physics.geometry import NET_X
+from pp_physics.hit import DEFAULT_HEIGHT, DEFAULT_POLICY, HitBox, HitPolicy, POLICIES
 from pp_predict.core import MAX_OBSERVATIONS, OBSERVATIONS, PredictorCore, STRIKE_X
 from pp_predict.flights import MAX_STAMP_JUMP, MIN_FLIGHT_SPEED
+from pp_predict.hit import HitChooser, NO_HIT_CONFIDENCE
 from pp_predict.registry import make_predictor, predictor_names
 
 #: the parameters the core reads on every state, which may change at run time
 _CORE_PARAMS = ('strike_x', 'observations', 'max_observations')
+#: the parameters of the hit choice, which may change at run time
+_HIT_PARAMS = ('hit_policy', 'hit_height', 'no_hit_confidence', 'strike_x')
 
 
 class PredictorNode(Node):
@@ -69,6 +79,18 @@ class PredictorNode(Node):
                 'states of a flight before its first prediction', int_range=(3, 200)))
             self.declare_parameter('max_observations', MAX_OBSERVATIONS, descriptor(
                 'most recent states passed to the predictor', int_range=(3, 1000)))
+            self.declare_parameter('hit_policy', DEFAULT_POLICY, descriptor(
+                f'how the hit is chosen on the flight through the hit volume, one of '
+                f'{list(POLICIES)} (pp_physics.hit; plane: the crossing of x = strike_x)'))
+            self.declare_parameter('hit_height', DEFAULT_HEIGHT, descriptor(
+                'ball centre height above the playing surface of the rising and falling '
+                'policies [m]', float_range=(0.02, 1.0)))
+            self.declare_parameter('hit_box', HitBox().as_list(), descriptor(
+                'hit volume of the ball centre (x_min, x_max, y_min, y_max, z_min, z_max) '
+                '[m], table frame (the workspace box of the planner)', **ro))
+            self.declare_parameter('no_hit_confidence', NO_HIT_CONFIDENCE, descriptor(
+                'a prediction says "no hit" only when the chance that the ball enters the '
+                'hit volume after its bounce is below 1 minus this', float_range=(0.5, 0.999)))
             self.declare_parameter('state_topic', 'ball/state', descriptor(
                 'BallState input', **ro))
             self.declare_parameter('prediction_topic', 'ball/prediction', descriptor(
@@ -89,11 +111,13 @@ class PredictorNode(Node):
             name = self.get_parameter('predictor').value
             g = self.get_parameter
             predictor = make_predictor(name)
+            self.hit_box = HitBox.from_list(g('hit_box').value)
+            hit = self._chooser({p: g(p).value for p in _HIT_PARAMS})
         self.core = PredictorCore(
             predictor, g('strike_x').value, g('observations').value,
             g('max_observations').value, envelope, g('max_stamp_jump').value,
             g('min_flight_speed').value, on_failure=self._warn_failure,
-            on_decline=self._warn_decline)
+            on_decline=self._warn_decline, hit=hit)
         self.pub = self.create_publisher(PredictedTrajectory, g('prediction_topic').value,
                                          STREAM_QOS)
         self.sub = checked_subscription(self, BallState, g('state_topic').value,
@@ -101,24 +125,35 @@ class PredictorNode(Node):
         ValidatedParameters(self, self._validate, self._apply)
         self.create_timer(5.0, self._report)
         self.get_logger().info(f'predictor {name}: {self.sub.topic_name} -> '
-                               f'{self.pub.topic_name}')
+                               f'{self.pub.topic_name}, hit policy {hit.policy.name}')
 
-    @staticmethod
-    def _validate(params):
+    def _chooser(self, values) -> HitChooser:
+        """The hit choice of parameter values (ValueError names a bad one)."""
+        policy = HitPolicy(values['hit_policy'], plane_x=float(values['strike_x']),
+                           height=float(values['hit_height']))
+        return HitChooser(self.hit_box, policy, float(values['no_hit_confidence']))
+
+    def _validate(self, params):
         """What the update changes: the core's settings, and (name, predictor) for a new
-        `predictor` (ValueError if unknown)."""
+        `predictor` (ValueError if unknown), a new hit choice for a hit parameter."""
         change = {}
         for p in params:
             if p.name == 'predictor':
                 change['predictor'] = p.value, make_predictor(p.value)
             elif p.name in _CORE_PARAMS:
                 change[p.name] = p.value
+        if any(p.name in _HIT_PARAMS for p in params):
+            values = {k: self.get_parameter(k).value for k in _HIT_PARAMS}
+            values.update({p.name: p.value for p in params if p.name in _HIT_PARAMS})
+            change['hit'] = self._chooser(values)
         return change
 
     def _apply(self, change):
         for key in _CORE_PARAMS:
             if key in change:
                 setattr(self.core, key, change[key])
+        if 'hit' in change:
+            self.core.set_hit(change['hit'])
         if 'predictor' in change:
             name, predictor = change['predictor']
             self.core.switch(predictor)

@@ -36,6 +36,7 @@ from geometry_msgs.msg import Point, PointStamped, PoseStamped, TwistStamped, Ve
 
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
+from pp_physics.hit import choose_hit, HIT, HitBox, HitPolicy, POLICY_PLANE
 from pp_physics.params import BallParams, GRAVITY
 from pp_physics.racket_pose import racket_centre, racket_quaternion
 from pp_racket.base import RacketPlan, StrikeRequest
@@ -74,11 +75,13 @@ def _vector(v) -> Vector3:
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
-def strike_acceleration(msg: PredictedTrajectory) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+def strike_acceleration(msg: PredictedTrajectory, t_hit: Optional[float] = None
+                        ) -> Optional[Tuple[np.ndarray, np.ndarray]]:
     """(acceleration (3,) [m/s^2], velocity (3,) [m/s]) of the ball at the strike, from
     the predicted velocities: the finite difference of ``velocities`` (flat, x0 y0 z0 x1
-    ...) over ``sample_times`` of the consecutive pair nearest the strike time after the
-    bounce, and the mean velocity of that pair. None when the velocities are not 3 values
+    ...) over ``sample_times`` of the consecutive pair nearest the strike time (or
+    ``t_hit`` [s], same clock as the stamp) after the bounce, and the mean velocity of
+    that pair. None when the velocities are not 3 values
     per sample time, or there is no pair within ``A_Z_WINDOW`` whose vertical acceleration
     lies within ``A_Z_PLAUSIBLE`` of -g (a pair across a bounce)."""
     times = np.asarray(msg.sample_times, dtype=float)
@@ -86,7 +89,7 @@ def strike_acceleration(msg: PredictedTrajectory) -> Optional[Tuple[np.ndarray, 
         return None
     vel = np.asarray(msg.velocities, dtype=float).reshape(-1, 3)
     t0 = from_time(msg.header.stamp)
-    t_strike = from_time(msg.strike_time) - t0
+    t_strike = (from_time(msg.strike_time) if t_hit is None else t_hit) - t0
     t_bounce = from_time(msg.bounce_time) - t0 if msg.bounce_valid else -math.inf
     best, out = math.inf, None
     for k in range(len(times) - 1):
@@ -153,8 +156,54 @@ def strike_sigma(msg: PredictedTrajectory) -> Optional[float]:
     return float(np.sqrt(max(float(np.linalg.eigvalsh(cov)[-1]), 0.0)))
 
 
+def planner_hit(msg: PredictedTrajectory, box: HitBox, policy: Optional[HitPolicy],
+                t_min: Optional[float] = None):
+    """The hit the planner chooses on a prediction's sampled flight: None to take the
+    prediction's own (``policy`` None; a prediction that does not say how it chose, empty
+    ``hit_policy``; one that chose by the same policy in the same box: its hit comes with
+    its covariance), else the :class:`~pp_physics.hit.HitChoice` of ``policy`` in ``box``
+    on the samples after the predicted bounce (pp_physics.hit.choose_hit). Where the
+    samples give none, the prediction's own hit if it has one (None), else False (no
+    strike). ``t_min`` [s]: the earliest hit the robot can make (now + its lead time):
+    a prediction's own hit before it is chosen again from ``t_min`` on (the earliest
+    reachable point of the policy). ValueError names malformed samples."""
+    if policy is None or not msg.hit_policy:
+        return None
+    early = (t_min is not None and msg.strike_valid
+             and from_time(msg.strike_time) < t_min)
+    if _same_hit(msg, box, policy) and not early:
+        return None
+    times = np.asarray(msg.sample_times, dtype=float)
+    if not msg.bounce_valid or len(times) < 2:
+        return None if msg.strike_valid else False
+    t0 = from_time(msg.header.stamp)
+    points = np.asarray(msg.positions, dtype=float).reshape(-1, 3) \
+        if len(msg.positions) == 3 * len(times) else None
+    if points is None:
+        raise ValueError(f'positions must hold 3 values per sample time ({len(times)}), '
+                         f'got {len(msg.positions)}')
+    vel = np.asarray(msg.velocities, dtype=float).reshape(-1, 3) \
+        if len(msg.velocities) == 3 * len(times) else None
+    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(times))):
+        raise ValueError('the sampled flight is not finite')
+    status, choice = choose_hit(times + t0, points, vel, from_time(msg.bounce_time), box,
+                                policy, t_min)
+    if status == HIT and choice.velocity is not None:
+        return choice
+    return None if msg.strike_valid else False
+
+
+def _same_hit(msg: PredictedTrajectory, box: HitBox, policy: HitPolicy) -> bool:
+    if msg.hit_policy != policy.name:
+        return False
+    if policy.name == POLICY_PLANE:
+        return abs(msg.strike_plane_x - policy.plane_x) < 1e-9
+    return (abs(msg.hit_height - policy.height) < 1e-9
+            and np.allclose(list(msg.hit_box), box.as_list(), atol=1e-9))
+
+
 def strike_request(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
-                   spin_source: str = SPIN_AUTO
+                   spin_source: str = SPIN_AUTO, hit=None
                    ) -> Tuple[Optional[StrikeRequest], str]:
     """(request, spin used) of a prediction to land on `target`: hit point =
     strike_point, incoming velocity = strike_velocity, t_hit = strike_time, a_z from the
@@ -163,22 +212,27 @@ def strike_request(msg: PredictedTrajectory, target, ball: BallParams = _BALL,
     :func:`spin_from_acceleration` with the nominal `ball`). The spin used is one of
     :data:`SPIN_USED` (``none``: the spin is unknown, None). (None, ``none``) when the
     prediction has no strike (strike_valid false). ValueError names a malformed field or
-    an unknown `spin_source`."""
+    an unknown `spin_source`. ``hit``: the planner's own hit (:func:`planner_hit`: a
+    HitChoice replaces the strike's time, point and velocity; False: no strike; None:
+    the prediction's)."""
     check_spin_source(spin_source)
-    if not msg.strike_valid:
+    if hit is False or (hit is None and not msg.strike_valid):
         return None, SPIN_NONE
-    hit = _vec(msg.strike_point)
-    vel = _vec(msg.strike_velocity)
+    own = hit
+    if own is not None:
+        hit, vel = np.asarray(own.point, dtype=float), np.asarray(own.velocity, dtype=float)
+    else:
+        hit, vel = _vec(msg.strike_point), _vec(msg.strike_velocity)
     if not np.all(np.isfinite(hit)):
         raise ValueError(f'strike_point is not finite: {hit.tolist()}')
     if not np.all(np.isfinite(vel)):
         raise ValueError(f'strike_velocity is not finite: {vel.tolist()}')
     if not np.any(vel):
         raise ValueError('strike_velocity is zero')
-    t_hit = from_time(msg.strike_time)
+    t_hit = from_time(msg.strike_time) if own is None else float(own.t)
     if not t_hit > 0.0:
         raise ValueError('strike_time is zero')
-    est = strike_acceleration(msg)
+    est = strike_acceleration(msg, t_hit)
     a_z = -GRAVITY if est is None else float(est[0][2])
     w, used = None, SPIN_NONE
     if spin_source in (SPIN_AUTO, SPIN_PREDICTION):

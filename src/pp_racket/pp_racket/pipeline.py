@@ -35,13 +35,15 @@ the checks and the gate as any other). Time comes from ``clock()`` [s], the node
 import time
 import warnings
 from collections import Counter
-from typing import Callable, List
+from typing import Callable, List, Optional
 
 from pp_common.faults import FaultLog
 from pp_common.stamps import from_time
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
-from pp_racket.adapters import (cancel_goal, check_spin_source, goal_to_msg, SPIN_AUTO,
-                                SPIN_USED, STATUS_CODES, strike_request, strike_sigma)
+from pp_physics.hit import HitBox, HitPolicy, inset
+from pp_racket.adapters import (cancel_goal, check_spin_source, goal_to_msg, planner_hit,
+                                SPIN_AUTO, SPIN_USED, STATUS_CODES, strike_request,
+                                strike_sigma)
 from pp_racket.base import NoSolution, Planner, PlannerConfig
 from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook
 from pp_racket.safety import gate
@@ -80,12 +82,19 @@ class PlannerCore:
     def __init__(self, planner: Planner, planner_name: str, planner_config: PlannerConfig,
                  workspace: Workspace, book: GoalBook, targets: TargetSelector,
                  clock: Callable[[], float], frame_id: str = 'table',
-                 spin_source: str = SPIN_AUTO, on_refusal: Refusal = _ignore):
+                 spin_source: str = SPIN_AUTO, on_refusal: Refusal = _ignore,
+                 hit_policy: Optional[HitPolicy] = None):
         self.planner, self.planner_name = planner, planner_name
         self.planner_config, self.workspace = planner_config, workspace
         self.book, self.targets, self.clock = book, targets, clock
         self.frame_id, self.spin_source = frame_id, check_spin_source(spin_source)
         self.on_refusal = on_refusal
+        #: the planner's hit policy (None: the prediction's hit), chosen in the workspace box
+        self.hit_policy = hit_policy
+        # the ball centre's box: the workspace box less the racket's offset from it
+        r = planner_config.ball.radius
+        self.hit_box = HitBox(inset(workspace.x_range, r), inset(workspace.y_range, r),
+                              inset(workspace.z_range, r))
         self.radius = planner_config.ball.radius
         self.counts = Counter()
         self.faults = FaultLog(PLANNER_FAULTS)
@@ -107,11 +116,16 @@ class PlannerCore:
                 raise ValueError(f'frame_id {msg.header.frame_id!r} is not '
                                  f'{self.frame_id!r}')
             tid = int(msg.trajectory_id)
+            # the earliest hit it can make: its lead time and the first goal's send margin
+            t_min = now + self.workspace.lead_time + self.book.config.send_margin
+            own = planner_hit(msg, self.hit_box, self.hit_policy, t_min)
+            has_strike = msg.strike_valid if own is None else own is not False
             # a ball takes its pattern target once it has a strike to plan
-            target = self.targets.target_for(tid)[0] if msg.strike_valid else NO_TARGET
+            target = self.targets.target_for(tid)[0] if has_strike else NO_TARGET
             request, spin = strike_request(msg, target, self.planner_config.ball,
-                                           self.spin_source)
-            sigma = strike_sigma(msg) if request is not None else None
+                                           self.spin_source, own)
+            # the prediction's covariance is of its own hit
+            sigma = strike_sigma(msg) if request is not None and own is None else None
         except ValueError as exc:
             self.refuse('prediction rejected', str(exc))
             return []

@@ -25,19 +25,26 @@ that it follows the world's /clock like the predictions' stamps.
 `strike_spin` when `strike_spin_valid`, else the estimate from its velocities) says where
 the planner's incoming spin comes from; each plan counts the source used (`spin_prediction`,
 `spin_estimate`, `spin_none` in the report), and a change of the source used is logged.
-`planner`, `target_pattern`, `default_target`, `spin_source`, the send and re-plan parameters
-may change at run time (validated first, refused with the reason); the speed mode (free by
-default: the benchmark's best row), the return limits (`return.max_apex_height`,
-`return.min_net_clearance`: PlannerConfig) and the workspace limits (`workspace.*`: the
-fields of pp_racket.workspace.Workspace with their ranges) are read-only and checked at
-start: a bad or inconsistent value stops the node with one line saying which (exit 2).
-Refusals (an unreadable message, a prediction refused or stale, a target refused, a planner
-failure, a goal the gate refuses) are
-counted by kind in the core's FaultLog (pp_common.faults) and warned about at most once a
-second per kind, with the running count; the counts are in the report every 5 s.
+The hit point is the planner's choice on the predicted flight through the workspace box
+(pp_physics.hit): `hit_policy` (default `rising`: the first point rising through
+`hit_height` above the table; `apex`, `falling`, `plane` at x = `strike_x`, or
+`prediction`: the hit the prediction carries). A prediction that chose by the same
+policy, height and box gives its own hit, with its covariance (the predictor's defaults
+are the planner's); another is chosen on the prediction's samples after its bounce.
+`planner`, `target_pattern`, `default_target`, `spin_source`, the hit parameters, the send
+and re-plan parameters may change at run time (validated first, refused with the reason);
+the speed mode (free by default: the benchmark's best row), the return limits
+(`return.max_apex_height`, `return.min_net_clearance`: PlannerConfig) and the workspace
+limits (`workspace.*`: the fields of pp_racket.workspace.Workspace with their ranges) are
+read-only and checked at start: a bad or inconsistent value stops the node with one line
+saying which (exit 2). Refusals (an unreadable message, a prediction refused or stale, a
+target refused, a planner failure, a goal the gate refuses) are counted by kind in the
+core's FaultLog (pp_common.faults) and warned about at most once a second per kind, with
+the running count; the counts are in the report every 5 s.
 """
 
 import time
+from typing import Optional
 
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from rclpy.node import Node
@@ -47,6 +54,7 @@ from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
 from pp_common.ros_qos import reliable, RELIABLE_QOS
 from pp_msgs.msg import PredictedTrajectory, StrikeGoal
+from pp_physics.hit import DEFAULT_HEIGHT, DEFAULT_PLANE_X, DEFAULT_POLICY, HitPolicy, POLICIES
 from pp_racket.adapters import (check_spin_source, pose_pair, SPIN_AUTO, SPIN_SOURCES,
                                 STATUS_NAMES, target_from_msg)
 from pp_racket.base import MAX_APEX_HEIGHT, MIN_NET_CLEARANCE, PlannerConfig, SPEED_MODES
@@ -66,6 +74,10 @@ REPORT_PERIOD = 5.0
 _GOAL_PARAMS = ('send_sigma', 'send_margin', 'replan_period', 'replan_distance',
                 'lost_timeout')
 _TARGET_PARAMS = ('target_pattern', 'default_target')
+#: the parameters of the planner's hit choice; `hit_policy` HIT_FROM_PREDICTION takes the
+#: prediction's hit as it is
+_HIT_PARAMS = ('hit_policy', 'hit_height', 'strike_x')
+HIT_FROM_PREDICTION = 'prediction'
 
 
 class PlannerNode(Node):
@@ -117,6 +129,17 @@ class PlannerNode(Node):
                 f'incoming spin at the strike, one of {list(SPIN_SOURCES)}: auto = the '
                 "prediction's strike_spin when valid, else the estimate from its velocities; "
                 "prediction = the prediction's only; none = unknown")),
+            ('hit_policy', DEFAULT_POLICY, descriptor(
+                f'where to hit on the predicted flight through the workspace box, one of '
+                f'{list(POLICIES)} or prediction (the hit the prediction carries); a '
+                'prediction that chose by the same policy and box gives its own hit, with '
+                'its covariance (pp_physics.hit)')),
+            ('hit_height', DEFAULT_HEIGHT, descriptor(
+                'ball centre height above the playing surface of the rising and falling '
+                'policies [m]', float_range=(0.02, 1.0))),
+            ('strike_x', DEFAULT_PLANE_X, descriptor(
+                'strike plane x of the plane policy [m] (table frame)',
+                float_range=(-0.5, 1.37))),
             ('frame_id', 'table', descriptor('world frame of predictions and goals', **ro)),
             ('prediction_topic', 'ball/prediction', descriptor('PredictedTrajectory input',
                                                                **ro)),
@@ -172,8 +195,17 @@ class PlannerNode(Node):
         self.core = PlannerCore(
             make_planner(name, self.planner_config), name, self.planner_config,
             self.workspace, GoalBook(self._goal_config({})), self._make_targets({}),
-            self._now, frame_id=self.frame_id, spin_source=g('spin_source').value)
+            self._now, frame_id=self.frame_id, spin_source=g('spin_source').value,
+            hit_policy=self._hit_policy({}))
         self._spin_logged = None
+
+    def _hit_policy(self, new) -> Optional[HitPolicy]:
+        """The planner's hit policy of the parameters (None: the prediction's hit)."""
+        v = {k: new.get(k, self.get_parameter(k).value) for k in _HIT_PARAMS}
+        if v['hit_policy'] == HIT_FROM_PREDICTION:
+            return None
+        return HitPolicy(v['hit_policy'], plane_x=float(v['strike_x']),
+                         height=float(v['hit_height']))
 
     def _goal_config(self, new) -> GoalConfig:
         v = {k: new.get(k, self.get_parameter(k).value) for k in _GOAL_PARAMS}
@@ -197,6 +229,8 @@ class PlannerNode(Node):
             change['goals'] = self._goal_config(new)
         if 'spin_source' in new:
             change['spin_source'] = check_spin_source(new['spin_source'])
+        if any(k in new for k in _HIT_PARAMS):
+            change['hit_policy'] = self._hit_policy(new)
         return change
 
     def _apply(self, change):
@@ -213,6 +247,10 @@ class PlannerNode(Node):
         if 'spin_source' in change:
             core.spin_source = change['spin_source']
             self.get_logger().info(f'spin source {core.spin_source}')
+        if 'hit_policy' in change:
+            core.hit_policy = change['hit_policy']
+            self.get_logger().info('hit policy '
+                                   f'{getattr(core.hit_policy, "name", HIT_FROM_PREDICTION)}')
 
     @property
     def counts(self):

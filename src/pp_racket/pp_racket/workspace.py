@@ -35,6 +35,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from pp_physics.hit import X_RANGE, Y_RANGE, Z_RANGE
 from pp_racket.base import PlannerConfig, RacketPlan, SPEED_FIXED, StrikeRequest
 
 STATUS_OK = 'ok'
@@ -69,10 +70,10 @@ class Workspace:
     [deg], racket speed limit [m/s], lead time, horizon and prediction age [s] (see the
     module docstring for the defaults)."""
 
-    x_range: Range = _field((-0.2, 0.8), 'workspace box: x of the ball centre at the hit '
-                            'and of the racket centre, (min, max) [m]')
-    y_range: Range = _field((-0.9, 0.9), 'workspace box: y, (min, max) [m]')
-    z_range: Range = _field((0.0, 0.8), 'workspace box: z, (min, max) [m]')
+    x_range: Range = _field(X_RANGE, 'workspace box: x of the ball centre at the hit '
+                            'and of the racket centre, (min, max) [m]; the hit volume')
+    y_range: Range = _field(Y_RANGE, 'workspace box: y, (min, max) [m]')
+    z_range: Range = _field(Z_RANGE, 'workspace box: z, (min, max) [m]')
     max_alpha_deg: float = _field(75.0, 'largest |alpha| (face turned about z) [deg]',
                                   (0.0, 90.0))
     max_beta_deg: float = _field(75.0, 'largest |beta| (face tilted down/up) [deg]',

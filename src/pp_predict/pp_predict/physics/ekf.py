@@ -163,9 +163,9 @@ class EkfPredictor(Predictor):
 
     def _covariance_at(self, P: np.ndarray, t_ekf: float, x_ekf: Tuple[float, ...],
                        ro: Rollout, k_d: float, t_s: float) -> np.ndarray:
-        """The filter covariance ``P`` of state ``x_ekf`` at time ``t_ekf`` carried along the rollout (at its
-        drag ``k_d`` [1/m], through its table contacts) to ``t_s`` [s]: the full state
-        covariance there."""
+        """The filter covariance ``P`` of state ``x_ekf`` at time ``t_ekf`` carried along
+        the rollout (at its drag ``k_d`` [1/m], through its table contacts) to ``t_s``
+        [s]: the full state covariance there."""
         f = self.config.filter
         ball = f.ball
         cov = P.copy()
