@@ -31,8 +31,9 @@ For the three box policies the point must lie in the box: when the ball reaches 
 after leaving the box, the hit is the last point before it leaves (the exit); when it lies
 before the ball enters the box, the first point inside it (the entry). A flight whose
 played part never enters the box has no hit (:data:`NEVER_ENTERS`); one whose samples end
-inside the box before the policy's point is reached is :data:`UNDETERMINED` (a recording
-that stops too early, or a prediction's horizon).
+inside the box before the policy's point is reached, or before the ball has reached the
+box or passed it, is :data:`UNDETERMINED` (a recording that stops too early, or a
+prediction's horizon).
 """
 
 import math
@@ -292,6 +293,10 @@ def choose_hit(times, points, velocities, t_bounce: Optional[float], box: HitBox
         return HIT, _choice(hit, velocities is None, times, points, 'policy')
     inside = box.inside(points[i0:i1])
     if not inside.any():
+        last, before = points[i1 - 1], points[i1 - 2]
+        if (i1 == len(times) and box.x_range[1] < last[0] < before[0]
+                and box.y_range[0] <= last[1] <= box.y_range[1] and last[2] >= box.z_range[0]):
+            return UNDETERMINED, None     # the samples end on the way to the box: it may come
         return NEVER_ENTERS, None
     # the first run of samples inside the box, and the times it enters and leaves
     first = i0 + int(np.argmax(inside))

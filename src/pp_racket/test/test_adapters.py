@@ -254,3 +254,58 @@ def test_target_from_msg():
         target_from_msg(m, 'table')
     m.point.x = float('nan')
     assert target_from_msg(m, 'table') is None          # NaN clears, in any frame
+
+
+def flight_prediction(hit_policy='rising'):
+    """A physical flight after a bounce at x = 1.0 m (t = T0), sampled every 5 ms, its
+    strike the crossing of x = 0.4 m (as a plane predictor gives it)."""
+    from pp_physics.hit import HitBox
+    msg = PredictedTrajectory(trajectory_id=5, predictor='test', hit_policy=hit_policy)
+    msg.header.stamp = to_time(T0)
+    msg.header.frame_id = 'table'
+    t = np.arange(0.0, 0.4, 0.005)
+    msg.sample_times = t
+    msg.positions = np.column_stack([1.0 - 4.0 * t, 0.1 * t, 0.02 + 3.0 * t - 4.905 * t * t]
+                                    ).reshape(-1)
+    msg.velocities = np.column_stack([-4.0 + 0 * t, 0.1 + 0 * t, 3.0 - 9.81 * t]).reshape(-1)
+    msg.bounce_valid = True
+    msg.bounce_time = to_time(T0 - 1e-6)
+    msg.strike_valid = True
+    msg.strike_time = to_time(T0 + 0.15)
+    msg.strike_point = Point(x=0.4, y=0.015, z=0.36)
+    msg.strike_velocity = Vector3(x=-4.0, y=0.1, z=1.53)
+    msg.strike_plane_x = 0.4
+    if hit_policy != 'plane':
+        msg.hit_box = HitBox().as_list()
+        msg.hit_height = 0.2
+    return msg
+
+
+def test_the_planner_chooses_its_own_hit_on_the_samples():
+    from pp_physics.hit import HitBox, HitPolicy
+    from pp_racket.adapters import planner_hit
+    box = HitBox()
+    # the prediction chose by the planner's policy in its box: its own hit
+    assert planner_hit(flight_prediction('rising'), box, HitPolicy('rising')) is None
+    assert planner_hit(flight_prediction(''), box, HitPolicy('rising')) is None
+    assert planner_hit(flight_prediction('plane'), box, None) is None
+    # another policy: chosen on the samples, and the request takes it
+    msg = flight_prediction('plane')
+    hit = planner_hit(msg, box, HitPolicy('rising', height=0.2))
+    assert hit.point[2] == pytest.approx(0.2) and hit.t > T0 and hit.point[0] > 0.4
+    req = strike_request(msg, (2.1, 0.0, 0.0), hit=hit)[0]
+    assert req.hit_point.tolist() == hit.point.tolist() and req.t_hit == hit.t
+    assert math.isclose(req.ball_acceleration_z, -9.81, abs_tol=1e-6)
+    # the earliest the robot can hit: the prediction's hit (0.15 s) before it is chosen
+    # again from then on; one after it stands
+    assert planner_hit(flight_prediction('rising'), box, HitPolicy('rising'),
+                       T0 + 0.1) is None
+    late = planner_hit(flight_prediction('rising'), box, HitPolicy('rising'), T0 + 0.2)
+    assert late is not None and late.t >= T0 + 0.2
+    # no samples after a bounce: the prediction's own strike, else no strike
+    bare = flight_prediction('plane')
+    bare.bounce_valid = False
+    assert planner_hit(bare, box, HitPolicy('apex')) is None
+    bare.strike_valid = False
+    assert planner_hit(bare, box, HitPolicy('apex')) is False
+    assert strike_request(bare, (2.1, 0.0, 0.0), hit=False) == (None, 'none')
