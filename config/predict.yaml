@@ -2,6 +2,13 @@
 predictor:
   ros__parameters:
     predictor: physics/ekf
+    # the hit: the first point rising through hit_height above the table, on the flight
+    # through the hit volume (the planner's workspace box less 0.02 m); `plane` is paper
+    # 000's strike plane x = strike_x (pp_physics.hit, docs/PREDICTORS_PHYSICS.md)
+    hit_policy: rising
+    hit_height: 0.2
+    # a "no hit" only when the ball enters the volume with a chance under 1 - this
+    no_hit_confidence: 0.95
     strike_x: 0.4
     observations: 10
     max_observations: 80

@@ -41,6 +41,12 @@ planner:
     # the incoming spin at the strike: auto (the prediction's strike_spin when valid, else
     # the estimate from its predicted velocities), prediction, estimate or none
     spin_source: auto
+    # where to hit on the predicted flight through the workspace box: rising (through
+    # hit_height above the table), apex, falling, plane (x = strike_x) or prediction (the
+    # hit the prediction carries); never earlier than the lead time allows
+    hit_policy: rising
+    hit_height: 0.2
+    strike_x: 0.4
     frame_id: table
     prediction_topic: ball/prediction
     target_topic: racket/target

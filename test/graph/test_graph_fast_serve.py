@@ -59,12 +59,16 @@ def test_fast_serves_get_their_ok_goal_before_the_deadline(tmp_path):
     rng = np.random.default_rng(3)
     arrived = []          # (wall time, goal) of each goal, as the probe receives it
     with GraphHarness(tmp_path) as g:
+        # the hit at the strike plane x = 0.4 m, the truth's crossing (the goal timing
+        # does not depend on where the hit is chosen)
         g.start(NodeSpec('predictor', 'pp_predict.predictor_node',
-                         params_files=[str(config_path('predict.yaml'))]))
+                         params_files=[str(config_path('predict.yaml'))],
+                         parameters={'hit_policy': 'plane'}))
         g.start(NodeSpec('planner', 'pp_racket.planner_node',
                          params_files=[str(config_path('racket.yaml'))],
                          parameters={'use_sim_time': False, 'speed_mode': 'free',
-                                     'send_sigma': 0.0, 'send_margin': SEND_MARGIN}))
+                                     'send_sigma': 0.0, 'send_margin': SEND_MARGIN,
+                                     'hit_policy': 'plane'}))
         g.node.create_subscription(StrikeGoal, 'strike_goal',
                                    lambda m: arrived.append((time.time(), m)), RELIABLE_QOS)
         g.pub = g.publisher(BallState, 'ball/state', STREAM_QOS)

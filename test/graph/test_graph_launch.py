@@ -239,6 +239,7 @@ def test_an_outside_robot_driver_receives_the_planners_poses(tmp_path):
     assert driver_rc == 0
     poses = [ln.split() for ln in (tmp_path / 'driver.txt').read_text().splitlines()
              if ln.startswith('pose ')]
-    assert poses and all(abs(float(x) - 0.4) < 0.3 for _, _, x, _, _ in poses), poses
+    # racket centres inside the workspace box (x: pp_racket.workspace's default range)
+    assert poses and all(-0.2 <= float(x) <= 0.8 for _, _, x, _, _ in poses), poses
     for name in ('sim', 'cam_right', 'cam_left', 'cam_aux', 'fusion', 'predictor', 'planner'):
         assert f'{name}: exit code 0 (on SIGINT)' in text

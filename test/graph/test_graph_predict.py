@@ -1,4 +1,5 @@
-"""The predictor node in its own process: predictions from ball states, run-time switching."""
+"""The predictor node in its own process: predictions from ball states, its hit in the hit
+volume by the default policy and by the plane policy set at run time, run-time switching."""
 
 
 import numpy as np
@@ -9,6 +10,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from pp_bringup.processes import NodeSpec
 from pp_bringup.graph_harness import GraphHarness, position_states
 from pp_msgs.msg import BallState, PredictedTrajectory
+from pp_physics.hit import HitBox
 from pp_common.stamps import from_time
 from pp_sim.dataset import GeneratorConfig, generate
 from pp_sim.flight_samples import load_meta
@@ -63,6 +65,22 @@ def test_predictor_node_predicts_and_switches(tmp_path):
         assert first.predictor == 'physics/ekf'
         assert from_time(first.header.stamp) == from_time(msgs[9].header.stamp)
         assert last.bounce_valid and last.strike_valid
+        # the default hit: rising through 0.2 m in the hit volume, said in the message
+        assert last.hit_policy == 'rising' and last.hit_height == 0.2
+        assert list(last.hit_box) == HitBox().as_list()
+        assert last.hit_probability_valid and last.hit_probability == 1.0
+        hit = np.array([last.strike_point.x, last.strike_point.y, last.strike_point.z])
+        assert HitBox().contains(hit) and abs(hit[2] - 0.2) < 1e-6
+        # the plane policy set over DDS: paper 000's crossing of x = 0.4 m
+        assert set_param(g, client, 'hit_policy', 'plane').successful
+        bad = set_param(g, client, 'hit_policy', 'lob')
+        assert not bad.successful and "'rising'" in bad.reason
+        g.received['ball/prediction'].clear()
+        for m in list(states(flights[0], 2))[:30]:
+            pub.publish(m)
+        preds = g.wait_for_messages('ball/prediction', 21)
+        last = preds[20]
+        assert last.hit_policy == 'plane' and last.strike_valid and not any(last.hit_box)
         strike = truth[0]['strike']
         err = np.hypot(last.strike_point.y - strike['point'][1],
                        last.strike_point.z - strike['point'][2])

@@ -77,11 +77,14 @@ def test_the_planner_plans_with_the_predictors_spin_over_dds(tmp_path):
     config = PlannerConfig(speed_mode='free')     # racket.yaml's robot: free racket speed
     physics = make_planner('physics', config)
     with GraphHarness(tmp_path) as g:
+        # the strike plane's hit: the states end AHEAD before the crossing, and the
+        # spin matters there (the hit policies are the predictor graph test's)
         g.start(NodeSpec('predictor', 'pp_predict.predictor_node',
-                         parameters={'predictor': 'physics/ekf'}))
+                         parameters={'predictor': 'physics/ekf', 'hit_policy': 'plane'}))
         planner = g.start(NodeSpec('planner', 'pp_racket.planner_node',
                                    params_files=[RACKET_YAML],
-                                   parameters={'use_sim_time': False}))
+                                   parameters={'use_sim_time': False,
+                                               'hit_policy': 'plane'}))
         goals = g.received.setdefault('strike_goal', [])
         g.subscribe(StrikeGoal, 'strike_goal', qos=QoSProfile(depth=500))
         g.subscribe(PredictedTrajectory, 'ball/prediction', qos=QoSProfile(depth=500))

@@ -18,16 +18,19 @@ STRIKE_FILE_TAG = 'strike2'
 
 
 def dataset(n: int, seed: int, out_dir: Optional[Path] = None,
-            truth: str = 'in-model') -> Path:
+            truth: str = 'in-model', end_x: Optional[float] = None) -> Path:
     """A simulated trajectory CSV (generated once, then reused from build/data/); `truth`
-    'out-of-model': the physics no predictor shares (pp_sim.out_of_model)."""
+    'out-of-model': the physics no predictor shares (pp_sim.out_of_model); `end_x` [m]:
+    the flights are observed until the ball is behind this x (default the generator's,
+    -0.2 m; the hit-volume sets go on to -0.5 m, past the whole volume)."""
     from pp_sim.dataset import GeneratorConfig, generate
     out_dir = out_dir or repo_root() / 'build' / 'data'
     tag = SIM_FILE_TAG if truth == 'in-model' else OOM_FILE_TAG
-    stem = f'{tag}_n{n}_seed{seed}'
+    stem = f'{tag}_n{n}_seed{seed}' + ('' if end_x is None else f'_end{end_x:g}')
     path = Path(out_dir) / f'{stem}.csv'
     if not path.exists():
-        generate(GeneratorConfig(n=n, seed=seed, truth=truth), path)
+        extra = {} if end_x is None else {'end_x': float(end_x)}
+        generate(GeneratorConfig(n=n, seed=seed, truth=truth, **extra), path)
     return path
 
 

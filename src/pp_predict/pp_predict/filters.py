@@ -41,10 +41,18 @@ from pp_physics.flight import rk4_step_tuple
 from pp_physics.params import BallParams, TableParams
 from pp_predict.measurement import floor_covariance
 
+_LOG_2PI = math.log(2.0 * math.pi)
+
 #: (px, py, pz, vx, vy, vz, wx, wy, wz) [m, m/s, rad/s] with the spin in the ``table`` frame:
 #: the EKF's state and what :func:`pp_physics.flight.rk4_step_tuple` integrates (paper 002's
 #: predictor keeps its spin in the ball frame instead: ``physics.paper002.BallFrameState``)
 TableState = Tuple[float, ...]
+
+
+def _det3(m: List[List[float]]) -> float:
+    """Determinant of a 3x3 matrix given as nested lists."""
+    (a, b, c), (d, e, f), (g, h, i) = m
+    return a * (e * i - f * h) + b * (f * g - d * i) + c * (d * h - e * g)
 
 
 def _inv3(m: List[List[float]]) -> np.ndarray:
@@ -213,6 +221,7 @@ class EkfConfig:
     topspin_mean: float = 30.0          #: prior mean along the topspin axis z x d [rad/s]
     topspin_sd: float = 220.0           #: prior sd along the topspin axis [rad/s]
     sidespin_sd: float = 120.0          #: prior sd about z [rad/s]
+    sidespin_mean: float = 0.0          #: prior mean about z [rad/s] (a spin class's)
     along_sd: float = 60.0              #: prior sd about the flight direction d [rad/s]
     #: spread of e added at a bounce in the filter [-]: the sd of the calibrated simulator's
     #: U(0.89, 0.99) (the real bounces: 0.91 without spin, 0.97-0.99 with it)
@@ -277,6 +286,9 @@ class BallEkf:
         self.x = np.zeros(STATE_SIZE)
         self.P = np.eye(STATE_SIZE)
         self.n = 0
+        #: log-likelihood of the observations after the first two (the sum of each
+        #: update's innovation log-density): how well the flight fits this filter's prior
+        self.log_likelihood = 0.0
         self.bounces: List[FilterBounce] = []
         self._first: Optional[Tuple[float, np.ndarray, Optional[np.ndarray]]] = None
 
@@ -312,7 +324,7 @@ class BallEkf:
         n = np.cross(z, d)
         cov = (c.along_sd ** 2 * np.outer(d, d) + c.topspin_sd ** 2 * np.outer(n, n)
                + c.sidespin_sd ** 2 * np.outer(z, z))
-        return c.topspin_mean * n, cov
+        return c.topspin_mean * n + c.sidespin_mean * z, cov
 
     def add(self, t: float, z: np.ndarray, covariance: Optional[np.ndarray] = None) -> None:
         """Take one observation (time [s], position (3,) [m]); times must increase.
@@ -412,7 +424,14 @@ class BallEkf:
         if r is None:
             r = self._noise(self.x[3:6])
         p = self.P
-        k = p[:, 0:3] @ _inv3((p[0:3, 0:3] + r).tolist())
-        self.x = self.x + k @ (z - self.x[0:3])
+        s = (p[0:3, 0:3] + r).tolist()
+        s_inv = _inv3(s)
+        y = z - self.x[0:3]
+        det = _det3(s)
+        if det > 0.0:
+            self.log_likelihood -= 0.5 * (float(y @ s_inv @ y) + math.log(det)
+                                          + 3.0 * _LOG_2PI)
+        k = p[:, 0:3] @ s_inv
+        self.x = self.x + k @ y
         p = p - k @ p[0:3, :]
         self.P = 0.5 * (p + p.T)

@@ -259,7 +259,9 @@ def _good_flight():
 
 def _predictor(run: _Run, tid: int, t0: float) -> bool:
     """20 states of a flight: the prediction after the 20th equals what a fresh
-    physics/ekf predictor makes of them (strike within 1 um)."""
+    physics/ekf predictor makes of them with the node's default hit choice (hit within
+    1 um)."""
+    from pp_predict.hit import HitChooser
     from pp_predict.registry import make_predictor
     traj = _good_flight()
     box = run.g.received['ball/prediction']
@@ -272,8 +274,9 @@ def _predictor(run: _Run, tid: int, t0: float) -> bool:
         return False
     got = next(m for m in box if m.trajectory_id == tid and m.observations_used == 20)
     t_in = np.array([from_time(to_time(t0 + t)) for t in traj.t[:20]])
-    want = make_predictor('physics/ekf').predict_with_covariance(
-        t_in, traj.p[:20], None, 0.4)
+    chooser = HitChooser()
+    want = chooser.apply(chooser.prepare(make_predictor('physics/ekf')).predict_with_covariance(
+        t_in, traj.p[:20], None, 0.4))
     if want.strike is None:
         return not got.strike_valid
     s = got.strike_point
