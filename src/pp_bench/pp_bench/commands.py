@@ -17,6 +17,8 @@ def check_bench_arguments(args) -> None:
         check_positive(getattr(args, option), '--' + option.replace('_', '-'))
     if args.minutes is not None:
         check_positive(args.minutes, '--minutes')
+    if args.serves < 0:
+        raise ValueError(f'--serves must be >= 0, got {args.serves}')
     if args.predictor:
         from pp_predict.registry import predictor_names
         unknown = [n for n in args.predictor if n not in predictor_names()]
@@ -65,7 +67,7 @@ def cmd_bench(args):
         from pp_bench.racket import bench_racket, DEFAULT_FEEDS, format_racket_tables
         res = bench_racket(balls_per_target=args.balls_per_target, layout=args.layout,
                            names=args.planner or None, feeds=args.feed or DEFAULT_FEEDS,
-                           ablation=not args.no_ablation,
+                           ablation=not args.no_ablation, serves=args.serves,
                            progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
         results.update(res)
         print(format_racket_tables(res))
@@ -83,6 +85,12 @@ def cmd_bench(args):
         from pp_bench.calibration import bench_calibration, format_calibration
         results.update(bench_calibration())
         print(format_calibration(results))
+    if args.what == 'hit':
+        from pp_bench.hit import bench_hit, format_hit
+        res = bench_hit(n=args.n, names=args.predictor or None,
+                        progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
+        results['hit'] = res
+        print(format_hit(res))
     if args.what == 'predict':
         from pp_bench.predict import bench_predict, format_comparison, format_table
         res = bench_predict(n_test=args.n, names=args.predictor or None,
@@ -112,7 +120,7 @@ def cmd_bench(args):
 def add_bench_parser(sub):
     """Add `bench` to the `pp` command line's subparsers."""
     bench = sub.add_parser('bench', help='benchmarks (print tables; --json writes figures)')
-    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'racket', 'e2e',
+    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'hit', 'racket', 'e2e',
                                         'calibration', 'reliability', 'msgs'],
                        help='what to measure')
     bench.add_argument('--accuracy-frames', type=int, default=5000,
@@ -125,7 +133,8 @@ def add_bench_parser(sub):
     bench.add_argument('--points', type=int, default=20000,
                        help='points for the triangulation error (vision)')
     bench.add_argument('--frames', type=int, default=300, help='frames per measurement')
-    bench.add_argument('--n', type=int, default=300, help='test trajectories (predict)')
+    bench.add_argument('--n', type=int, default=300,
+                       help='test trajectories (predict, hit)')
     bench.add_argument('--predictor', action='append', help='only these (repeatable)')
     bench.add_argument('--no-out-of-model', action='store_true',
                        help='predict: skip the out-of-model set (seed 2101)')
@@ -142,6 +151,8 @@ def add_bench_parser(sub):
                             'the truth, racket as the planners assume; '
                             'predicted_spin_estimate: the predictor, the spin always the one '
                             'its velocities imply (default: the first three)')
+    bench.add_argument('--serves', type=int, default=400,
+                       help='racket: serves counted for the playable balls (0: none)')
     bench.add_argument('--no-ablation', action='store_true',
                        help="skip paper 004's ablation and own protocol on the strike test set "
                             '(racket)')

@@ -25,6 +25,18 @@ ones the planners assume, then the ball's own flight). Two feeds:
 * ``predicted_spin_estimate``: the same balls, observations and rackets as ``predicted``,
   the spin always the one the predicted velocities imply (``spin_source`` estimate).
 
+The predicted feeds take the prediction's hit the way the predictor node chooses it by
+default (pp_predict.hit.HitChooser: the first point rising through 0.2 m in the hit
+volume, pp_physics.hit); ``predicted_plane`` is ``predicted`` with the hit at the strike
+plane x = 0.4 m (the choice before the hit volume). The observations end the lead time
+before the ball's plane crossing in every predicted feed.
+
+``playable`` (every serve of the calibrated launcher, deep bounces included, `--serves`):
+how many balls the robot could play with a fixed strike plane (the truth crosses it after
+the bounce) and with the hit volume (the truth enters it after the bounce), and how many
+got a predicted hit from the observations up to the lead time before the reference hit
+(the plane's crossing, or the volume's hit).
+
 Each predicted feed's rows say how many requests took their spin from each source
 (``spin_used``).
 
@@ -47,10 +59,13 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from pp_bringup.strike_balls import (execute, IncomingBall, incoming_balls,
-                                     predicted_request, SPIN_CLASSES, STRIKE_X, true_request)
+from pp_bringup.strike_balls import (execute, IncomingBall, incoming_balls, predict_hit,
+                                     predicted_request, SPIN_CLASSES, STRIKE_X, true_request,
+                                     truth_hit)
 from pp_common import seeds
+from pp_physics.hit import HitBox, HitPolicy, POLICY_PLANE
 from pp_physics.params import RacketParams
+from pp_predict.hit import HitChooser
 from pp_racket.adapters import SPIN_AUTO, SPIN_ESTIMATE, SPIN_USED
 from pp_racket.base import NoSolution, PlannerConfig
 from pp_racket.registry import make_planner
@@ -83,11 +98,20 @@ PAPER_FIGURES_MM = {'cascade_paper': 52.2, 'lwr': 285.2}
 #: the feeds: 'true', 'predicted' and 'predicted_spin_estimate' as above;
 #: 'true_nominal_racket' is 'true' with the racket the planners assume (no per-ball draw):
 #: the in-model figure beside the others
-FEEDS = ('true', 'predicted', 'true_nominal_racket', 'predicted_spin_estimate')
+FEEDS = ('true', 'predicted', 'predicted_plane', 'true_nominal_racket',
+         'predicted_spin_estimate')
 #: the feeds run when none are named
-DEFAULT_FEEDS = ('true', 'predicted', 'true_nominal_racket')
+DEFAULT_FEEDS = ('true', 'predicted', 'predicted_plane', 'true_nominal_racket')
 #: the predicted feeds -> the planner node's spin_source they use
-PREDICTED_FEEDS = {'predicted': SPIN_AUTO, 'predicted_spin_estimate': SPIN_ESTIMATE}
+PREDICTED_FEEDS = {'predicted': SPIN_AUTO, 'predicted_plane': SPIN_AUTO,
+                   'predicted_spin_estimate': SPIN_ESTIMATE}
+
+
+def feed_chooser(feed: str) -> HitChooser:
+    """How a predicted feed's hit is chosen: the node's default, or the plane."""
+    if feed == 'predicted_plane':
+        return HitChooser(policy=HitPolicy(POLICY_PLANE, plane_x=STRIKE_X))
+    return HitChooser()
 
 
 def racket_for(rng: np.random.Generator, nominal: RacketParams) -> RacketParams:
@@ -127,7 +151,7 @@ def run_planner(planner, balls: Sequence[IncomingBall], targets: Sequence[Tuple[
             racket = nominal if feed == 'true_nominal_racket' else racket_for(rng, nominal)
             if feed in PREDICTED_FEEDS:
                 req, spin = predicted_request(ball, target, predictor, lead_time, rng,
-                                              PREDICTED_FEEDS[feed])
+                                              PREDICTED_FEEDS[feed], feed_chooser(feed))
             else:
                 req, spin = true_request(ball, target), ''
             if req is None:
@@ -211,8 +235,10 @@ def bench_racket(balls_per_target: int = 100, layout: str = 'grid9',
                  seed: int = seeds.RACKET_BENCH,
                  names: Optional[Sequence[str]] = None, predictor_name: str = 'physics/ekf',
                  lead_time: float = 0.1, feeds: Sequence[str] = DEFAULT_FEEDS,
-                 ablation: bool = True, progress=None) -> Dict[str, object]:
-    """Every planner (or `names`) on both feeds; the figures as a JSON-ready dict."""
+                 ablation: bool = True, progress=None, serves: int = 400
+                 ) -> Dict[str, object]:
+    """Every planner (or `names`) on the feeds, and the playable balls of ``serves``
+    serves (0: not counted); the figures as a JSON-ready dict."""
     from pp_predict.registry import make_predictor
 
     if layout not in LAYOUTS:
@@ -245,10 +271,57 @@ def bench_racket(balls_per_target: int = 100, layout: str = 'grid9',
                                 planner_config(mode).racket)
             rows[name] = summarize(shots, len(targets), planner.parameter_count())
         result['by_feed'][feed] = rows
+    if serves:
+        if progress:
+            progress(f'playable: {serves} serves')
+        result['playable'] = playable(serves, seed, predictor, lead_time)
     if ablation:
         result['ablation'] = bench_ablation(progress=progress)
         result['paper_protocol'] = paper_protocol(result['ablation'])
     return result
+
+
+def playable(n_serves: int, seed: int, predictor, lead_time: float) -> Dict[str, object]:
+    """Of ``n_serves`` serves of the calibrated launcher (all spin classes, any bounce):
+    how many the truth makes playable with the strike plane x = STRIKE_X and with the hit
+    volume (the default box and policy), and how many of those got a predicted hit from
+    the observations up to ``lead_time`` before the reference hit."""
+    from pp_physics.hit import position_at
+    from pp_sim.dataset import ObservationConfig, observe
+    from pp_sim.launcher import Launcher, LauncherConfig
+    launcher = Launcher(LauncherConfig(), seed=seed * 10 + 9)
+    rng = np.random.default_rng([seed, 99])
+    ways = {'plane': (HitBox(), HitPolicy(POLICY_PLANE, plane_x=STRIKE_X)),
+            'volume': (HitBox(), HitPolicy())}
+    counts = {w: {'truth': 0, 'predicted': 0, 'within_75mm': 0} for w in ways}
+    served = 0
+    while served < n_serves:
+        try:
+            serve = launcher.serve()
+        except RuntimeError:
+            continue
+        served += 1
+        times, pts = observe(serve.trajectory, ObservationConfig(), rng)
+        for way, (box, policy) in ways.items():
+            ref = truth_hit(serve.trajectory, box, policy)
+            if ref is None:
+                continue
+            counts[way]['truth'] += 1
+            keep = times <= ref.t - lead_time
+            if keep.sum() < 10:
+                continue
+            pred = predict_hit(predictor, times[keep], pts[keep], HitChooser(box, policy))
+            if pred is None or pred.strike is None:
+                continue
+            counts[way]['predicted'] += 1
+            if pred.strike.t <= serve.trajectory.t[-1]:
+                true = position_at(serve.trajectory.t, serve.trajectory.p, pred.strike.t)
+                if true is not None and np.linalg.norm(true - pred.strike.point) <= 0.075:
+                    counts[way]['within_75mm'] += 1
+    return {'serves': served, 'lead_time_s': lead_time, 'by_hit': counts,
+            'note': 'truth: the true flight has the hit after its bounce; predicted: the '
+                    'prediction at the lead time before it has a hit; within_75mm: the '
+                    'predicted hit point within 75 mm of the ball at the predicted time'}
 
 
 #: the learned planners' test set: strike data seed 3002 (training 3000, validation 3001)
@@ -323,9 +396,24 @@ def format_ablation_table(ab: Dict[str, object]) -> str:
     return '\n'.join(lines)
 
 
+def format_playable(pl: Dict[str, object]) -> str:
+    """The playable balls, plane against volume, in Markdown."""
+    n = pl['serves']
+    lines = [f"playable balls of {n} serves (predicted: {pl['lead_time_s']:g} s before the "
+             'reference hit):', '', '| hit | truth playable | predicted hit | within 75 mm |',
+             '|---|---|---|---|']
+    for way, c in pl['by_hit'].items():
+        lines.append(f"| {way} | {c['truth']} ({c['truth'] / n:.1%}) | {c['predicted']} "
+                     f"({c['predicted'] / n:.1%}) | {c['within_75mm']} "
+                     f"({c['within_75mm'] / n:.1%}) |")
+    return '\n'.join(lines)
+
+
 def format_racket_tables(res: Dict[str, object]) -> str:
     """The benchmark's tables in Markdown."""
     lines = []
+    if 'playable' in res:
+        lines += [format_playable(res['playable']), '']
     for feed, rows in res['by_feed'].items():
         lines.append(f'{feed} incoming states, {res["layout"]} ({len(res["targets"])} targets '
                      f'x {res["balls_per_target"]} balls, seed {res["seed"]}'

@@ -18,7 +18,9 @@ from pp_physics.flight import acceleration
 from pp_physics.params import BallParams, RacketParams
 from pp_physics.randomize import CoefficientSpread
 from pp_physics.simulate import Trajectory
+from pp_physics.hit import choose_hit, HIT, HitBox, HitChoice, HitPolicy, POLICY_PLANE
 from pp_predict.adapters import prediction_to_msg
+from pp_predict.hit import HitChooser
 from pp_racket.adapters import SPIN_AUTO, strike_request
 from pp_racket.base import StrikeRequest
 from pp_sim.dataset import ObservationConfig, observe
@@ -87,24 +89,51 @@ def true_request(ball: IncomingBall, target) -> StrikeRequest:
                          ball_acceleration_z=ball.a_z, ball_spin=ball.w, t_hit=ball.t_hit)
 
 
+def truth_hit(trajectory: Trajectory, box: HitBox, policy: HitPolicy) -> Optional[HitChoice]:
+    """The hit of a simulated flight under ``policy`` in ``box`` (pp_physics.hit, on its
+    dense samples after its bounce on the robot's half), or None (it never enters)."""
+    bounce = next((e for e in trajectory.bounces if e.side == 'robot'), None)
+    if bounce is None:
+        return None
+    status, hit = choose_hit(trajectory.t, trajectory.p, trajectory.v, bounce.t - 1e-9, box,
+                             policy)
+    return hit if status == HIT else None
+
+
+def predict_hit(predictor, times: np.ndarray, points: np.ndarray,
+                chooser: Optional[HitChooser] = None):
+    """The prediction the predictor node would publish from these observations, with
+    its hit chosen by ``chooser`` (None: the strike plane x = STRIKE_X, paper 000's), or
+    None when the predictor refuses them."""
+    chooser = chooser or HitChooser(policy=HitPolicy(POLICY_PLANE, plane_x=STRIKE_X))
+    chooser.prepare(predictor)
+    try:
+        return chooser.apply(predictor.predict(times, points, STRIKE_X))
+    except ValueError:
+        return None
+
+
 def predicted_request(ball: IncomingBall, target, predictor, lead_time: float,
-                      rng: np.random.Generator, spin_source: str = SPIN_AUTO
+                      rng: np.random.Generator, spin_source: str = SPIN_AUTO,
+                      chooser: Optional[HitChooser] = None
                       ) -> Tuple[Optional[StrikeRequest], str]:
     """(the planner's request from the predictor's output when the goal must be sent, the
-    spin source it used: pp_racket.adapters.SPIN_USED, '' without a request)."""
+    spin source it used: pp_racket.adapters.SPIN_USED, '' without a request). The
+    observations end ``lead_time`` before the ball's hit-plane crossing; ``chooser``: how
+    the prediction's hit is chosen (None: the plane; the planner takes the prediction's
+    hit, as the node does when its policy is the predictor's)."""
     times, pts = observe(ball.trajectory, ObservationConfig(), rng)
     keep = times <= ball.t_hit - lead_time
     if keep.sum() < 10:
         return None, ''
-    try:
-        pred = predictor.predict(times[keep], pts[keep], STRIKE_X)
-    except ValueError:
+    pred = predict_hit(predictor, times[keep], pts[keep], chooser)
+    if pred is None:
         return None, ''
     # the planner node's own path: the prediction as the message it would publish (its
     # strike_spin included), the request as the node's adapter makes it
     header = Header()
     header.stamp = to_time(float(pred.t_ref))
-    msg = prediction_to_msg(pred, header, 0, STRIKE_X, 0.0)
+    msg = prediction_to_msg(pred, header, 0, STRIKE_X, 0.0, chooser)
     try:
         req, used = strike_request(msg, target, spin_source=spin_source)
     except ValueError:

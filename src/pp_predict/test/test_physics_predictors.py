@@ -19,7 +19,8 @@ from pp_predict.spin import (ball_frame, estimate_spin_paper002, magnus_q,
                              paper002_acceleration, poly_fit_ascending)
 
 FPS = 169.0
-NAMES = ('physics/paper000', 'physics/paper002', 'physics/paper003', 'physics/ekf')
+NAMES = ('physics/paper000', 'physics/paper002', 'physics/paper003', 'physics/ekf',
+         'physics/ekf_mm')
 
 
 def observe(traj, ball, t_end=None, noise=0.0, seed=0, phase=0.002):

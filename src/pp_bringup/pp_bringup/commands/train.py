@@ -103,6 +103,50 @@ def cmd_train_uncertainty(args):
     return uncertainty_fit.main(['--data', str(data)])
 
 
+#: the spin classes: the simulator's training flights (seed, n) and the real set's share
+#: of the prior (chosen on validation seed 1500 and the real development split:
+#: docs/PREDICTORS_PHYSICS.md, "Spin classes")
+SPIN_CLASS_FLIGHTS = (400, seeds.PREDICT_TRAIN)
+SPIN_CLASS_REAL_SHARE = 0.5
+
+
+def spin_class_model(real_share: float = SPIN_CLASS_REAL_SHARE, real_path=None):
+    """The spin classes of physics/ekf_mm: the calibrated simulator's training flights
+    by preset, and the real set's development split by launcher setting (where the real
+    set is beside the checkout; else the simulator's alone, said in the model)."""
+    from pp_bringup.data_sets import (dataset, real_groups, real_set_path, real_split)
+    from pp_common.trajectory_io import read_trajectories
+    from pp_predict.physics.ekf_mm import (combine_classes, fit_real_spin_classes,
+                                           fit_spin_classes)
+    from pp_sim.flight_samples import load_meta
+    sim = fit_spin_classes(load_meta(dataset(*SPIN_CLASS_FLIGHTS))['trajectories'])
+    sim.update(sim_seed=SPIN_CLASS_FLIGHTS[1], sim_flights=SPIN_CLASS_FLIGHTS[0])
+    path = real_path or real_set_path()
+    if not path.is_file():
+        return dict(combine_classes(sim, [], 0.0), real_set=None)
+    dev = real_split(read_trajectories(path), 'development')
+    real = fit_real_spin_classes(dev, real_groups(path))
+    return dict(combine_classes(sim, real, real_share), real_set=path.name,
+                real_split='development', real_flights=len(dev))
+
+
+def cmd_train_spin_classes(args):
+    """`pp train spin-classes`: the spin classes of physics/ekf_mm, written to
+    config/models/spin_classes.json."""
+    from pp_predict.physics.ekf_mm import save_spin_classes, SPIN_CLASSES_FILE
+    model = spin_class_model()
+    out = config_path(f'models/{args.name or SPIN_CLASSES_FILE[:-5]}.json')
+    save_spin_classes(model, out)
+    for c in model['classes']:
+        print(f"  {c['name']}: share {c['share']:.3f}, topspin {c['topspin_mean']:+.0f} "
+              f"+- {c['topspin_sd']:.0f}, sidespin {c['sidespin_mean']:+.0f} "
+              f"+- {c['sidespin_sd']:.0f} rad/s")
+    if model.get('real_set') is None:
+        print('the real set is not beside the checkout: only the simulator classes')
+    print(f'wrote {out}')
+    return 0
+
+
 def cmd_train_racket(args):
     from pp_bringup.data_sets import strike_data
 
@@ -149,6 +193,8 @@ def cmd_train_any(args):
         return cmd_train_racket(args)
     if args.what == 'uncertainty':
         return cmd_train_uncertainty(args)
+    if args.what == 'spin-classes':
+        return cmd_train_spin_classes(args)
     return cmd_train(args)
 
 
@@ -156,7 +202,7 @@ def add_train_parser(sub):
     """Add `train` to the `pp` command line's subparsers."""
     tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
                                       'simulated data')
-    tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty']
+    tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty', 'spin-classes']
                     + list(RACKET_MODELS))
     tr.add_argument('--n-per-cell', type=int, default=None,
                     help='strike samples per landing cell of the 3x3 grid, default 100 (the '

@@ -7,18 +7,22 @@ spin a launcher or a player gives. This predictor runs one EKF per spin class, e
 that class's prior (mean and spread of the topspin and sidespin components in the frame
 of the flight's direction, :meth:`pp_predict.filters.BallEkf.spin_prior`), and weighs the
 classes by their prior share times the likelihood of the observations under each filter
-(the product of its innovation densities, ``BallEkf.log_likelihood``). The prediction is
-the most probable class's; its position covariance at any time of the flight
+(the product of its innovation densities, ``BallEkf.log_likelihood``). The predicted flight
+is the classes' flights averaged with those weights (``combine`` 'mean'; 'map' keeps the
+most probable class's); its position covariance at any time of the flight
 (``Prediction.covariance_at``, the hit's) is the mixture's: each class's own covariance
-plus its offset from the chosen one, weighted (a class that predicts elsewhere and is
-still probable widens the hit's uncertainty). Only classes above ``min_weight`` are
-rolled out.
+plus its offset from the most probable one, weighted (a class that predicts elsewhere and
+is still probable widens the hit's uncertainty). Only classes above ``min_weight`` are
+rolled out; the bounce, the spin and the reason are the most probable class's.
 
-The classes (their share, means and standard deviations) are learned from the calibrated
-simulator's training flights (seed 1000, `pp train spin-classes`, stored in
-``config/models/spin_classes.json``); each class's spread is widened by ``sd_scale`` and
-floored at ``min_sd``, chosen on validation seed 1500 and the real set's development
-split (docs/PREDICTORS_PHYSICS.md, "Spin classes").
+The classes (their share, means and standard deviations) are learned by `pp train
+spin-classes` (stored in ``config/models/spin_classes.json``): the calibrated simulator's
+training flights (seed 1000) by launcher preset (sidespin by its sign), and the shared real
+set's development split by launcher setting (the spin ``physics/ekf`` estimates from each
+flight before its bounce), the real classes taking half of the prior; each class's spread
+is floored at ``min_sd``. The share, ``min_sd``, ``min_weight`` and ``combine`` were chosen
+on validation seed 1500 and the real development split (docs/PREDICTORS_PHYSICS.md, "Spin
+classes").
 """
 
 import math
@@ -56,13 +60,19 @@ class MultiModelConfig:
     """The classes, how their spreads are widened, and which are rolled out."""
 
     classes: Sequence[SpinClass] = ()
-    sd_scale: float = 1.5       #: each class's sds times this
-    min_sd: float = 40.0        #: [rad/s] and at least this
+    sd_scale: float = 1.0       #: each class's sds times this
+    min_sd: float = 30.0        #: [rad/s] and at least this
     min_weight: float = 0.02    #: classes below this posterior weight are not rolled out
+    #: 'mean': the weighted mean of the classes' flights (sampled on the same times from
+    #: the same filter time); 'map': the most probable class's flight
+    combine: str = 'mean'
 
     def __post_init__(self) -> None:
         if not self.classes:
             raise ValueError('MultiModelConfig: at least one spin class is needed')
+        if self.combine not in ('mean', 'map'):
+            raise ValueError(f"MultiModelConfig.combine must be 'mean' or 'map', got "
+                             f'{self.combine!r}')
         if not (self.sd_scale > 0.0 and self.min_sd >= 0.0 and 0.0 <= self.min_weight < 1.0):
             raise ValueError('MultiModelConfig: sd_scale > 0, min_sd >= 0 and min_weight in '
                              '[0, 1) are needed')
@@ -79,13 +89,7 @@ def fit_spin_classes(flights: Sequence[Dict[str, object]]) -> Dict[str, object]:
     groups: Dict[str, List] = {}
     for m in flights:
         v, w = np.asarray(m['v0'], dtype=float), np.asarray(m['w0'], dtype=float)
-        d = np.array([v[0], v[1], 0.0])
-        norm = float(np.linalg.norm(d))
-        if not norm > 0.0:
-            continue
-        d /= norm
-        z = np.array([0.0, 0.0, 1.0])
-        top, side = float(w @ np.cross(z, d)), float(w @ z)
+        top, side = _flight_frame(v, w)
         name = str(m['preset'])
         if name == 'sidespin':
             name = 'sidespin_left' if side >= 0.0 else 'sidespin_right'
@@ -101,6 +105,59 @@ def fit_spin_classes(flights: Sequence[Dict[str, object]]) -> Dict[str, object]:
                         'sidespin_mean': float(a[:, 1].mean()),
                         'sidespin_sd': float(a[:, 1].std())})
     return {'format': SPIN_CLASSES_FORMAT, 'classes': classes, 'n_flights': total}
+
+
+def fit_real_spin_classes(trajectories, groups: Dict[int, str],
+                          min_samples: int = 20) -> List[Dict[str, object]]:
+    """Spin classes of real recorded flights: per group (``groups``: trajectory id ->
+    name, e.g. the recording's launcher setting), the share and the mean and sd of the
+    topspin and sidespin components that ``physics/ekf`` estimates from each flight's
+    observations before its bounce (at least ``min_samples`` of them; the real set has
+    no measured spin)."""
+    from pp_predict.bounces import find_recorded_bounce
+    from pp_physics.geometry import NET_X
+    rows: Dict[str, List] = {}
+    for tr in trajectories:
+        if tr.traj_id not in groups:
+            continue
+        b = find_recorded_bounce(tr.p, -0.5, NET_X)
+        k = (b if b is not None else len(tr.t)) - 2
+        if k < min_samples:
+            continue
+        f = EkfPredictor().filter_state(tr.t[:k], tr.p[:k])
+        top, side = _flight_frame(f.x[3:6], f.x[6:9])
+        rows.setdefault(groups[tr.traj_id], []).append((top, side))
+    total = sum(len(r) for r in rows.values())
+    out = []
+    for name in sorted(rows):
+        a = np.array(rows[name])
+        out.append({'name': f'real_{name}', 'share': len(a) / total,
+                    'topspin_mean': float(a[:, 0].mean()), 'topspin_sd': float(a[:, 0].std()),
+                    'sidespin_mean': float(a[:, 1].mean()),
+                    'sidespin_sd': float(a[:, 1].std())})
+    return out
+
+
+def combine_classes(sim: Dict[str, object], real: Sequence[Dict[str, object]],
+                    real_share: float) -> Dict[str, object]:
+    """The model of the simulator's classes and the real ones, the real ones taking
+    ``real_share`` of the prior."""
+    if not 0.0 <= real_share < 1.0:
+        raise ValueError(f'real_share must lie in [0, 1), got {real_share!r}')
+    classes = [dict(c, share=c['share'] * (1.0 - real_share)) for c in sim['classes']]
+    if real and real_share > 0.0:
+        classes += [dict(c, share=c['share'] * real_share) for c in real]
+    return dict(sim, classes=classes, real_share=real_share)
+
+
+def _flight_frame(v: np.ndarray, w: np.ndarray):
+    """(topspin, sidespin) [rad/s] of spin ``w`` for a flight of velocity ``v``: about
+    z x d and z, d the horizontal direction (BallEkf.spin_prior's frame)."""
+    d = np.array([v[0], v[1], 0.0])
+    norm = float(np.linalg.norm(d))
+    d = d / norm if norm > 0.0 else np.array([-1.0, 0.0, 0.0])
+    z = np.array([0.0, 0.0, 1.0])
+    return float(w @ np.cross(z, d)), float(w @ z)
 
 
 def save_spin_classes(model: Dict[str, object], path: Union[str, Path]) -> Path:
@@ -183,6 +240,8 @@ class MultiModelEkfPredictor(Predictor):
                 m.end_x = self.end_x
                 preds[k] = m.predict_with_covariance(t, p, covariances, strike_x)
         pred = preds[best]
+        if self.config.combine == 'mean' and len(preds) > 1:
+            _mean_flight(pred, preds, w)
         pred.predictor = self.name
         if pred.reason:
             pred.reason = pred.reason.replace('physics/ekf', self.name, 1)
@@ -195,6 +254,21 @@ class MultiModelEkfPredictor(Predictor):
             if mixed is not None:
                 pred.strike_covariance = mixed
         return pred
+
+
+def _mean_flight(pred: Prediction, preds: Dict[int, Prediction], w: np.ndarray) -> None:
+    """``pred``'s samples replaced by the weighted mean of the classes' (over the times
+    they share: every rollout samples from the same filter time at the same step)."""
+    n = min(len(pr.sample_times) for pr in preds.values())
+    if n < 2 or any(pr.velocities is None for pr in preds.values()):
+        return
+    total = sum(w[k] for k in preds)
+    pred.points = sum(w[k] * pr.points[:n] for k, pr in preds.items()) / total
+    pred.velocities = sum(w[k] * pr.velocities[:n] for k, pr in preds.items()) / total
+    pred.sample_times = pred.sample_times[:n].copy()
+    bounces = [(w[k], pr.bounce.t) for k, pr in preds.items() if pr.bounce is not None]
+    if pred.bounce is not None and bounces:
+        pred.bounce.t = sum(a * b for a, b in bounces) / sum(a for a, _ in bounces)
 
 
 def _mixture(ts: float, best: int, flights: Dict[int, tuple], w: np.ndarray,

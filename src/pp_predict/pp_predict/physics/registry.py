@@ -114,10 +114,23 @@ def make_ekf(config: Optional[EkfPredictorConfig] = None, **options) -> EkfPredi
     return EkfPredictor(_configured(EkfPredictorConfig, config, options))
 
 
+def make_ekf_mm(config=None, classes_path=None, **options):
+    """``physics/ekf_mm``: the EKF over the spin classes of ``classes_path`` (default
+    config/models/spin_classes.json); keyword options replace fields of its
+    MultiModelConfig."""
+    from dataclasses import replace
+    from pp_predict.physics.ekf_mm import (load_spin_classes, MultiModelConfig,
+                                           MultiModelEkfPredictor)
+    if config is None:
+        config = MultiModelConfig(tuple(load_spin_classes(classes_path)))
+    return MultiModelEkfPredictor(replace(config, **options) if options else config)
+
+
 #: predictor name -> factory
 PHYSICS_PREDICTORS: Dict[str, Callable[..., Predictor]] = {
     'physics/paper000': make_paper000,
     'physics/paper002': make_paper002,
     'physics/paper003': make_paper003,
     'physics/ekf': make_ekf,
+    'physics/ekf_mm': make_ekf_mm,
 }
