@@ -50,10 +50,8 @@ from pp_predict.bounces import find_recorded_bounce
 from pp_predict.evaluate import (CATASTROPHIC_ERROR, check_protocol, covariance_coverage,
                                  error_percentile, LEAD_TIME_TOLERANCE, MIN_OBSERVATIONS,
                                  ROBOT_HALF_X_MIN, SUCCESS_RADIUS)
-from pp_predict.hit import HitChooser, NO_HIT_CONFIDENCE
+from pp_predict.hit import CHI2_3D_95, HitChooser, NO_HIT_CONFIDENCE
 
-#: chi-square quantile of 3 degrees of freedom at 95 %
-CHI2_3D_95 = 7.814727903251178
 #: [s] the reference's bounce time is taken this much before the bounce sample, so that
 #: the played part starts at that sample
 BOUNCE_T_OFFSET = 1e-9
@@ -170,7 +168,8 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
                  box: HitBox, policy: HitPolicy, observations: Optional[int] = None,
                  lead_time: Optional[float] = None,
                  no_hit_confidence: float = NO_HIT_CONFIDENCE,
-                 step_latency: bool = False) -> Dict[str, object]:
+                 step_latency: bool = False, chooser: Optional[HitChooser] = None,
+                 residuals: Optional[list] = None) -> Dict[str, object]:
     """Score ``predictor`` on ``trajectories`` under the hit-volume protocol (module doc)
     with one input protocol (observations K or lead time S, as
     :func:`pp_predict.evaluate.check_protocol`); returns the figures.
@@ -183,9 +182,12 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
     the reference hit), ``hit_time_error_ms`` (mean |predicted - reference hit time|) and
     ``no_hit_confidence``. Counts and figures over the reference balls (``n``) unless
     named for the never-entering ones. ``step_latency`` as in the plane protocol.
+    ``chooser``: the hit choice to score (default: ``box``, ``policy`` and
+    ``no_hit_confidence`` with the shipped covariance scales); ``residuals``: a list that
+    gets (residual (3,), covariance (3, 3) or None) of every scored hit.
     """
     observations, lead_time = check_protocol(observations, lead_time)
-    chooser = HitChooser(box, policy, no_hit_confidence)
+    chooser = chooser or HitChooser(box, policy, no_hit_confidence)
     min_obs = max(MIN_OBSERVATIONS, int(getattr(predictor, 'min_observations', 0)))
     errors: List[float] = []
     bounce_errors: List[float] = []
@@ -249,6 +251,8 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
             d = np.asarray(hit.point, dtype=float) - truth
             errors.append(float(np.linalg.norm(d)))
             inside.append(inside_ellipsoid_95(pred.strike_covariance, d))
+            if residuals is not None:
+                residuals.append((d, pred.strike_covariance))
     finally:
         predictor.end_x = end_x
     e = np.asarray(errors)

@@ -6,25 +6,34 @@ the box's far side, less :data:`END_MARGIN`), then replaces the prediction's str
 strike-plane crossing the predictor found) by the policy's hit on the sampled flight
 after the bounce, with its position covariance there (``Prediction.covariance_at``) and
 its spin (``Prediction.spin_at``). Under the ``plane`` policy the predictor's own
-crossing stays (paper 000's protocol, unchanged).
+crossing stays (paper 000's protocol, unchanged). The hit's covariance is the predictor's
+scaled by a factor on its SD per predictor (``covariance_scales``, fitted on validation
+data by `pp train hit-covariance` so that 95 % of the hits' 3D errors lie in their 95 %
+ellipsoid: :func:`fit_scale`).
 
-Never silent: when the predicted flight does not enter the box after its bounce but the
-predictor gives a covariance, the chance that the ball enters anyway is estimated (each
+Never silent: when the predicted flight does not enter the box after its bounce, the
+chance that the ball enters anyway is estimated from its covariance (each
 sampled point of the played flight: the product over x, y, z of the normal probability
 that the coordinate lies within the box's range, at the point's variances; the largest
 over the points). Below ``1 - no_hit_confidence`` the prediction says "no hit" (no
 strike, the reason and the probability); otherwise its hit is the point where that chance
 is largest, with its covariance: a ball that may come is planned for, and the planner's
-workspace check says whether it can be reached. A hit on the predicted flight has
+workspace check says whether it can be reached. A prediction without a covariance (the
+networks) is weighed with an isotropic SD of :data:`NO_COVARIANCE_SD` (0.1 m) for the
+chance (its hit's covariance stays unknown). A hit on the predicted flight has
 ``hit_probability`` 1; so has one whose sampled flight ends inside the box before the
 policy's point (its last sampled point there is the hit).
 """
 
+import functools
 import math
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+
+from pp_common.config import config_path
+from pp_common.model_files import read_json_model, save_json_model
 
 from pp_physics.hit import (choose_hit, HIT, HitBox, HitPolicy, played_part, POLICY_PLANE,
                             UNDETERMINED)
@@ -36,6 +45,61 @@ END_MARGIN = 0.05
 NO_HIT_CONFIDENCE = 0.95
 #: every how many sampled points the chance of entering is evaluated
 PROBABILITY_EVERY = 3
+#: [m] the position SD a prediction without a covariance (the networks) is taken to have
+#: for the chance that its ball enters the volume: its "no hit" is not certain either
+NO_COVARIANCE_SD = 0.1
+_UNKNOWN = np.eye(3) * NO_COVARIANCE_SD ** 2
+#: the covariance scales of the hit, per predictor (config/models/hit_covariance.json)
+HIT_COVARIANCE_FILE = 'hit_covariance.json'
+HIT_COVARIANCE_FORMAT = 'pp-hit-covariance-1'
+#: chi-square quantile of 3 degrees of freedom at 95 %
+CHI2_3D_95 = 7.814727903251178
+
+
+@functools.lru_cache(maxsize=1)
+def shipped_scales() -> Dict[str, float]:
+    """The shipped covariance scales (predictor name -> factor on the position SD), {}
+    where the file is missing."""
+    path = config_path(f'models/{HIT_COVARIANCE_FILE}')
+    if not path.is_file():
+        return {}
+    return check_scales(read_json_model(path, 'hit covariance scales'))
+
+
+def check_scales(model) -> Dict[str, float]:
+    """The scales of a hit-covariance model; ValueError names what is malformed."""
+    if not isinstance(model, dict) or model.get('format') != HIT_COVARIANCE_FORMAT:
+        raise ValueError(f'hit covariance scales: format must be {HIT_COVARIANCE_FORMAT!r}')
+    scales = model.get('scales')
+    if not isinstance(scales, dict) or not all(
+            isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0
+            for v in scales.values()):
+        raise ValueError('hit covariance scales: "scales" must map names to positive numbers')
+    return {str(k): float(v) for k, v in scales.items()}
+
+
+def fit_scale(residuals: Sequence) -> Optional[float]:
+    """The factor on the position SD that puts 95 % of ``residuals`` ((residual (3,),
+    covariance (3, 3) or None) of scored hits) inside their 95 % ellipsoid, or None
+    without a known covariance."""
+    d2: List[float] = []
+    for r, cov in residuals:
+        if cov is None or not np.any(cov):
+            continue
+        try:
+            d2.append(float(r @ np.linalg.solve(cov, r)))
+        except np.linalg.LinAlgError:
+            continue
+    if not d2:
+        return None
+    return math.sqrt(float(np.quantile(d2, 0.95)) / CHI2_3D_95)
+
+
+def save_scales(scales: Dict[str, float], path, **meta) -> None:
+    """Write the scales (and ``meta``) as a hit-covariance model."""
+    model = dict(meta, format=HIT_COVARIANCE_FORMAT, scales=dict(scales))
+    check_scales(model)
+    save_json_model(path, model)
 
 
 def _phi(z: float) -> float:
@@ -63,6 +127,9 @@ class HitChooser:
     box: HitBox = field(default_factory=HitBox)
     policy: HitPolicy = field(default_factory=HitPolicy)
     no_hit_confidence: float = NO_HIT_CONFIDENCE
+    #: predictor name -> factor on the hit's position SD, fitted on validation data
+    #: (`pp train hit-covariance`; None: the shipped ones, 1 where none)
+    covariance_scales: Optional[Dict[str, float]] = None
 
     def __post_init__(self) -> None:
         c = self.no_hit_confidence
@@ -117,8 +184,8 @@ class HitChooser:
             pred.hit_probability = None
             pred.reason = (f'{pred.predictor}: no hit: the predicted flight has no bounce on '
                            'its way to the robot' if pred.bounce is None else
-                           f'{pred.predictor}: no hit: the predicted flight does not enter '
-                           'the hit volume after its bounce (no covariance to weigh it)')
+                           f'{pred.predictor}: no hit: the predicted flight has no samples '
+                           'after its bounce')
             return pred
         prob, k = best
         pred.hit_probability = prob
@@ -133,13 +200,22 @@ class HitChooser:
         pred.reason = None
         return pred
 
+    def _covariance(self, pred: Prediction, t: float) -> Optional[np.ndarray]:
+        """The prediction's position covariance at ``t``, scaled for its predictor."""
+        cov = pred.covariance_at(float(t)) if pred.covariance_at is not None else None
+        if cov is None:
+            return None
+        scales = shipped_scales() if self.covariance_scales is None else self.covariance_scales
+        k = scales.get(pred.predictor, 1.0)
+        return cov * (k * k) if k != 1.0 else cov
+
     def _set(self, pred: Prediction, t: float, point, velocity, spin_cov) -> None:
         if velocity is None:
             return
         pred.strike = FlightEvent(float(t), np.asarray(point, dtype=float).copy(),
                                   np.asarray(velocity, dtype=float).copy())
         if pred.covariance_at is not None:
-            pred.strike_covariance = pred.covariance_at(float(t))
+            pred.strike_covariance = self._covariance(pred, t)
         if pred.spin_at is not None:
             pred.strike_spin = pred.spin_at(float(t))
             pred.strike_spin_covariance = spin_cov
@@ -147,7 +223,7 @@ class HitChooser:
     def _most_likely(self, pred: Prediction, bounce_t: Optional[float]):
         """(chance, sample index) of the played point likeliest inside the box, or None
         without a bounce, a played flight or a covariance."""
-        if bounce_t is None or pred.covariance_at is None:
+        if bounce_t is None:
             return None
         part = played_part(np.asarray(pred.sample_times), np.asarray(pred.points), bounce_t)
         idx = list(range(part.start, part.stop, PROBABILITY_EVERY))
@@ -155,9 +231,9 @@ class HitChooser:
             return None
         best = None
         for k in idx:
-            cov = pred.covariance_at(float(pred.sample_times[k]))
+            cov = self._covariance(pred, float(pred.sample_times[k]))
             if cov is None:
-                return None
+                cov = _UNKNOWN
             prob = inside_probability(pred.points[k], cov, self.box)
             if best is None or prob > best[0]:
                 best = (prob, k)

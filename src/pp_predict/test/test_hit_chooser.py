@@ -6,7 +6,7 @@ import pytest
 
 from pp_physics.hit import HitBox, HitPolicy
 from pp_predict.base import FlightEvent, Prediction
-from pp_predict.hit import END_MARGIN, HitChooser, inside_probability
+from pp_predict.hit import END_MARGIN, fit_scale, HitChooser, inside_probability
 from pp_predict.registry import make_predictor
 
 G = 9.81
@@ -77,11 +77,16 @@ def test_a_ball_that_may_come_gets_a_hit_and_one_that_will_not_a_no_hit():
     pred = chooser.apply(prediction_beside_the_box(0.02))
     assert pred.strike is None and pred.no_hit and pred.hit_probability < 0.05
     assert 'no hit' in pred.reason and 'confidence 0.95' in pred.reason
-    # no covariance to weigh it: no hit, the probability unknown
+    # no covariance (a network): weighed at NO_COVARIANCE_SD, 0.1 m beside the box is
+    # possible: a hit without a covariance
     bare = prediction_beside_the_box(0.02)
     bare.covariance_at = None
     pred = chooser.apply(bare)
-    assert pred.no_hit and pred.hit_probability is None and 'no covariance' in pred.reason
+    assert pred.strike is not None and pred.strike_covariance is None
+    assert 0.05 <= pred.hit_probability < 0.5
+    # the shipped scale of a predictor widens its hit's covariance
+    scaled = HitChooser(covariance_scales={'test': 2.0}).apply(prediction_beside_the_box(0.1))
+    assert np.allclose(scaled.strike_covariance, np.eye(3) * 0.04)
     with pytest.raises(ValueError, match='no_hit_confidence'):
         HitChooser(no_hit_confidence=1.0)
 
@@ -92,3 +97,11 @@ def test_inside_probability_is_the_product_over_the_axes():
     assert inside_probability(np.array([1.5, 0.0, 0.5]), np.zeros((3, 3)), box) == 0.0
     on_edge = inside_probability(np.array([1.0, 0.0, 0.5]), np.eye(3) * 1e-6, box)
     assert on_edge == pytest.approx(0.5, abs=1e-6)
+
+
+def test_the_scale_puts_95_percent_of_the_errors_in_the_ellipsoid():
+    rng = np.random.default_rng(1)
+    cov = np.eye(3) * 0.01 ** 2
+    residuals = [(rng.normal(0.0, 0.02, 3), cov) for _ in range(4000)]    # twice the SD
+    assert fit_scale(residuals) == pytest.approx(2.0, rel=0.05)
+    assert fit_scale([(np.zeros(3), None)]) is None

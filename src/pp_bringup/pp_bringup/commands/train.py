@@ -147,6 +147,55 @@ def cmd_train_spin_classes(args):
     return 0
 
 
+#: the hit covariance scales: validation flights (n, seed, observed to end_x) and the
+#: protocols pooled
+HIT_COVARIANCE_FLIGHTS = (200, seeds.PREDICT_VALIDATION, -0.5)
+HIT_COVARIANCE_PROTOCOLS = ((10, None), (30, None), (None, 0.15), (None, 0.2))
+
+
+def hit_covariance_scales(progress=print):
+    """Per predictor with a covariance, the factor on its hit's position SD that puts
+    95 % of the 3D hit errors inside their 95 % ellipsoid, on validation seed 1500 and the
+    real development split (where present), the protocols of `pp bench hit` pooled, the
+    default hit box and policy."""
+    from pp_bringup.data_sets import dataset, real_set_path, real_split
+    from pp_common.trajectory_io import read_trajectories
+    from pp_physics.hit import HitBox, HitPolicy
+    from pp_predict.evaluate_hit import evaluate_hit
+    from pp_predict.hit import fit_scale, HitChooser
+    from pp_predict.registry import make_predictor, predictor_names
+    n, seed, end_x = HIT_COVARIANCE_FLIGHTS
+    sets = [read_trajectories(dataset(n, seed, end_x=end_x))]
+    if real_set_path().is_file():
+        sets.append(real_split(read_trajectories(real_set_path()), 'development'))
+    chooser = HitChooser(HitBox(), HitPolicy(), covariance_scales={})
+    scales = {}
+    for name in predictor_names():
+        residuals = []
+        for trs in sets:
+            for k, lead in HIT_COVARIANCE_PROTOCOLS:
+                evaluate_hit(make_predictor(name), trs, chooser.box, chooser.policy, k, lead,
+                             chooser=chooser, residuals=residuals)
+        scale = fit_scale(residuals)
+        if scale is not None:
+            scales[name] = round(scale, 4)
+            progress(f'  {name}: {scale:.3f} ({len(residuals)} hits)')
+    return scales
+
+
+def cmd_train_hit_covariance(args):
+    """`pp train hit-covariance`: the hit covariance scales, written to
+    config/models/hit_covariance.json."""
+    from pp_predict.hit import HIT_COVARIANCE_FILE, save_scales
+    scales = hit_covariance_scales()
+    out = config_path(f'models/{HIT_COVARIANCE_FILE}')
+    save_scales(scales, out, validation_seed=HIT_COVARIANCE_FLIGHTS[1],
+                validation_flights=HIT_COVARIANCE_FLIGHTS[0], real_split='development',
+                protocols=[list(p) for p in HIT_COVARIANCE_PROTOCOLS])
+    print(f'wrote {out}')
+    return 0
+
+
 def cmd_train_racket(args):
     from pp_bringup.data_sets import strike_data
 
@@ -195,6 +244,8 @@ def cmd_train_any(args):
         return cmd_train_uncertainty(args)
     if args.what == 'spin-classes':
         return cmd_train_spin_classes(args)
+    if args.what == 'hit-covariance':
+        return cmd_train_hit_covariance(args)
     return cmd_train(args)
 
 
@@ -202,8 +253,8 @@ def add_train_parser(sub):
     """Add `train` to the `pp` command line's subparsers."""
     tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
                                       'simulated data')
-    tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty', 'spin-classes']
-                    + list(RACKET_MODELS))
+    tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty', 'spin-classes',
+                                     'hit-covariance'] + list(RACKET_MODELS))
     tr.add_argument('--n-per-cell', type=int, default=None,
                     help='strike samples per landing cell of the 3x3 grid, default 100 (the '
                          'racket planners trained on strike data: cascade-paper, '
