@@ -165,7 +165,7 @@ class HitChooser:
             pred.hit_probability = 1.0
             self._set(pred, choice.t, choice.point, choice.velocity, plane_spin_cov)
             pred.reason = None
-            return pred
+            return self._landing_chance(pred)
         if status == UNDETERMINED:
             # the sampled flight ends in the box before the policy's point (a horizon):
             # the ball comes, so its last sampled point in the box is the hit
@@ -177,7 +177,7 @@ class HitChooser:
             self._set(pred, float(pred.sample_times[k]), pred.points[k], v, plane_spin_cov)
             pred.reason = None if pred.strike is not None else (
                 f'{pred.predictor}: the predicted flight has no velocities to hit by')
-            return pred
+            return self._landing_chance(pred)
         best = self._most_likely(pred, bounce_t)
         if best is None:
             pred.no_hit = True
@@ -198,6 +198,28 @@ class HitChooser:
         v = None if pred.velocities is None else pred.velocities[k]
         self._set(pred, float(pred.sample_times[k]), pred.points[k], v, plane_spin_cov)
         pred.reason = None
+        return self._landing_chance(pred, prob)
+
+    def _landing_chance(self, pred: Prediction, entering: float = 1.0) -> Prediction:
+        """A predicted bounce just behind the robot's end line (the rollout flies one,
+        pp_predict.physics.rollout.END_LINE_MARGIN): the chance that the ball lands on the
+        table is that of the bounce's x being at least 0 at the position SD there. Below
+        1 - ``no_hit_confidence``: no hit (the ball goes long); else the hit stands with
+        that chance as its ``hit_probability``."""
+        b = pred.bounce
+        if b is None or b.point[0] >= 0.0 or pred.strike is None:
+            return pred
+        cov = self._covariance(pred, float(b.t))
+        sd = math.sqrt(max(float((_UNKNOWN if cov is None else cov)[0, 0]), 0.0))
+        chance = entering * (1.0 - _phi(-float(b.point[0]) / sd) if sd > 0.0 else 0.0)
+        pred.hit_probability = chance
+        if chance < 1.0 - self.no_hit_confidence:
+            pred.strike = None
+            pred.strike_covariance = pred.strike_spin = pred.strike_spin_covariance = None
+            pred.no_hit = True
+            pred.reason = (f'{pred.predictor}: no hit: the ball lands {-b.point[0]:.2f} m '
+                           f'behind the end line (chance it lands on the table: {chance:.1%}, '
+                           f'confidence {self.no_hit_confidence:g})')
         return pred
 
     def _covariance(self, pred: Prediction, t: float) -> Optional[np.ndarray]:

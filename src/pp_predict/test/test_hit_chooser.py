@@ -105,3 +105,24 @@ def test_the_scale_puts_95_percent_of_the_errors_in_the_ellipsoid():
     residuals = [(rng.normal(0.0, 0.02, 3), cov) for _ in range(4000)]    # twice the SD
     assert fit_scale(residuals) == pytest.approx(2.0, rel=0.05)
     assert fit_scale([(np.zeros(3), None)]) is None
+
+
+def landing_long(x_bounce, sd):
+    """A prediction whose bounce lies ``x_bounce`` (< 0) behind the end line, flown on
+    into the hit volume, at an isotropic position SD ``sd``."""
+    t = np.arange(0.0, 0.3, 0.005)
+    p = ballistic(x_bounce, 0.0, 0.02, -1.0, 0.0, 3.0, t)
+    v = np.column_stack([-1.0 + 0 * t, 0 * t, 3.0 - G * t])
+    pred = Prediction('test', 0.0, 10, t + 0.01, p, v,
+                      bounce=FlightEvent(0.0, np.array([x_bounce, 0.0, 0.02]), v[0].copy()))
+    pred.covariance_at = lambda _: np.eye(3) * sd * sd
+    return pred
+
+
+def test_a_bounce_just_behind_the_end_line_is_weighed_by_its_chance_on_the_table():
+    chooser = HitChooser()
+    near = chooser.apply(landing_long(-0.05, 0.1))
+    assert near.strike is not None and near.hit_probability == pytest.approx(0.3085, abs=1e-3)
+    far = chooser.apply(landing_long(-0.12, 0.04))
+    assert far.strike is None and far.no_hit and far.hit_probability < 0.01
+    assert 'lands 0.12 m behind the end line' in far.reason

@@ -22,6 +22,10 @@ from pp_physics.params import BallParams, TableParams
 from pp_predict.base import FlightEvent, Prediction
 from pp_predict.filters import hermite_root, on_table, TableState
 
+#: [m] through the hit volume, a first landing up to this far behind the robot's end line
+#: is flown as a bounce (its chance of being on the table is pp_predict.hit's to weigh)
+END_LINE_MARGIN = 1.0
+
 #: (px, py, pz, vx, vy, vz, s1, s2, s3): a ``TableState`` or paper 002's ``BallFrameState``;
 #: the rollout reads only position and velocity, the step and rebound functions the spin
 RolloutState = Tuple[float, ...]
@@ -98,7 +102,12 @@ def rollout(state: RolloutState, t0: float, t_ref: float, strike_x: float, step:
         if s[2] >= r > new[2]:
             tau = hermite_root(s[2], s[5], new[2], new[5], h, r)
             sc = step(s, tau) if tau > 0.0 else s
-            if sc[5] < 0.0 and on_table(sc[0], sc[1], table):
+            # through the hit volume, a first landing just behind the robot's end line is
+            # a bounce the flight's uncertainty may put on the table (pp_predict.hit
+            # weighs it): flown as one
+            beyond = (end_x is not None and not robot_bounced
+                      and -END_LINE_MARGIN <= sc[0] < 0.0 and abs(sc[1]) <= table.half_width)
+            if sc[5] < 0.0 and (on_table(sc[0], sc[1], table) or beyond):
                 if end_x is not None and robot_bounced:
                     break       # down on the table again: the played flight is over
                 after = rebound(sc)
