@@ -38,12 +38,17 @@ def test_ball_report_scores_fused_states_and_predictions_against_the_truth():
     pred.predictor = 'physics/ekf'
     pred.observations_used = 12
     pred.strike_valid = True
+    pred.strike_time = to_time(10.55)
     pred.strike_point.x, pred.strike_point.y, pred.strike_point.z = 0.4, 0.045 + 0.03, 0.14
     r = ball_report(truth, fused, [pred])
     assert r['fused'] == 100 and r['predictions'] == 1
     assert math.isclose(r['fused_error_mm'], 3.0, abs_tol=0.1)
-    # the truth crosses x = 0.4 at t = 0.55 s: y = 0.055, z = 0.14
+    # the predicted hit against the truth at its time: at t = 0.55 s the ball is at
+    # x = 0.4, y = 0.055, z = 0.14
     assert math.isclose(r['strike_error_10_mm'], 20.0, abs_tol=0.5)
+    late = PredictedTrajectory(observations_used=10, strike_valid=True)
+    late.strike_time = to_time(20.0)            # past the truth: not scored
+    assert 'strike_error_10_mm' not in ball_report(truth, fused, [late])
     assert 'strike_error_30_mm' not in r and r['predictor'] == 'physics/ekf'
     assert ball_report(truth[:1], fused, [pred]) == {'fused': 100, 'predictions': 1}
 

@@ -45,26 +45,23 @@ def _last_incoming(truth, tr: np.ndarray) -> int:
     return turn
 
 
-def _incoming(truth, tr: np.ndarray, strike_x: float):
-    """Times and positions of the incoming flight, up to the hit: a ball hit right at the
-    strike plane turns back before a truth sample lies behind it, so the plane crossing
-    is extrapolated from the last incoming sample's velocity (up to 10 ms)."""
+def _incoming_at(truth, tr: np.ndarray, t: float) -> Optional[np.ndarray]:
+    """The incoming ball's true position at ``t`` (before the robot's hit): the truth
+    samples up to the hit interpolated, or, a little after the last incoming one (a ball
+    hit right at its hit point turns back before a truth sample lies behind it), that
+    sample moved on with its velocity (up to 10 ms); None otherwise."""
     turn = _last_incoming(truth, tr)
-    t, p = tr[: turn + 1, 0], tr[: turn + 1, 1:]
-    v = truth[turn].velocity
-    if p[-1, 0] >= strike_x and v.x < 0.0:
-        dt = (p[-1, 0] - strike_x) / -v.x + 1e-4
-        if dt <= 0.01:
-            t = np.append(t, t[-1] + dt)
-            p = np.vstack([p, p[-1] + dt * np.array([v.x, v.y, v.z])])
-    return t, p
+    ts, p = tr[: turn + 1, 0], tr[: turn + 1, 1:]
+    if ts[0] <= t <= ts[-1]:
+        return np.array([np.interp(t, ts, p[:, k]) for k in range(3)])
+    if ts[-1] < t <= ts[-1] + 0.01:
+        v = truth[turn].velocity
+        return p[-1] + (t - ts[-1]) * np.array([v.x, v.y, v.z])
+    return None
 
 
-def ball_report(truth, fused, predictions, strike_x: float = 0.4) -> Dict[str, object]:
+def ball_report(truth, fused, predictions) -> Dict[str, object]:
     """Vision and prediction figures of one ball against its truth samples."""
-    from pp_common.trajectory_io import ObservedTrajectory
-    from pp_predict.evaluate import find_reference
-
     out: Dict[str, object] = {'fused': len(fused), 'predictions': len(predictions)}
     tr = truth_arrays(truth)
     if tr is None:
@@ -76,15 +73,16 @@ def ball_report(truth, fused, predictions, strike_x: float = 0.4) -> Dict[str, o
         fp = np.array([_xyz(m.position) for m in inside])
         ref = np.stack([np.interp(ft, tt, tp[:, k]) for k in range(3)], axis=1)
         out['fused_error_mm'] = float(np.median(np.linalg.norm(fp - ref, axis=1)) * 1e3)
-    crossing = find_reference(ObservedTrajectory(0, *_incoming(truth, tr, strike_x)), strike_x)
-    if crossing is not None:
-        for k in (10, 30):
-            pk = [m for m in predictions if m.observations_used >= k and m.strike_valid]
-            if pk:
-                s = pk[0].strike_point
-                out[f'strike_error_{k}_mm'] = float(math.hypot(
-                    s.y - crossing.strike_point[1], s.z - crossing.strike_point[2]) * 1e3)
-                out['predictor'] = pk[0].predictor
+    # the predicted hit after 10 and 30 states against the true ball at the predicted hit
+    # time (pp eval-predict --hit-box's error; under the plane policy, the crossing's)
+    for k in (10, 30):
+        pk = [m for m in predictions if m.observations_used >= k and m.strike_valid]
+        if pk:
+            true = _incoming_at(truth, tr, from_time(pk[0].strike_time))
+            if true is not None:
+                out[f'strike_error_{k}_mm'] = float(
+                    np.linalg.norm(_xyz(pk[0].strike_point) - true) * 1e3)
+            out['predictor'] = pk[0].predictor
     return out
 
 
@@ -216,7 +214,7 @@ def summary_tables(balls: Dict[int, Dict[str, object]], cameras: List[str]) -> s
     """The per-ball table and the outcome counts, as markdown."""
     lines = ['| ball | served [m/s] | spin [rad/s] | frames with the ball (' +
              ' / '.join(c.replace('_optical', '') for c in cameras) +
-             ') | fused states | 3D error [mm] | strike error 10 / 30 states [mm] | '
+             ') | fused states | 3D error [mm] | hit error 10 / 30 states [mm] | '
              'first goal lead [ms] | racket-ball [mm] | landing error [mm] | outcome |',
              '|---|---|---|---|---|---|---|---|---|---|---|']
     nan = math.nan
