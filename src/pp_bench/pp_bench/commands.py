@@ -144,13 +144,15 @@ def add_bench_parser(sub):
     bench.add_argument('--balls-per-target', type=int, default=100,
                        help='incoming balls per target, a quarter per spin class (racket)')
     bench.add_argument('--feed', action='append',
-                       choices=['true', 'predicted', 'true_nominal_racket',
+                       choices=['true', 'predicted', 'predicted_plane', 'true_nominal_racket',
                                 'predicted_spin_estimate'],
                        help='incoming states: the truth at the hit, or the predictor (its '
-                            'spin at the strike when it gives one); true_nominal_racket: '
+                            'spin at the strike when it gives one, its hit the default '
+                            'choice in the hit volume; predicted_plane: at the strike plane); '
+                            'true_nominal_racket: '
                             'the truth, racket as the planners assume; '
                             'predicted_spin_estimate: the predictor, the spin always the one '
-                            'its velocities imply (default: the first three)')
+                            'its velocities imply (default: all but that one)')
     bench.add_argument('--serves', type=int, default=400,
                        help='racket: serves counted for the playable balls (0: none)')
     bench.add_argument('--no-ablation', action='store_true',

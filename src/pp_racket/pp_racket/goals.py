@@ -145,6 +145,11 @@ class GoalBook:
         deadline minus ``send_margin``."""
         return self.deadline(t_hit) - self.config.send_margin
 
+    def ok_stands(self, trajectory_id: int) -> bool:
+        """Whether a STATUS_OK goal of the trajectory stands (sent, not cancelled)."""
+        ball = self.balls.get(trajectory_id)
+        return ball is not None and ball.ok_stands
+
     def last_status(self, trajectory_id: int) -> Optional[int]:
         """Status of the last goal sent for a trajectory (None: none, or forgotten)."""
         ball = self.balls.get(trajectory_id)

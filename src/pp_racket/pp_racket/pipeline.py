@@ -116,8 +116,12 @@ class PlannerCore:
                 raise ValueError(f'frame_id {msg.header.frame_id!r} is not '
                                  f'{self.frame_id!r}')
             tid = int(msg.trajectory_id)
-            # the earliest hit it can make: its lead time and the first goal's send margin
-            t_min = now + self.workspace.lead_time + self.book.config.send_margin
+            # a ball's first goal: the earliest hit the robot can make (its lead time and
+            # the send margin from now on); once an OK goal stands, its hit is refined
+            # where the policy puts it (moving it later each time the deadline came near
+            # would slide the hit to the box's far side)
+            t_min = (None if self.book.ok_stands(tid)
+                     else now + self.workspace.lead_time + self.book.config.send_margin)
             own = planner_hit(msg, self.hit_box, self.hit_policy, t_min)
             has_strike = msg.strike_valid if own is None else own is not False
             # a ball takes its pattern target once it has a strike to plan
