@@ -59,9 +59,9 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from pp_bringup.strike_balls import (execute, IncomingBall, incoming_balls, predict_hit,
-                                     predicted_request, SPIN_CLASSES, STRIKE_X, true_request,
-                                     truth_hit)
+from pp_bringup.strike_balls import (execute, IncomingBall, incoming_balls, node_request,
+                                     predict_hit, predicted_request, SPIN_CLASSES, STRIKE_X,
+                                     true_request, truth_hit)
 from pp_common import seeds
 from pp_physics.hit import HitBox, HitPolicy, POLICY_PLANE
 from pp_physics.params import RacketParams
@@ -281,6 +281,17 @@ def bench_racket(balls_per_target: int = 100, layout: str = 'grid9',
     return result
 
 
+@dataclass
+class _Ball:
+    """A serve as :func:`pp_bringup.strike_balls.execute` reads it."""
+
+    serve: object
+
+    @property
+    def trajectory(self):
+        return self.serve.trajectory
+
+
 def playable(n_serves: int, seed: int, predictor, lead_time: float) -> Dict[str, object]:
     """Of ``n_serves`` serves of the calibrated launcher (all spin classes, any bounce):
     how many the truth makes playable with the strike plane x = STRIKE_X and with the hit
@@ -293,7 +304,10 @@ def playable(n_serves: int, seed: int, predictor, lead_time: float) -> Dict[str,
     rng = np.random.default_rng([seed, 99])
     ways = {'plane': (HitBox(), HitPolicy(POLICY_PLANE, plane_x=STRIKE_X)),
             'volume': (HitBox(), HitPolicy())}
-    counts = {w: {'truth': 0, 'predicted': 0, 'within_75mm': 0} for w in ways}
+    counts = {w: {'truth': 0, 'predicted': 0, 'within_75mm': 0, 'returned': 0} for w in ways}
+    config = planner_config('free')
+    planner = make_planner('physics', config)
+    target = np.array([GRID9[4][0], GRID9[4][1], 0.0])
     served = 0
     while served < n_serves:
         try:
@@ -318,10 +332,22 @@ def playable(n_serves: int, seed: int, predictor, lead_time: float) -> Dict[str,
                 true = position_at(serve.trajectory.t, serve.trajectory.p, pred.strike.t)
                 if true is not None and np.linalg.norm(true - pred.strike.point) <= 0.075:
                     counts[way]['within_75mm'] += 1
+            # the free-speed physics planner's return to the grid's centre, executed
+            req, _ = node_request(pred, target, lead_time, SPIN_AUTO, HitChooser(box, policy))
+            if req is None:
+                continue
+            try:
+                plan = planner.plan(req)
+            except NoSolution:
+                continue
+            v = execute(_Ball(serve), req, plan, target, config.racket)
+            counts[way]['returned'] += v.outcome == OUTCOME_RETURNED
     return {'serves': served, 'lead_time_s': lead_time, 'by_hit': counts,
             'note': 'truth: the true flight has the hit after its bounce; predicted: the '
                     'prediction at the lead time before it has a hit; within_75mm: the '
-                    'predicted hit point within 75 mm of the ball at the predicted time'}
+                    'predicted hit point within 75 mm of the ball at the predicted time; '
+                    'returned: the racket of the free-speed physics planner, aimed at the '
+                    'grid centre, returned the ball onto the half of the opponent'}
 
 
 #: the learned planners' test set: strike data seed 3002 (training 3000, validation 3001)
@@ -400,12 +426,14 @@ def format_playable(pl: Dict[str, object]) -> str:
     """The playable balls, plane against volume, in Markdown."""
     n = pl['serves']
     lines = [f"playable balls of {n} serves (predicted: {pl['lead_time_s']:g} s before the "
-             'reference hit):', '', '| hit | truth playable | predicted hit | within 75 mm |',
-             '|---|---|---|---|']
+             'reference hit; returned: physics_free aimed at the grid centre):', '',
+             '| hit | truth playable | predicted hit | within 75 mm | returned |',
+             '|---|---|---|---|---|']
     for way, c in pl['by_hit'].items():
         lines.append(f"| {way} | {c['truth']} ({c['truth'] / n:.1%}) | {c['predicted']} "
                      f"({c['predicted'] / n:.1%}) | {c['within_75mm']} "
-                     f"({c['within_75mm'] / n:.1%}) |")
+                     f"({c['within_75mm'] / n:.1%}) | {c['returned']} "
+                     f"({c['returned'] / n:.1%}) |")
     return '\n'.join(lines)
 
 

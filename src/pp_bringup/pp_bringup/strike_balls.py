@@ -21,7 +21,7 @@ from pp_physics.simulate import Trajectory
 from pp_physics.hit import choose_hit, HIT, HitBox, HitChoice, HitPolicy, POLICY_PLANE
 from pp_predict.adapters import prediction_to_msg
 from pp_predict.hit import HitChooser
-from pp_racket.adapters import SPIN_AUTO, strike_request
+from pp_racket.adapters import planner_hit, SPIN_AUTO, strike_request
 from pp_racket.base import StrikeRequest
 from pp_sim.dataset import ObservationConfig, observe
 from pp_sim.flight_samples import strike_crossing
@@ -131,11 +131,24 @@ def predicted_request(ball: IncomingBall, target, predictor, lead_time: float,
         return None, ''
     # the planner node's own path: the prediction as the message it would publish (its
     # strike_spin included), the request as the node's adapter makes it
+    return node_request(pred, target, lead_time, spin_source, chooser)
+
+
+def node_request(pred, target, lead_time: float, spin_source: str = SPIN_AUTO,
+                 chooser: Optional[HitChooser] = None) -> Tuple[Optional[StrikeRequest], str]:
+    """(request, spin used) the planner node makes of a prediction for a ball's first
+    goal at the prediction's time: the message the predictor node publishes, the hit the
+    planner chooses (the prediction's, unless it lies within ``lead_time`` of now: then
+    the earliest reachable point of the same policy), the request as its adapter makes
+    it."""
     header = Header()
     header.stamp = to_time(float(pred.t_ref))
     msg = prediction_to_msg(pred, header, 0, STRIKE_X, 0.0, chooser)
     try:
-        req, used = strike_request(msg, target, spin_source=spin_source)
+        own = None
+        if chooser is not None and chooser.policy.name != POLICY_PLANE:
+            own = planner_hit(msg, chooser.box, chooser.policy, float(pred.t_ref) + lead_time)
+        req, used = strike_request(msg, target, spin_source=spin_source, hit=own)
     except ValueError:
         return None, ''
     return req, (used if req is not None else '')
