@@ -16,6 +16,7 @@ targets of the issue checked on the whole real set.
 import math
 from typing import Dict, List, Optional, Sequence
 
+from pp_bench.predict import cell as _cell
 from pp_bringup.data_sets import dataset, real_set_path, real_split
 from pp_common import seeds
 from pp_common.trajectory_io import read_trajectories
@@ -130,14 +131,6 @@ def checks(res: Dict[str, object]) -> List[Dict[str, object]]:
                         f'in-model predictor (<= {OUT_OF_MODEL_RATIO:g})', 'predictor': name,
                         'value': ratio, 'met': ratio <= OUT_OF_MODEL_RATIO})
     return out
-
-
-def _cell(value, fmt: str) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return '-'
-    if isinstance(value, float) and math.isinf(value):
-        return 'inf'
-    return fmt.format(value)
 
 
 def format_hit(res: Dict[str, object]) -> str:

@@ -223,7 +223,8 @@ def training_time(name: str) -> Optional[float]:
     return None
 
 
-def _cell(value, fmt: str) -> str:
+def cell(value, fmt: str) -> str:
+    """A table cell: '-' for None or nan, 'inf', else ``fmt``."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return '-'
     if isinstance(value, float) and math.isinf(value):
@@ -240,7 +241,7 @@ def format_table(results: Dict[str, Dict[str, object]], title: str = '',
     lines.append('| predictor | ' + ' | '.join(h for _, h, _ in columns) + ' |')
     lines.append('|---' * (len(columns) + 1) + '|')
     for name, r in results.items():
-        cells = [_cell(r.get(key), fmt) for key, _, fmt in columns]
+        cells = [cell(r.get(key), fmt) for key, _, fmt in columns]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
     if note:
         lines += ['', HIT_TABLE_NOTE if hit else TABLE_NOTE]
@@ -334,7 +335,7 @@ def format_comparison(res: Dict[str, object], group: str, key: str) -> str:
              + ' | out/in mean |',
              '|---' * (2 * len(COMPARE_COLUMNS) + 2) + '|']
     for name in inside:
-        cells = [_cell(r.get(k), fmt) for r in (inside[name], oom[name])
+        cells = [cell(r.get(k), fmt) for r in (inside[name], oom[name])
                  for k, _, fmt in COMPARE_COLUMNS]
-        lines.append(f'| {name} | ' + ' | '.join(cells) + f' | {_cell(ratio[name], "{:.2f}")} |')
+        lines.append(f'| {name} | ' + ' | '.join(cells) + f' | {cell(ratio[name], "{:.2f}")} |')
     return '\n'.join(lines)

@@ -174,6 +174,13 @@ def inside_ellipse_95(covariance: np.ndarray, residual_yz: np.ndarray) -> Option
     c = c[1:3, 1:3] if c.shape == (3, 3) else c
     if c.shape != (2, 2):
         raise ValueError(f'strike covariance must be (3, 3) or (2, 2), got {c.shape}')
+    return inside_quantile(c, residual_yz, CHI2_2D_95)
+
+
+def inside_quantile(c: np.ndarray, residual, chi2: float) -> Optional[bool]:
+    """Whether ``residual`` lies inside the ellipsoid of covariance ``c`` whose squared
+    Mahalanobis radius is ``chi2``: None for an all-zero (unknown) ``c``, False for one
+    that is not finite or not positive definite."""
     if not np.any(c):
         return None
     if not np.all(np.isfinite(c)):
@@ -182,8 +189,8 @@ def inside_ellipse_95(covariance: np.ndarray, residual_yz: np.ndarray) -> Option
         chol = np.linalg.cholesky(0.5 * (c + c.T))
     except np.linalg.LinAlgError:
         return False
-    z = np.linalg.solve(chol, np.asarray(residual_yz, dtype=float))
-    return bool(z @ z <= CHI2_2D_95)
+    z = np.linalg.solve(chol, np.asarray(residual, dtype=float))
+    return bool(z @ z <= chi2)
 
 
 def covariance_coverage(inside: Sequence[Optional[bool]]) -> Optional[float]:

@@ -48,7 +48,8 @@ from pp_physics.hit import (choose_hit, HIT, HitBox, HitChoice, HitPolicy, NEVER
 from pp_predict.base import Prediction, Predictor
 from pp_predict.bounces import find_recorded_bounce
 from pp_predict.evaluate import (CATASTROPHIC_ERROR, check_protocol, covariance_coverage,
-                                 error_percentile, LEAD_TIME_TOLERANCE, MIN_OBSERVATIONS,
+                                 error_percentile, inside_quantile, LEAD_TIME_TOLERANCE,
+                                 MIN_OBSERVATIONS,
                                  ROBOT_HALF_X_MIN, SUCCESS_RADIUS)
 from pp_predict.hit import CHI2_3D_95, HitChooser, NO_HIT_CONFIDENCE
 
@@ -113,16 +114,7 @@ def inside_ellipsoid_95(covariance: Optional[np.ndarray], residual: np.ndarray
     c = np.asarray(covariance, dtype=float)
     if c.shape != (3, 3):
         raise ValueError(f'hit covariance must be (3, 3), got {c.shape}')
-    if not np.any(c):
-        return None
-    if not np.all(np.isfinite(c)):
-        return False
-    try:
-        chol = np.linalg.cholesky(0.5 * (c + c.T))
-    except np.linalg.LinAlgError:
-        return False
-    z = np.linalg.solve(chol, np.asarray(residual, dtype=float))
-    return bool(z @ z <= CHI2_3D_95)
+    return inside_quantile(c, residual, CHI2_3D_95)
 
 
 def _predict_hit(predictor: Predictor, chooser: HitChooser, t_in, p_in
