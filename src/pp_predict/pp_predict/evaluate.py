@@ -217,6 +217,24 @@ def error_percentile(errors: Sequence[float], q: float) -> float:
     return float(s[lo] + frac * (s[hi] - s[lo]))
 
 
+def error_figures(errors: Sequence[float]) -> Dict[str, float]:
+    """The figures of errors [m] that may be infinite (failed predictions): mean and SD
+    over the finite ones, median, p95 and max over all [mm], the share over
+    ``CATASTROPHIC_ERROR`` and the share within ``SUCCESS_RADIUS`` (nan when empty)."""
+    e = np.asarray(errors, dtype=float)
+    finite = e[np.isfinite(e)]
+    n = len(e)
+    return {
+        'mean_error_mm': float(finite.mean() * 1e3) if len(finite) else math.nan,
+        'sd_error_mm': float(finite.std() * 1e3) if len(finite) else math.nan,
+        'median_error_mm': error_percentile(e, 50) * 1e3,
+        'p95_error_mm': error_percentile(e, 95) * 1e3,
+        'max_error_mm': float(e.max() * 1e3) if n else math.nan,
+        'share_over_500mm': float(np.mean(e > CATASTROPHIC_ERROR)) if n else math.nan,
+        'success_rate': float(np.mean(e <= SUCCESS_RADIUS)) if n else math.nan,
+    }
+
+
 def _predict(predictor: Predictor, t_in, p_in, strike_x: float
              ) -> Tuple[object, float, str, str]:
     """(prediction or None, latency [s], failure kind or '', exception message or '')."""
@@ -304,7 +322,6 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
             bounce_errors.append(float(np.linalg.norm(pred.bounce.point[:2]
                                                       - ref.bounce_point[:2])))
     e = np.asarray(errors)
-    finite = e[np.isfinite(e)]
     lat = np.asarray(latencies) * 1e3
     step_lat = np.asarray(step_latencies) * 1e3
     n = len(e)
@@ -317,13 +334,7 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
         'failed_predictions': sum(failures.values()),
         'failure_detail': failures,
         'failure_messages': dict(messages.most_common(5)),
-        'mean_error_mm': float(finite.mean() * 1e3) if len(finite) else math.nan,
-        'sd_error_mm': float(finite.std() * 1e3) if len(finite) else math.nan,
-        'median_error_mm': error_percentile(e, 50) * 1e3,
-        'p95_error_mm': error_percentile(e, 95) * 1e3,
-        'max_error_mm': float(e.max() * 1e3) if n else math.nan,
-        'share_over_500mm': float(np.mean(e > CATASTROPHIC_ERROR)) if n else math.nan,
-        'success_rate': float(np.mean(e <= SUCCESS_RADIUS)) if n else math.nan,
+        **error_figures(e),
         'covariance_coverage_95': covariance_coverage(inside),
         'covariance_n': len(known),
         'bounce_error_mm': float(np.mean(bounce_errors) * 1e3) if bounce_errors else math.nan,

@@ -47,10 +47,9 @@ from pp_physics.hit import (choose_hit, HIT, HitBox, HitChoice, HitPolicy, NEVER
                             POLICY_PLANE, position_at)
 from pp_predict.base import Prediction, Predictor
 from pp_predict.bounces import find_recorded_bounce
-from pp_predict.evaluate import (CATASTROPHIC_ERROR, check_protocol, covariance_coverage,
-                                 error_percentile, inside_quantile, LEAD_TIME_TOLERANCE,
-                                 MIN_OBSERVATIONS,
-                                 ROBOT_HALF_X_MIN, SUCCESS_RADIUS)
+from pp_predict.evaluate import (check_protocol, covariance_coverage, error_figures,
+                                 inside_quantile, LEAD_TIME_TOLERANCE, MIN_OBSERVATIONS,
+                                 ROBOT_HALF_X_MIN)
 from pp_predict.hit import CHI2_3D_95, HitChooser, NO_HIT_CONFIDENCE
 
 #: [s] the reference's bounce time is taken this much before the bounce sample, so that
@@ -248,7 +247,6 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
     finally:
         predictor.end_x = end_x
     e = np.asarray(errors)
-    finite = e[np.isfinite(e)]
     n = len(e)
     hit_time_error = _mean(np.abs(time_errors), 1e3)
     return {
@@ -259,13 +257,7 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
         'failed_predictions': sum(failures.values()),
         'failure_detail': failures,
         'failure_messages': dict(messages.most_common(5)),
-        'mean_error_mm': _mean(finite, 1e3),
-        'sd_error_mm': float(finite.std() * 1e3) if len(finite) else math.nan,
-        'median_error_mm': error_percentile(e, 50) * 1e3,
-        'p95_error_mm': error_percentile(e, 95) * 1e3,
-        'max_error_mm': float(e.max() * 1e3) if n else math.nan,
-        'share_over_500mm': float(np.mean(e > CATASTROPHIC_ERROR)) if n else math.nan,
-        'success_rate': float(np.mean(e <= SUCCESS_RADIUS)) if n else math.nan,
+        **error_figures(e),
         'covariance_coverage_95': covariance_coverage(inside),
         'covariance_n': sum(v is not None for v in inside),
         'bounce_error_mm': _mean(bounce_errors, 1e3),
