@@ -174,11 +174,13 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
     ``no_hit_confidence``. Counts and figures over the reference balls (``n``) unless
     named for the never-entering ones. ``step_latency`` as in the plane protocol.
     ``chooser``: the hit choice to score (default: ``box``, ``policy`` and
-    ``no_hit_confidence`` with the shipped covariance scales); ``residuals``: a list that
+    ``no_hit_confidence`` with the shipped covariance scales; given, its own box, policy
+    and confidence are the protocol's); ``residuals``: a list that
     gets (residual (3,), covariance (3, 3) or None) of every scored hit.
     """
     observations, lead_time = check_protocol(observations, lead_time)
     chooser = chooser or HitChooser(box, policy, no_hit_confidence)
+    box, policy, no_hit_confidence = chooser.box, chooser.policy, chooser.no_hit_confidence
     min_obs = max(MIN_OBSERVATIONS, int(getattr(predictor, 'min_observations', 0)))
     errors: List[float] = []
     bounce_errors: List[float] = []

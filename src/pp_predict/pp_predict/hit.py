@@ -22,7 +22,8 @@ workspace check says whether it can be reached. A prediction without a covarianc
 networks) is weighed with an isotropic SD of :data:`NO_COVARIANCE_SD` (0.1 m) for the
 chance (its hit's covariance stays unknown). A hit on the predicted flight has
 ``hit_probability`` 1; so has one whose sampled flight ends inside the box before the
-policy's point (its last sampled point there is the hit).
+policy's point (its last sampled point there is the hit); one whose samples end before
+the box, or at the bounce, is weighed by its chance like a flight that does not enter.
 """
 
 import functools
@@ -168,16 +169,18 @@ class HitChooser:
             return self._landing_chance(pred)
         if status == UNDETERMINED:
             # the sampled flight ends in the box before the policy's point (a horizon):
-            # the ball comes, so its last sampled point in the box is the hit
+            # the ball comes, so its last sampled point in the box is the hit (samples
+            # that end before the box, or at the bounce, are weighed below instead)
             part = played_part(np.asarray(pred.sample_times), np.asarray(pred.points),
                                bounce_t)
             k = part.stop - 1
-            v = None if pred.velocities is None else pred.velocities[k]
-            pred.hit_probability = 1.0
-            self._set(pred, float(pred.sample_times[k]), pred.points[k], v, plane_spin_cov)
-            pred.reason = None if pred.strike is not None else (
-                f'{pred.predictor}: the predicted flight has no velocities to hit by')
-            return self._landing_chance(pred)
+            if (part.stop - part.start >= 2 and pred.velocities is not None
+                    and self.box.contains(pred.points[k])):
+                pred.hit_probability = 1.0
+                self._set(pred, float(pred.sample_times[k]), pred.points[k],
+                          pred.velocities[k], plane_spin_cov)
+                pred.reason = None
+                return self._landing_chance(pred)
         best = self._most_likely(pred, bounce_t)
         if best is None:
             pred.no_hit = True
@@ -195,8 +198,12 @@ class HitChooser:
                            f'the hit volume after its bounce (chance it does: {prob:.1%}, '
                            f'confidence {self.no_hit_confidence:g})')
             return pred
-        v = None if pred.velocities is None else pred.velocities[k]
-        self._set(pred, float(pred.sample_times[k]), pred.points[k], v, plane_spin_cov)
+        if pred.velocities is None:
+            pred.no_hit = True
+            pred.reason = f'{pred.predictor}: no hit: the predicted flight has no velocities'
+            return pred
+        self._set(pred, float(pred.sample_times[k]), pred.points[k], pred.velocities[k],
+                  plane_spin_cov)
         pred.reason = None
         return self._landing_chance(pred, prob)
 

@@ -63,3 +63,14 @@ def test_the_shipped_classes_make_the_registered_predictor():
     assert {'topspin', 'backspin', 'nospin'} <= names and len(mm.members) == len(names)
     t, p = flight([0.0, 0.0, 0.0])
     assert mm.predict(t[:10], p[:10]).predictor == 'physics/ekf_mm'
+
+
+def test_the_mean_flight_is_played_from_the_latest_bounce():
+    # the classes' flights averaged on the chosen one's times: the played part after the
+    # (latest) bounce is not cut short, so the rising hit lies at its height
+    chooser = HitChooser()
+    t, p = flight([0.0, -250.0, 0.0])
+    for k in (15, 20, 30):
+        mm = chooser.prepare(make_predictor('physics/ekf_mm'))
+        hit = chooser.apply(mm.predict(t[:k], p[:k]))
+        assert hit.strike is not None and hit.strike.point[2] == pytest.approx(0.2, abs=1e-6)

@@ -126,3 +126,17 @@ def test_a_bounce_just_behind_the_end_line_is_weighed_by_its_chance_on_the_table
     far = chooser.apply(landing_long(-0.12, 0.04))
     assert far.strike is None and far.no_hit and far.hit_probability < 0.01
     assert 'lands 0.12 m behind the end line' in far.reason
+
+
+def test_samples_that_end_before_the_box_are_weighed_not_hit():
+    # a flight after its bounce at x = 1.3 m whose samples end at x = 1.02 m, still on
+    # its way to the box (x_max 0.78 m): no hit point there with probability 1
+    t = np.arange(0.0, 0.075, 0.005)
+    p = ballistic(1.3, 0.0, 0.02, -4.0, 0.0, 3.0, t)
+    v = np.column_stack([-4.0 + 0 * t, 0 * t, 3.0 - G * t])
+    pred = Prediction('test', 0.0, 10, t + 0.001, p, v,
+                      bounce=FlightEvent(0.0, p[0].copy(), v[0].copy()))
+    pred.covariance_at = lambda _: np.eye(3) * 0.02 ** 2
+    out = HitChooser().apply(pred)
+    assert out.strike is None or HitBox().contains(out.strike.point)
+    assert out.strike is None and out.no_hit and out.hit_probability < 0.05

@@ -128,8 +128,9 @@ class PlannerCore:
             target = self.targets.target_for(tid)[0] if has_strike else NO_TARGET
             request, spin = strike_request(msg, target, self.planner_config.ball,
                                            self.spin_source, own)
-            # the prediction's covariance is of its own hit
-            sigma = strike_sigma(msg) if request is not None and own is None else None
+            # the prediction's strike covariance says how sure it is, also of a hit the
+            # planner chose on its flight (the first goal's hold, send_sigma)
+            sigma = strike_sigma(msg) if request is not None else None
         except ValueError as exc:
             self.refuse('prediction rejected', str(exc))
             return []

@@ -204,6 +204,9 @@ class PlannerNode(Node):
         v = {k: new.get(k, self.get_parameter(k).value) for k in _HIT_PARAMS}
         if v['hit_policy'] == HIT_FROM_PREDICTION:
             return None
+        if v['hit_policy'] not in POLICIES:
+            raise ValueError(f"hit_policy {v['hit_policy']!r} is not one of "
+                             f'{list(POLICIES) + [HIT_FROM_PREDICTION]}')
         return HitPolicy(v['hit_policy'], plane_x=float(v['strike_x']),
                          height=float(v['hit_height']))
 

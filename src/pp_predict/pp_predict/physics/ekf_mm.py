@@ -11,9 +11,11 @@ classes by their prior share times the likelihood of the observations under each
 is the classes' flights averaged with those weights (``combine`` 'mean'; 'map' keeps the
 most probable class's); its position covariance at any time of the flight
 (``Prediction.covariance_at``, the hit's) is the mixture's: each class's own covariance
-plus its offset from the most probable one, weighted (a class that predicts elsewhere and
-is still probable widens the hit's uncertainty). Only classes above ``min_weight`` are
-rolled out; the bounce, the spin and the reason are the most probable class's.
+plus its offset from the most probable one's, weighted (a class that predicts elsewhere
+and is still probable widens the hit's uncertainty; under 'mean' the predicted point lies
+between the classes, inside that spread). Only classes above ``min_weight`` are rolled
+out; the spin and the reason are the most probable class's, the bounce (under 'mean')
+the latest of the classes' (:func:`_mean_flight`).
 
 The classes (their share, means and standard deviations) are learned by `pp train
 spin-classes` (stored in ``config/models/spin_classes.json``): the calibrated simulator's
@@ -225,7 +227,8 @@ class MultiModelEkfPredictor(Predictor):
     def predict_with_covariance(self, t: np.ndarray, p: np.ndarray,
                                 covariances: Optional[np.ndarray],
                                 strike_x: float = 0.4) -> Prediction:
-        """The most probable class's prediction, with the mixture's covariance."""
+        """The classes' mean flight (``combine`` 'mean', or the most probable class's,
+        'map'), with the mixture's covariance."""
         filters = [m.filter_state(t, p, covariances) for m in self.members]
         log_w = self.log_prior + np.array([f.log_likelihood for f in filters])
         log_w -= log_w.max()
@@ -257,18 +260,27 @@ class MultiModelEkfPredictor(Predictor):
 
 
 def _mean_flight(pred: Prediction, preds: Dict[int, Prediction], w: np.ndarray) -> None:
-    """``pred``'s samples replaced by the weighted mean of the classes' (over the times
-    they share: every rollout samples from the same filter time at the same step)."""
-    n = min(len(pr.sample_times) for pr in preds.values())
-    if n < 2 or any(pr.velocities is None for pr in preds.values()):
+    """``pred``'s samples replaced by the weighted mean of the classes' flights on its
+    own sample times (each class's flight interpolated there: a table contact adds a
+    sample at its own time). The bounce is the latest of the classes': after it every
+    class's ball is on its way up, so the mean flight is too (before it, a class still
+    coming down would make the mean fall and rise again, a second contact to the hit
+    choice)."""
+    times = np.asarray(pred.sample_times, dtype=float)
+    if len(times) < 2 or any(pr.velocities is None or len(pr.sample_times) < 2
+                             for pr in preds.values()):
         return
     total = sum(w[k] for k in preds)
-    pred.points = sum(w[k] * pr.points[:n] for k, pr in preds.items()) / total
-    pred.velocities = sum(w[k] * pr.velocities[:n] for k, pr in preds.items()) / total
-    pred.sample_times = pred.sample_times[:n].copy()
-    bounces = [(w[k], pr.bounce.t) for k, pr in preds.items() if pr.bounce is not None]
+    points, velocities = np.zeros((len(times), 3)), np.zeros((len(times), 3))
+    for k, pr in preds.items():
+        tk = np.asarray(pr.sample_times, dtype=float)
+        for j in range(3):
+            points[:, j] += w[k] * np.interp(times, tk, pr.points[:, j])
+            velocities[:, j] += w[k] * np.interp(times, tk, pr.velocities[:, j])
+    pred.points, pred.velocities = points / total, velocities / total
+    bounces = [pr.bounce.t for pr in preds.values() if pr.bounce is not None]
     if pred.bounce is not None and bounces:
-        pred.bounce.t = sum(a * b for a, b in bounces) / sum(a for a, _ in bounces)
+        pred.bounce.t = max(bounces)
 
 
 def _mixture(ts: float, best: int, flights: Dict[int, tuple], w: np.ndarray,
