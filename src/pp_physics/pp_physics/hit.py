@@ -154,16 +154,23 @@ class HitChoice:
     how: str = 'policy'                 #: 'policy', 'entry' or 'exit'
 
 
+#: [s] a second contact comes at least this long after the bounce (a ball that leaves the
+#: table at 0.25 m/s vertical is back in 50 ms): a dip of the samples sooner after it is
+#: the bounce's own noise, or a mean of flights that bounce at different times
+SECOND_CONTACT_AFTER = 0.05
+
+
 def played_part(times: np.ndarray, points: np.ndarray, t_bounce: float) -> slice:
     """The samples after the bounce at ``t_bounce`` up to the last one before the ball
-    comes down again (z turns up after falling: a second contact between two samples)."""
+    comes down again (z turns up after falling: a second contact between two samples, at
+    least :data:`SECOND_CONTACT_AFTER` after the bounce)."""
     start = int(np.searchsorted(times, t_bounce, side='right'))
     z = points[:, 2]
     stop = len(times)
     falling = False
     for i in range(start + 1, len(times)):
         if z[i] < z[i - 1]:
-            falling = True
+            falling = times[i] >= t_bounce + SECOND_CONTACT_AFTER
         elif falling and z[i] > z[i - 1]:
             stop = i            # sample i - 1 is the lowest: the next contact is near it
             break

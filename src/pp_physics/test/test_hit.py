@@ -112,3 +112,11 @@ def test_position_at_interpolates_inside_the_samples_only():
     t, p, _ = post_bounce()
     assert np.allclose(position_at(t, p, 0.0025), 0.5 * (p[0] + p[1]))
     assert position_at(t, p, -0.01) is None and position_at(t, p, t[-1] + 0.01) is None
+
+
+def test_a_dip_right_after_the_bounce_is_no_second_contact():
+    t, p, v = post_bounce(vz=3.0)
+    p = p.copy()
+    p[2, 2] = p[1, 2] - 0.001                       # noise 10 ms after the bounce
+    part = played_part(t, p, -1e-9)
+    assert part.stop == len(t) or t[part.stop] >= 0.05

@@ -14,8 +14,8 @@ most probable class's); its position covariance at any time of the flight
 plus its offset from the most probable one's, weighted (a class that predicts elsewhere
 and is still probable widens the hit's uncertainty; under 'mean' the predicted point lies
 between the classes, inside that spread). Only classes above ``min_weight`` are rolled
-out; the spin and the reason are the most probable class's, the bounce (under 'mean')
-the latest of the classes' (:func:`_mean_flight`).
+out; the spin and the reason are the most probable class's, the bounce time (under
+'mean') the weighted mean of the classes' (:func:`_mean_flight`).
 
 The classes (their share, means and standard deviations) are learned by `pp train
 spin-classes` (stored in ``config/models/spin_classes.json``): the calibrated simulator's
@@ -262,10 +262,9 @@ class MultiModelEkfPredictor(Predictor):
 def _mean_flight(pred: Prediction, preds: Dict[int, Prediction], w: np.ndarray) -> None:
     """``pred``'s samples replaced by the weighted mean of the classes' flights on its
     own sample times (each class's flight interpolated there: a table contact adds a
-    sample at its own time). The bounce is the latest of the classes': after it every
-    class's ball is on its way up, so the mean flight is too (before it, a class still
-    coming down would make the mean fall and rise again, a second contact to the hit
-    choice)."""
+    sample at its own time), its bounce time the weighted mean of theirs (the mean flight
+    dips near it where the classes bounce at different times; the hit choice takes no
+    dip within pp_physics.hit.SECOND_CONTACT_AFTER of the bounce for a second contact)."""
     times = np.asarray(pred.sample_times, dtype=float)
     if len(times) < 2 or any(pr.velocities is None or len(pr.sample_times) < 2
                              for pr in preds.values()):
@@ -278,9 +277,9 @@ def _mean_flight(pred: Prediction, preds: Dict[int, Prediction], w: np.ndarray) 
             points[:, j] += w[k] * np.interp(times, tk, pr.points[:, j])
             velocities[:, j] += w[k] * np.interp(times, tk, pr.velocities[:, j])
     pred.points, pred.velocities = points / total, velocities / total
-    bounces = [pr.bounce.t for pr in preds.values() if pr.bounce is not None]
+    bounces = [(w[k], pr.bounce.t) for k, pr in preds.items() if pr.bounce is not None]
     if pred.bounce is not None and bounces:
-        pred.bounce.t = max(bounces)
+        pred.bounce.t = sum(a * b for a, b in bounces) / sum(a for a, _ in bounces)
 
 
 def _mixture(ts: float, best: int, flights: Dict[int, tuple], w: np.ndarray,
