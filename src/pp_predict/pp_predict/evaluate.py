@@ -34,13 +34,13 @@ import math
 import time
 from collections import Counter
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from pp_physics.geometry import NET_X
 from pp_common.trajectory_io import ObservedTrajectory
-from pp_predict.base import Predictor
+from pp_predict.base import Prediction, Predictor
 from pp_predict.bounces import find_recorded_bounce
 
 SUCCESS_RADIUS = 0.0375     #: [m] half of paper 000's 75 mm paddle circle
@@ -235,13 +235,19 @@ def error_figures(errors: Sequence[float]) -> Dict[str, float]:
     }
 
 
-def _predict(predictor: Predictor, t_in, p_in, strike_x: float
-             ) -> Tuple[object, float, str, str]:
-    """(prediction or None, latency [s], failure kind or '', exception message or '')."""
+def timed_prediction(predictor: Predictor, t_in, p_in, strike_x: float,
+                     finish: Optional[Callable[[Prediction], Prediction]] = None
+                     ) -> Tuple[Optional[Prediction], float, str, str]:
+    """(prediction or None, latency [s], failure kind or '', exception message or '') of a
+    fresh call; ``finish`` (e.g. a hit choice, pp_predict.hit.HitChooser.apply) is applied
+    to the prediction inside the timed call. Failure kinds: 'exception', 'no_prediction',
+    'no_strike'."""
     predictor.reset()
     t0 = time.perf_counter()
     try:
         pred = predictor.predict(t_in, p_in, strike_x)
+        if pred is not None and finish is not None:
+            pred = finish(pred)
     except Exception as exc:    # any exception is a failed prediction, counted
         return None, time.perf_counter() - t0, 'exception', f'{type(exc).__name__}: {exc}'
     latency = time.perf_counter() - t0
@@ -252,15 +258,19 @@ def _predict(predictor: Predictor, t_in, p_in, strike_x: float
     return pred, latency, '', ''
 
 
-def _step_latency(predictor: Predictor, t_in, p_in, strike_x: float) -> Optional[float]:
-    """Latency [s] of the call at one new observation after a call on all but it (what the
-    predictor node pays per state: a filter reuses what it consumed), or None if either
-    call fails."""
+def step_latency_of(predictor: Predictor, t_in, p_in, strike_x: float,
+                    finish: Optional[Callable[[Prediction], Prediction]] = None
+                    ) -> Optional[float]:
+    """Latency [s] of the call (and ``finish``) at one new observation after a call on all
+    but it (what the predictor node pays per state: a filter reuses what it consumed), or
+    None if either call fails."""
     predictor.reset()
     try:
         predictor.predict(t_in[:-1], p_in[:-1], strike_x)
         t0 = time.perf_counter()
-        predictor.predict(t_in, p_in, strike_x)
+        pred = predictor.predict(t_in, p_in, strike_x)
+        if pred is not None and finish is not None:
+            finish(pred)
     except Exception:           # the fresh call's failure is what is counted
         return None
     return time.perf_counter() - t0
@@ -300,11 +310,11 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
             skipped[why] += 1
             continue
         used.append(k)
-        pred, latency, failure, message = _predict(predictor, traj.t[:k], traj.p[:k],
-                                                   strike_x)
+        pred, latency, failure, message = timed_prediction(predictor, traj.t[:k],
+                                                           traj.p[:k], strike_x)
         latencies.append(latency)
         if step_latency and k - 1 >= min_obs:
-            step = _step_latency(predictor, traj.t[:k], traj.p[:k], strike_x)
+            step = step_latency_of(predictor, traj.t[:k], traj.p[:k], strike_x)
             if step is not None:
                 step_latencies.append(step)
         if failure:

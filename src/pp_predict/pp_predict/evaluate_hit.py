@@ -35,7 +35,6 @@ inside its 95 % ellipsoid (:func:`inside_ellipsoid_95`).
 """
 
 import math
-import time
 from collections import Counter
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -45,11 +44,11 @@ from pp_common.trajectory_io import ObservedTrajectory
 from pp_physics.geometry import NET_X
 from pp_physics.hit import (choose_hit, HIT, HitBox, HitChoice, HitPolicy, NEVER_ENTERS,
                             POLICY_PLANE, position_at)
-from pp_predict.base import Prediction, Predictor
+from pp_predict.base import Predictor
 from pp_predict.bounces import find_recorded_bounce
 from pp_predict.evaluate import (check_protocol, covariance_coverage, error_figures,
                                  inside_quantile, LEAD_TIME_TOLERANCE, MIN_OBSERVATIONS,
-                                 ROBOT_HALF_X_MIN)
+                                 ROBOT_HALF_X_MIN, step_latency_of, timed_prediction)
 from pp_predict.hit import CHI2_3D_95, HitChooser, NO_HIT_CONFIDENCE
 
 #: [s] the reference's bounce time is taken this much before the bounce sample, so that
@@ -116,37 +115,6 @@ def inside_ellipsoid_95(covariance: Optional[np.ndarray], residual: np.ndarray
     return inside_quantile(c, residual, CHI2_3D_95)
 
 
-def _predict_hit(predictor: Predictor, chooser: HitChooser, t_in, p_in
-                 ) -> Tuple[Optional[Prediction], float, str, str]:
-    """(prediction with its hit or None, latency [s] of predict and hit choice, failure
-    kind or '' ('no_prediction', 'exception'), exception message or '')."""
-    predictor.reset()
-    t0 = time.perf_counter()
-    try:
-        pred = predictor.predict(t_in, p_in, chooser.policy.plane_x)
-        if pred is not None:
-            pred = chooser.apply(pred)
-    except Exception as exc:    # any exception is a failed prediction, counted
-        return None, time.perf_counter() - t0, 'exception', f'{type(exc).__name__}: {exc}'
-    latency = time.perf_counter() - t0
-    return pred, latency, ('no_prediction' if pred is None else ''), ''
-
-
-def _step_latency(predictor: Predictor, chooser: HitChooser, t_in, p_in) -> Optional[float]:
-    """Latency [s] of the call (and hit choice) at one new observation after a call on all
-    but it, or None if either call fails."""
-    predictor.reset()
-    try:
-        predictor.predict(t_in[:-1], p_in[:-1], chooser.policy.plane_x)
-        t0 = time.perf_counter()
-        pred = predictor.predict(t_in, p_in, chooser.policy.plane_x)
-        if pred is not None:
-            chooser.apply(pred)
-    except Exception:           # the fresh call's failure is what is counted
-        return None
-    return time.perf_counter() - t0
-
-
 def _mean(values: Sequence[float], scale: float = 1.0) -> float:
     return float(np.mean(values) * scale) if len(values) else math.nan
 
@@ -209,10 +177,14 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
                 skipped[why] += 1
                 continue
             t_in, p_in = traj.t[:k], traj.p[:k]
-            pred, latency, failure, message = _predict_hit(predictor, chooser, t_in, p_in)
+            pred, latency, failure, message = timed_prediction(
+                predictor, t_in, p_in, chooser.policy.plane_x, chooser.apply)
+            if failure == 'no_strike':
+                failure = ''            # scored below: no hit for a ball that comes fails
             latencies.append(latency)
             if step_latency and k - 1 >= min_obs:
-                step = _step_latency(predictor, chooser, t_in, p_in)
+                step = step_latency_of(predictor, t_in, p_in, chooser.policy.plane_x,
+                                       chooser.apply)
                 if step is not None:
                     step_latencies.append(step)
             hit = None if pred is None else pred.strike
