@@ -47,6 +47,12 @@ planner:
     hit_policy: rising
     hit_height: 0.2
     strike_x: 0.4
+    # racket identification (docs/RACKET.md, "Racket identification"): the racket contact
+    # identified from the return flights and planned with; switchable at run time
+    identification.enabled: true
+    identification.file: ""               # e.g. ~/.pp/racket.json: kept across restarts
+    identification.state_topic: ball/state
+    identification.topic: diagnostics
     frame_id: table
     prediction_topic: ball/prediction
     target_topic: racket/target

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from pp_bringup.demo_report import (ball_report, frames_seen, goal_report, live_line,
+                                    racket_estimate,
                                     outcome_counts, published_detections, summary_tables,
                                     TAIL, truth_arrays, verdict_report)
 from pp_bringup.launch import load_graph, parse_overrides
@@ -33,6 +34,7 @@ from pp_bringup.processes import NodeSpec
 from pp_bringup.graph_harness import GraphHarness
 from pp_common.ros_qos import best_effort, reliable
 from pp_common.stamps import from_time
+from pp_racket.identification import STATUS_NAME as IDENTIFICATION_STATUS
 
 #: topics the monitor counts (reliable ones: what it receives is what was published)
 COUNTED = ['ball/truth', 'ball/state', 'ball/prediction', 'strike_goal', 'referee/result']
@@ -45,6 +47,7 @@ class Monitor:
         from pp_msgs.msg import (BallDetection, BallState, PredictedTrajectory, RefereeResult,
                                  StrikeGoal)
         from rosgraph_msgs.msg import Clock
+        from diagnostic_msgs.msg import DiagnosticArray
         self.truth: Dict[int, list] = {}
         self.detections: list = []
         self.fused: list = []
@@ -68,6 +71,15 @@ class Monitor:
                                  self.predictions.append, reliable(5000))
         node.create_subscription(StrikeGoal, 'strike_goal', self._on_goal, reliable(500))
         node.create_subscription(Clock, '/clock', self._on_clock, reliable(1000))
+        #: the planner's racket identification, its latest status (key -> value)
+        self.racket: Dict[str, str] = {}
+        node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics,
+                                 reliable(100))
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name == IDENTIFICATION_STATUS:
+                self.racket = {kv.key: kv.value for kv in status.values}
 
     def _on_clock(self, msg, info):
         self.clock_sent.append(info['source_timestamp'] * 1e-9)
@@ -126,6 +138,8 @@ class Monitor:
         b.update(goal_report(truth, goals, [self.world_time(self.goal_sent[k]) for k in mine],
                              executed))
         b.update(verdict_report(verdict))
+        if self.racket:
+            b['racket_estimate'] = racket_estimate(self.racket)
         b['_fused'] = fused
         b['_preds'] = preds
         return b
@@ -241,8 +255,13 @@ def wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
     n_truth = count['pp_sim.camera_node'] + monitors
     _wait(g, lambda: subs('ball/truth') >= n_truth, f'{n_truth} subscriber(s) on ball/truth',
           60.0, stop)
+    # ball/state's readers: the predictor, the planner (its racket identification), the
+    # monitors
+    n_state = max(2, count['pp_predict.predictor_node'] + count['pp_racket.planner_node']
+                  + monitors)
     if count['pp_vision.fusion_node']:
-        _wait(g, lambda: subs('ball/state') >= 2, '2 subscriber(s) on ball/state', 60.0, stop)
+        _wait(g, lambda: subs('ball/state') >= n_state,
+              f'{n_state} subscriber(s) on ball/state', 60.0, stop)
     # the detections come from the detector nodes or, without them, from the cameras
     n_det = count['pp_vision.detector_node'] or count['pp_sim.camera_node']
     if n_det:
@@ -255,8 +274,8 @@ def wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
                   f'{count[module]} publisher(s) on {topic}', 60.0, stop)
     if count['pp_bag.recorder_node']:
         # the recorder subscribes to topics as their publishers appear
-        _wait(g, lambda: subs('ball/state') >= 3, 'the recorder to subscribe to ball/state',
-              60.0, stop)
+        _wait(g, lambda: subs('ball/state') >= n_state + 1,
+              'the recorder to subscribe to ball/state', 60.0, stop)
     if stop:
         return world
     # every node on sim time (and the monitors) must hear the world's clock before the
@@ -385,7 +404,14 @@ def _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data):
         b['fused_states'] = b.get('fused', 0)
         b.setdefault('strike_error_mm', None)
         b.setdefault('landing_error_mm', None)
+    estimates = [b['racket_estimate'] for b in per_ball if b.get('racket_estimate')]
+    if estimates:
+        e = estimates[-1]
+        print(f'racket identified after {len(balls)} balls: k_e {e["k_e"]:.3f}, k_e_slope '
+              f'{e["k_e_slope"]:+.4f} s/m, k_v {e["k_v"]:.3f} ({e["strikes_used"]:.0f} '
+              f'strikes used, {e["strikes_refused"]:.0f} refused)')
     return {'ok': ok, 'balls': len(balls), 'returned': returned, 'outcomes': outcomes,
+            'racket_identification': estimates[-1] if estimates else None,
             'per_ball': per_ball, 'bag': str(bag) if bag else None, 'topics': topics,
             'wall_s': wall, 'exit_codes': codes, 'log_dir': str(log_dir),
             'images': bool(args.images)}

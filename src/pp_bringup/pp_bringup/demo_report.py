@@ -190,6 +190,19 @@ def verdict_report(r) -> Dict[str, object]:
     return out
 
 
+def racket_estimate(values: Dict[str, str]) -> Dict[str, float]:
+    """The planner's identified racket from its DiagnosticStatus values (the numbers)."""
+    keys = ('k_e', 'k_e_slope', 'k_v', 'k_w', 'k_e_sd', 'k_e_slope_sd', 'k_v_sd',
+            'strikes_used', 'strikes_refused')
+    out = {}
+    for k in keys:
+        try:
+            out[k] = float(values[k])
+        except (KeyError, ValueError):
+            out[k] = math.nan
+    return out
+
+
 def live_line(ball: int, b: Dict[str, object]) -> str:
     """One line per ball, printed as its verdict arrives."""
     parts = [f'ball {ball}: {b.get("outcome", "-")}']
@@ -204,6 +217,10 @@ def live_line(ball: int, b: Dict[str, object]) -> str:
         parts.append(f'target ({tp[0]:.2f}, {tp[1]:+.2f}) landed ({lp[0]:.2f}, {lp[1]:+.2f}) '
                      f'[{b["landing_error_mm"]:.0f} mm]')
     parts.append(f'{b.get("fused", 0)} states')
+    est = b.get('racket_estimate')
+    if est:
+        parts.append(f'racket k_e {est["k_e"]:.3f} k_v {est["k_v"]:.3f} slope '
+                     f'{est["k_e_slope"]:+.4f} ({est["strikes_used"]:.0f} strikes)')
     detail = b.get('detail')
     if detail and b.get('outcome') != 'returned':
         parts.append(str(detail))

@@ -60,6 +60,11 @@ RACKET_DISTILL_SEEDS = (RACKET_DISTILL_TRAIN, RACKET_DISTILL_HARD, RACKET_DISTIL
 
 #: `pp bench racket`: the incoming balls (launcher serves) every planner is scored on
 RACKET_BENCH = 4000
+#: `pp bench identification`: the session's balls, rackets and observations
+RACKET_IDENTIFICATION = 4100
+#: the identification's settings (the estimator's options, the fit's window) were chosen
+#: on sessions of this seed, never on the benchmark's
+RACKET_IDENTIFICATION_VALIDATION = 4101
 #: `pp bench vision`: the rendered flights scored (never looked at while tuning)
 VISION_BENCH = 0
 #: the harder scene's detector options were chosen on these rendered flights
@@ -97,6 +102,8 @@ FAMILIES: Dict[str, Roles] = {
     'racket_distill': {'train': (RACKET_DISTILL_TRAIN, RACKET_DISTILL_HARD),
                        'validation': (RACKET_DISTILL_VALIDATION,), 'test': (RACKET_BENCH,)},
     'racket_bench': {'train': (), 'validation': (), 'test': (RACKET_BENCH,)},
+    'racket_identification': {'train': (), 'validation': (RACKET_IDENTIFICATION_VALIDATION,),
+                              'test': (RACKET_IDENTIFICATION,)},
     'vision': {'train': (VISION_BENCH + VISION_SEARCH_CALIBRATION_OFFSET,),
                'validation': VISION_TUNING, 'test': (VISION_BENCH,)},
     'triangulation': {'train': (), 'validation': (), 'test': (TRIANGULATION_BENCH,)},

@@ -124,9 +124,10 @@ def racket_angles_from_normal(normal: Vec) -> Tuple[float, float]:
     return alpha, beta
 
 
-def _impact_matrix(racket: RacketParams, r: float) -> np.ndarray:
-    """The 6x6 block matrix [[A_vv, A_vw], [A_wv, A_ww]] of paper 003, Eq. 2."""
-    kv, kw, ke = racket.k_v, racket.k_w, racket.k_e
+def _impact_matrix(racket: RacketParams, r: float, ke: float) -> np.ndarray:
+    """The 6x6 block matrix [[A_vv, A_vw], [A_wv, A_ww]] of paper 003, Eq. 2, with the
+    normal restitution ``ke`` (RacketParams.restitution at the impact's normal speed)."""
+    kv, kw = racket.k_v, racket.k_w
     a = np.zeros((6, 6))
     a[0, 0] = -ke
     a[1, 1] = a[2, 2] = 1.0 - kv
@@ -152,7 +153,7 @@ def racket_rebound(v: Vec, w: Vec, orientation: Orientation, racket_velocity: Ve
         orientation: either the face normal (3 numbers, any length) or the angles
             (alpha, beta) [rad] of paper 003 (2 numbers); see the module docstring.
         racket_velocity: racket velocity V at the impact (3,) [m/s] (translation only).
-        racket: k_e, k_v, k_w.
+        racket: k_e, k_v, k_w (k_e at the impact's normal speed, RacketParams.restitution).
         ball: its radius enters A_vw, A_wv, A_ww.
 
     The racket has two faces: if the ball moves away from the given normal's face, the
@@ -185,7 +186,8 @@ def racket_rebound(v: Vec, w: Vec, orientation: Orientation, racket_velocity: Ve
         # The other face is hit: turn the frame half a turn about its second axis.
         rot = rot @ np.diag([-1.0, 1.0, -1.0])
     state = np.concatenate([rot.T @ rel, rot.T @ w0])
-    out = _impact_matrix(racket, ball.radius) @ state
+    ke = racket.restitution(-float(state[0]))
+    out = _impact_matrix(racket, ball.radius, ke) @ state
     v1 = vr + rot @ out[:3]
     w1 = rot @ out[3:]
     return v1, w1

@@ -6,7 +6,7 @@ The dataclasses are frozen: derive variants with :func:`dataclasses.replace` (as
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 #: Standard gravity [m/s^2], used as the default of :attr:`BallParams.gravity`.
 GRAVITY = 9.81
@@ -135,19 +135,73 @@ class RacketParams:
         v1   = -k_e v0_n n + v0_t - k_v s
         w1   = w0 + k_w r (n x s)
 
-    ``k_e`` [-] is the normal coefficient of restitution, ``k_v`` [-] the fraction of the
-    contact-point slip that the impact removes and ``k_w`` [1/m^2] its rotational
-    counterpart. For a rigid hollow ball the two are tied by k_w = k_v m / I = 3 k_v / (2 r^2);
-    k_v = 2/5 is the ball leaving the face rolling (1500 1/m^2 for r = 0.02 m).
+    ``k_e`` [-] is the normal coefficient of restitution at the normal impact speed
+    :data:`RESTITUTION_REFERENCE_SPEED`, ``k_v`` [-] the fraction of the contact-point slip
+    that the impact removes and ``k_w`` [1/m^2] its rotational counterpart. For a rigid
+    hollow ball the two are tied by k_w = k_v m / I = 3 k_v / (2 r^2); k_v = 2/5 is the ball
+    leaving the face rolling (1500 1/m^2 for r = 0.02 m).
+
+    The restitution may depend on the normal impact speed q = -v0_n > 0 (a real rubber
+    returns less of a harder impact): ``v0_n`` above takes k_e(q) = k_e + k_e_slope
+    (q - RESTITUTION_REFERENCE_SPEED) (:meth:`restitution`). ``k_e_slope`` 0 (the default)
+    is paper 003's constant k_e; every planner's impact model and the simulated world use
+    the same k_e(q).
     """
 
-    k_e: float = 0.78                   #: [-] normal coefficient of restitution
+    k_e: float = 0.78                   #: [-] normal restitution at the reference speed
     k_v: float = 0.40                   #: [-] tangential (slip) coefficient
     k_w: float = 1500.0                 #: [1/m^2] rotational coefficient
     radius: float = 0.075               #: [m] radius of the paddle circle for hit tests
+    k_e_slope: float = 0.0              #: [s/m] change of k_e per m/s of normal impact speed
 
     def __post_init__(self) -> None:
         _check_range(self, 'k_e', 0.0, 1.0)
         _check_range(self, 'k_v', 0.0, 1.0)
         _check_range(self, 'k_w', 0.0, 1.0e6)
         _check_positive(self, 'radius')
+        _check_range(self, 'k_e_slope', -MAX_RESTITUTION_SLOPE, MAX_RESTITUTION_SLOPE)
+
+    def restitution(self, normal_speed: float) -> float:
+        """k_e(q) [-] at the normal impact speed q = |v0_n| [m/s] (relative to the racket)."""
+        return self.k_e + self.k_e_slope * (normal_speed - RESTITUTION_REFERENCE_SPEED)
+
+
+#: [m/s] the normal impact speed at which RacketParams.k_e holds: the median of the free-speed
+#: physics planner's strikes on launcher serves (2.5 .. 7.7 m/s, 1-99 %; docs/RACKET.md)
+RESTITUTION_REFERENCE_SPEED = 5.0
+#: [s/m] the largest |k_e_slope| accepted: 0.03 s/m moves k_e by 0.15 over 2.5 .. 7.5 m/s
+MAX_RESTITUTION_SLOPE = 0.03
+#: the session rackets of the simulated world (``sim.racket``) by name: the nominal one the
+#: planners assume, and a worn rubber (k_e -10 %, k_v +30 % with k_w tied to it, and a
+#: restitution that falls with the impact speed, 0.015 per m/s)
+RACKET_PRESETS = {
+    'nominal': RacketParams(),
+    'worn': RacketParams(k_e=0.702, k_v=0.52, k_w=1950.0, k_e_slope=-0.015),
+}
+#: the coefficients a racket spec may name (:func:`racket_from_spec`)
+RACKET_SPEC_KEYS = ('k_e', 'k_v', 'k_w', 'k_e_slope')
+
+
+def racket_from_spec(spec: str, nominal: RacketParams = RacketParams()) -> RacketParams:
+    """The racket of a spec: a preset name of RACKET_PRESETS, or coefficients written
+    ``k_e=0.72 k_v=0.5`` (spaces or commas between them; the others are `nominal`'s, k_w
+    follows k_v by the rigid-ball tie unless given). ValueError names what is wrong."""
+    spec = str(spec).strip()
+    if spec in RACKET_PRESETS:
+        return RACKET_PRESETS[spec]
+    values = {}
+    for item in spec.replace(',', ' ').split():
+        key, sep, text = item.partition('=')
+        if not sep or key not in RACKET_SPEC_KEYS:
+            raise ValueError(f'racket {spec!r}: not a preset of {sorted(RACKET_PRESETS)} nor '
+                             f'coefficients like "k_e=0.72 k_v=0.5" (keys {RACKET_SPEC_KEYS})')
+        try:
+            values[key] = float(text)
+        except ValueError:
+            raise ValueError(f'racket {spec!r}: {key} {text!r} is not a number') from None
+    if not values:
+        raise ValueError(f'racket {spec!r}: empty; give a preset of {sorted(RACKET_PRESETS)} '
+                         'or coefficients like "k_e=0.72 k_v=0.5"')
+    if 'k_v' in values and 'k_w' not in values and nominal.k_v > 0.0:
+        values['k_w'] = nominal.k_w * values['k_v'] / nominal.k_v
+    return replace(nominal, **values)

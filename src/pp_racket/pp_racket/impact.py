@@ -20,8 +20,10 @@ whose positive root gives n for lam = +sqrt(mu) (the face toward the ball). No i
 
 * Free speed (:func:`invert_free`, V = s n, the racket moving along its normal): V drops
   out of the tangential part (u0_t = v0_t), so n is the closed form with
-  a = v1 - (1 - k_v) v0, and the normal part gives s = (v1 . n + k_e v0 . n) / (1 + k_e):
-  three equations, three unknowns (alpha, beta, s), solved exactly.
+  a = v1 - (1 - k_v) v0, and the normal part gives s = (v1 . n + k_e v0 . n) / (1 + k_e)
+  (:func:`free_speed`: a quadratic where k_e depends on the normal impact speed,
+  RacketParams.k_e_slope): three equations, three unknowns (alpha, beta, s), solved
+  exactly. Everywhere here k_e is RacketParams.restitution at the impact's normal speed.
 * Fixed speed (:func:`invert_fixed`, V given): the direction is again exact, and what is
   left is the one scalar equation lam = -(1 + k_e - k_v) u_n, generally not met for an
   arbitrary v1: its mismatch :attr:`FixedImpact.mismatch` [m/s] is what the physics
@@ -39,7 +41,7 @@ from typing import Tuple
 import numpy as np
 
 from pp_physics.contacts import racket_rebound
-from pp_physics.params import BallParams, RacketParams
+from pp_physics.params import BallParams, RacketParams, RESTITUTION_REFERENCE_SPEED
 from pp_racket.base import NoSolution, StrikeRequest
 
 #: Below this |v_x| [m/s] the vertical acceleration says nothing about the spin.
@@ -137,12 +139,32 @@ def invert_free(v0, w0, v1, racket: RacketParams = RacketParams(),
         NoSolution: if the solution would not have the ball approach the face.
     """
     v0, w0, v1 = _vec3('v0', v0), _vec3('w0', w0), _vec3('v1', v1)
-    kv, ke = racket.k_v, racket.k_e
+    kv = racket.k_v
     n, _ = face_direction(v1 - (1.0 - kv) * v0, w0, kv * ball.radius)
-    s = (float(v1 @ n) + ke * float(v0 @ n)) / (1.0 + ke)
-    if not float(v0 @ n) - s < 0.0:
+    v0n = float(v0 @ n)
+    return FreeImpact(normal=n, speed=free_speed(v0n, float(v1 @ n), racket))
+
+
+def free_speed(v0n: float, v1n: float, racket: RacketParams = RacketParams()) -> float:
+    """The speed s [m/s] of a racket moving along its normal that turns the normal velocity
+    v0n of the ball into v1n, with k_e(q) of the normal impact speed q = s - v0n
+    (RacketParams.restitution): v1n - s = k_e(q) q, a quadratic in q; for a constant k_e
+    s = (v1n + k_e v0n) / (1 + k_e).
+
+    Raises:
+        NoSolution: if no s has the ball approach the face (q > 0).
+    """
+    k1 = racket.k_e_slope
+    bq = 1.0 + racket.k_e - k1 * RESTITUTION_REFERENCE_SPEED
+    d = v1n - v0n
+    disc = bq * bq + 4.0 * k1 * d
+    if not disc >= 0.0:
+        raise NoSolution('impact inversion: no racket speed gives this normal velocity')
+    root = bq + math.sqrt(disc)
+    q = 2.0 * d / root if root != 0.0 else math.nan
+    if not q > 0.0:
         raise NoSolution('impact inversion: the ball would not approach the racket face')
-    return FreeImpact(normal=n, speed=s)
+    return v0n + q
 
 
 def invert_fixed(v0, w0, v1, racket_velocity, racket: RacketParams = RacketParams(),
@@ -151,10 +173,11 @@ def invert_fixed(v0, w0, v1, racket_velocity, racket: RacketParams = RacketParam
     v1 exactly, with the mismatch of its normal part (:class:`FixedImpact`)."""
     v0, w0, v1 = _vec3('v0', v0), _vec3('w0', w0), _vec3('v1', v1)
     vr = _vec3('racket_velocity', racket_velocity)
-    kv, ke = racket.k_v, racket.k_e
+    kv = racket.k_v
     u0 = v0 - vr
     n, lam = face_direction(v1 - vr - (1.0 - kv) * u0, w0, kv * ball.radius)
-    return FixedImpact(normal=n, mismatch=lam + (1.0 + ke - kv) * float(u0 @ n))
+    un = float(u0 @ n)
+    return FixedImpact(normal=n, mismatch=lam + (1.0 + racket.restitution(-un) - kv) * un)
 
 
 def fixed_mismatch(v0, w0, v1s, racket_velocity, racket: RacketParams = RacketParams(),
@@ -163,10 +186,11 @@ def fixed_mismatch(v0, w0, v1s, racket_velocity, racket: RacketParams = RacketPa
     v0, w0 = _vec3('v0', v0), _vec3('w0', w0)
     vr = _vec3('racket_velocity', racket_velocity)
     v1s = np.asarray(v1s, dtype=float)
-    kv, ke = racket.k_v, racket.k_e
+    kv = racket.k_v
     u0 = v0 - vr
     n, lam = face_directions(v1s - vr - (1.0 - kv) * u0, w0, kv * ball.radius)
-    return lam + (1.0 + ke - kv) * (n @ u0)
+    un = n @ u0
+    return lam + (1.0 + racket.restitution(-un) - kv) * un
 
 
 def spin_after(v0, w0, normal, racket_velocity, racket: RacketParams = RacketParams(),

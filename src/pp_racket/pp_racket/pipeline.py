@@ -30,6 +30,11 @@ pp_common.faults.FaultLog by kind, :data:`PLANNER_FAULTS`, with the latest reaso
 the node logs its throttled lines) and reported through ``on_refusal(what, reason)``; so
 are numpy's floating-point warnings inside a planner (the plan itself then goes through
 the checks and the gate as any other). Time comes from ``clock()`` [s], the node's clock.
+
+With an ``identification`` (pp_racket.identification.Identification), every STATUS_OK goal
+sent and every cancel is told to it, and :meth:`PlannerCore.poll_identification` ends the
+strikes whose return was seen, building the planner again with the identified racket when
+one moved the estimate.
 """
 
 import time
@@ -46,6 +51,8 @@ from pp_racket.adapters import (cancel_goal, check_spin_source, goal_to_msg, pla
                                 strike_sigma)
 from pp_racket.base import NoSolution, Planner, PlannerConfig
 from pp_racket.goals import ACTION_CANCEL, ACTION_PLAN, ACTION_TOO_LATE, GoalBook
+from pp_racket.identification import Identification
+from pp_racket.registry import make_planner
 from pp_racket.safety import gate
 from pp_racket.targets import TargetSelector
 from pp_racket.workspace import (STATUS_NO_SOLUTION, STATUS_OK, STATUS_REJECTED_LIMITS,
@@ -83,12 +90,15 @@ class PlannerCore:
                  workspace: Workspace, book: GoalBook, targets: TargetSelector,
                  clock: Callable[[], float], frame_id: str = 'table',
                  spin_source: str = SPIN_AUTO, on_refusal: Refusal = _ignore,
-                 hit_policy: Optional[HitPolicy] = None):
+                 hit_policy: Optional[HitPolicy] = None,
+                 identification: Optional[Identification] = None):
         self.planner, self.planner_name = planner, planner_name
         self.planner_config, self.workspace = planner_config, workspace
         self.book, self.targets, self.clock = book, targets, clock
         self.frame_id, self.spin_source = frame_id, check_spin_source(spin_source)
         self.on_refusal = on_refusal
+        #: the racket identification (None: none), told of every OK goal and cancel
+        self.identification = identification
         #: the planner's hit policy (None: the prediction's hit), chosen in the workspace box
         self.hit_policy = hit_policy
         # the ball centre's box: the workspace box less the racket's offset from it
@@ -174,6 +184,8 @@ class PlannerCore:
                                               StrikeGoal.STATUS_TOO_LATE, action.reason, req,
                                               None, self.workspace.lead_time, self.radius))]
         if action.kind == ACTION_CANCEL:
+            if self.identification is not None:
+                self.identification.on_cancel(tid)
             gid = self.book.sent(tid, StrikeGoal.STATUS_CANCELLED, now)
             return [self._stamped(cancel_goal(stamp, self.frame_id, tid, gid,
                                               self.planner_name, action.reason, req,
@@ -242,4 +254,24 @@ class PlannerCore:
             goal = self._goal(stamp, code, reason, req, None)
         goal.trajectory_id = int(tid)
         goal.goal_id = self.book.sent(tid, code, now, req)
+        if self.identification is not None and code == StrikeGoal.STATUS_OK:
+            racket = getattr(self.planner, 'config', self.planner_config).racket
+            self.identification.on_goal(tid, goal.goal_id, req, plan, racket)
         return [goal]
+
+    def poll_identification(self, now: float):
+        """The strikes the identification ended by ``now`` (pp_racket.strike_observer.
+        StrikeOutcome); when one moved the estimate, the planner is built again with it."""
+        if self.identification is None:
+            return []
+        out = self.identification.poll(now)
+        if any(o.used for o in out):
+            self.use_identified_racket()
+        return out
+
+    def use_identified_racket(self) -> None:
+        """Build the planner again for the identification's configuration (the identified
+        racket while it is enabled, else the nominal one)."""
+        if self.identification is not None:
+            self.planner = make_planner(self.planner_name,
+                                        self.identification.planner_config())

@@ -4,11 +4,25 @@ Subscribes
   `prediction_topic` (pp_msgs/PredictedTrajectory, reliable): the predictor's output
   `target_topic` (geometry_msgs/PointStamped, frame `frame_id`): a landing target that
     overrides the rally pattern until a point with a NaN coordinate clears it
+  `identification.state_topic` (pp_msgs/BallState): the fused states, whose return
+    flights identify the racket
 Publishes
   `goal_topic` (pp_msgs/StrikeGoal, reliable): every goal, also the rejected ones with
     their reason, the too-late ones and the cancels
   `pose_topic` (geometry_msgs/PoseStamped) and `twist_topic` (geometry_msgs/TwistStamped):
     the racket pose and velocity of each STATUS_OK goal, stamped with the hit time
+  `identification.topic` (diagnostic_msgs/DiagnosticArray, default `diagnostics`): the
+    identified racket (status `planner: racket identification`: k_e, k_e_slope, k_v, k_w,
+    their standard deviations, strikes used and refused) after each strike and every 5 s
+Services
+  `~/reset_racket_model` (std_srvs/Trigger): the identified racket back to the nominal one
+
+Racket identification (`identification.enabled`, default true; pp_racket.identification):
+each STATUS_OK goal that stands for its ball is paired with the fused states of its return,
+whose fit taken back to the hit time is the outgoing velocity (pp_racket.strike_observer);
+the racket model estimator (pp_racket.racket_model) takes the strike or refuses it with the
+reason (logged), and the planner is built again with the identified racket. The estimate
+is read from `identification.file` at start and saved there at shutdown.
 
 On each prediction the core (pp_racket.pipeline) does the work: its strike request
 (pp_racket.adapters) for the ball's landing target (pp_racket.targets), its age (a
@@ -46,19 +60,23 @@ the running count; the counts are in the report every 5 s.
 import time
 from typing import Optional
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
-from pp_common.ros_qos import reliable, RELIABLE_QOS
-from pp_msgs.msg import PredictedTrajectory, StrikeGoal
+from pp_common.ros_qos import reliable, RELIABLE_QOS, STREAM_QOS
+from pp_common.stamps import from_time
+from pp_msgs.msg import BallState, PredictedTrajectory, StrikeGoal
 from pp_physics.hit import DEFAULT_HEIGHT, DEFAULT_PLANE_X, DEFAULT_POLICY, HitPolicy, POLICIES
 from pp_racket.adapters import (check_spin_source, pose_pair, SPIN_AUTO, SPIN_SOURCES,
                                 STATUS_NAMES, target_from_msg)
 from pp_racket.base import MAX_APEX_HEIGHT, MIN_NET_CLEARANCE, PlannerConfig, SPEED_MODES
 from pp_racket.goals import GoalBook, GoalConfig
+from pp_racket.identification import Identification, STATUS_NAME
 from pp_racket.pipeline import PlannerCore
 from pp_racket.registry import make_planner, planner_names
 from pp_racket.targets import PATTERNS, TargetSelector
@@ -140,6 +158,17 @@ class PlannerNode(Node):
             ('strike_x', DEFAULT_PLANE_X, descriptor(
                 'strike plane x of the plane policy [m] (table frame)',
                 float_range=(-0.5, 1.37))),
+            ('identification.enabled', True, descriptor(
+                'identify the racket contact from the returns the cameras see and plan with '
+                'the estimate (pp_racket.racket_model); false: the nominal racket')),
+            ('identification.file', '', descriptor(
+                'file the identified racket is read from at start and saved to at shutdown '
+                "('': none; a missing file starts from the nominal racket)", **ro)),
+            ('identification.state_topic', 'ball/state', descriptor(
+                'BallState input: the fused states of the return flights', **ro)),
+            ('identification.topic', 'diagnostics', descriptor(
+                'DiagnosticArray output: the estimate after each strike and every '
+                f'{REPORT_PERIOD:g} s', **ro)),
             ('frame_id', 'table', descriptor('world frame of predictions and goals', **ro)),
             ('prediction_topic', 'ball/prediction', descriptor('PredictedTrajectory input',
                                                                **ro)),
@@ -163,8 +192,14 @@ class PlannerNode(Node):
         self.target_sub = checked_subscription(
             self, PointStamped, g('target_topic').value, self._on_target, RELIABLE_QOS,
             lambda exc: self._on_malformed('targets', exc))
+        self.state_sub = checked_subscription(
+            self, BallState, g('identification.state_topic').value, self._on_state,
+            STREAM_QOS, lambda exc: self._on_malformed('states', exc))
+        self.diag_pub = self.create_publisher(DiagnosticArray,
+                                              g('identification.topic').value, RELIABLE_QOS)
+        self.reset_srv = self.create_service(Trigger, '~/reset_racket_model', self._on_reset)
         self.timer = self.create_timer(POLL_PERIOD, self._poll)
-        self.received = {'predictions': 0, 'targets': 0}
+        self.received = {'predictions': 0, 'targets': 0, 'states': 0}
         self._reported = None
         self.create_timer(REPORT_PERIOD, self._report)
         ValidatedParameters(self, self._validate, self._apply)
@@ -172,6 +207,9 @@ class PlannerNode(Node):
             f'planner {self.core.planner_name} ({self.planner_config.speed_mode} speed), '
             f'targets {self.core.targets.pattern}: {self.pred_sub.topic_name} -> '
             f'{self.goal_pub.topic_name}')
+        self.get_logger().info(f'racket identification '
+                               f'{"on" if self.identification.enabled else "off"}: '
+                               f'{self.identification.loaded}')
 
     def _configure(self):
         """Build the cores from the start-up parameters; ValueError names a bad one."""
@@ -192,11 +230,15 @@ class PlannerNode(Node):
         self.workspace.check_planner_config(self.planner_config)
         self.frame_id = g('frame_id').value
         name = g('planner').value
+        self.identification = Identification(self.planner_config,
+                                             g('identification.enabled').value,
+                                             g('identification.file').value)
         self.core = PlannerCore(
-            make_planner(name, self.planner_config), name, self.planner_config,
-            self.workspace, GoalBook(self._goal_config({})), self._make_targets({}),
-            self._now, frame_id=self.frame_id, spin_source=g('spin_source').value,
-            hit_policy=self._hit_policy({}))
+            make_planner(name, self.identification.planner_config()), name,
+            self.planner_config, self.workspace, GoalBook(self._goal_config({})),
+            self._make_targets({}), self._now, frame_id=self.frame_id,
+            spin_source=g('spin_source').value, hit_policy=self._hit_policy({}),
+            identification=self.identification)
         self._spin_logged = None
 
     def _hit_policy(self, new) -> Optional[HitPolicy]:
@@ -224,8 +266,10 @@ class PlannerNode(Node):
         new = {p.name: p.value for p in params}
         change = {}
         if 'planner' in new:
-            change['planner'] = (new['planner'], make_planner(new['planner'],
-                                                              self.planner_config))
+            change['planner'] = (new['planner'], make_planner(
+                new['planner'], self.identification.planner_config()))
+        if 'identification.enabled' in new:
+            change['identification'] = bool(new['identification.enabled'])
         if any(k in new for k in _TARGET_PARAMS):
             change['targets'] = self._make_targets(new)
         if any(k in new for k in _GOAL_PARAMS):
@@ -241,6 +285,12 @@ class PlannerNode(Node):
         if 'planner' in change:
             core.planner_name, core.planner = change['planner']
             self.get_logger().info(f'switched to planner {core.planner_name}')
+        if 'identification' in change:
+            self.identification.enabled = change['identification']
+            core.use_identified_racket()
+            self.get_logger().info(f'racket identification '
+                                   f'{"on" if change["identification"] else "off"}')
+            self._publish_identification()
         if 'targets' in change:
             change['targets'].override = core.targets.override
             core.targets = change['targets']
@@ -270,13 +320,15 @@ class PlannerNode(Node):
             self.get_logger().warning(line)
 
     def _report(self):
+        self._publish_identification()
         counts = {k: n for k, n in self.counts.items() if k != 'plan_seconds'}
         now = (dict(self.received), counts)
         if now != self._reported and any(self.received.values()):
             self._reported = now
             self.get_logger().info(
                 f'received {self.received["predictions"]} predictions, '
-                f'{self.received["targets"]} targets; goals and refusals {counts}')
+                f'{self.received["targets"]} targets, {self.received["states"]} states; '
+                f'goals and refusals {counts}')
 
     def _on_malformed(self, what: str, exc: Exception):
         self.received[what] += 1
@@ -312,7 +364,61 @@ class PlannerNode(Node):
     def _poll(self):
         for goal in self.core.poll():
             self._publish(goal)
+        outcomes = self.core.poll_identification(self._now())
+        for o in outcomes:
+            if o.used:
+                self.get_logger().info(f'strike of ball {o.strike.trajectory_id} used: '
+                                       f'{self.identification.describe()}')
+            else:
+                self.get_logger().info(f'strike of ball {o.strike.trajectory_id} not used: '
+                                       f'{o.reason}')
+        if outcomes:
+            self._publish_identification()
         self._log_faults()
+
+    def _on_state(self, msg: BallState):
+        self.received['states'] += 1
+        if msg.header.frame_id != self.frame_id:
+            self.core.refuse('state rejected', f'a ball state in frame '
+                             f'{msg.header.frame_id!r}, not {self.frame_id!r}')
+            self._log_faults()
+            return
+        p = msg.position
+        self.identification.on_state(from_time(msg.header.stamp), (p.x, p.y, p.z))
+
+    def _on_reset(self, request, response):
+        self.identification.reset()
+        self.core.use_identified_racket()
+        response.success = True
+        response.message = f'racket model reset to the nominal racket: ' \
+                           f'{self.identification.describe()}'
+        self.get_logger().info(response.message)
+        self._publish_identification()
+        return response
+
+    def _publish_identification(self) -> None:
+        """The estimate as one DiagnosticStatus on `identification.topic`."""
+        message, values = self.identification.status()
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=STATUS_NAME,
+                                  message=message, hardware_id='racket',
+                                  values=[KeyValue(key=k, value=v) for k, v in values])
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.frame_id = self.frame_id
+        self.diag_pub.publish(arr)
+
+    def destroy_node(self):
+        """Save the identified racket (identification.file) before the node goes."""
+        ident = getattr(self, 'identification', None)
+        if ident is not None and ident.enabled and ident.path:
+            try:
+                path = ident.save()
+                self.get_logger().info(f'identified racket saved to {path}: '
+                                       f'{ident.describe()}')
+            except OSError as exc:
+                self.get_logger().error(f'identified racket not saved to {ident.path}: '
+                                        f'{exc}')
+        return super().destroy_node()
 
     def _publish(self, goal: StrikeGoal):
         self.goal_pub.publish(goal)

@@ -60,7 +60,7 @@ def test_refusals_are_counted_by_kind_and_logged_throttled(node):
     node._on_malformed('targets', ValueError('truncated'))
     assert lines.warnings[-1] == ('a message of the targets is not readable: truncated '
                                   '(message malformed: 1 so far)')
-    assert node.received == {'predictions': 3, 'targets': 1}
+    assert node.received == {'predictions': 3, 'targets': 1, 'states': 0}
 
 
 def test_the_spin_source_is_a_validated_parameter_and_its_use_is_logged(node):
@@ -115,3 +115,72 @@ def test_racket_yaml_asks_for_free_speed_and_the_default_return_limits():
     assert (params['planner'], params['speed_mode']) == ('physics', 'free')
     assert params['return.max_apex_height'] == MAX_APEX_HEIGHT
     assert params['return.min_net_clearance'] == MIN_NET_CLEARANCE
+
+
+def worn_file(path):
+    """An estimator's file after strikes of the worn racket."""
+    import numpy as np
+
+    from pp_physics.contacts import racket_rebound
+    from pp_physics.params import RACKET_PRESETS
+    from pp_racket.base import PlannerConfig
+    from pp_racket.racket_model import RacketModelEstimator
+    worn = RACKET_PRESETS['worn']
+    est = RacketModelEstimator(PlannerConfig(speed_mode='free'))
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        v0 = np.array([rng.uniform(-7, -3), rng.uniform(-1, 1), rng.uniform(0, 2)])
+        n = np.array([1.0, rng.uniform(-0.2, 0.2), rng.uniform(0.0, 0.4)])
+        n /= np.linalg.norm(n)
+        vr = rng.uniform(1, 4) * n
+        v1, _ = racket_rebound(v0, np.zeros(3), n, vr, worn)
+        est.observe(v0, np.zeros(3), n, vr, v1)
+    est.save(path)
+    return est
+
+
+def test_identification_file_switch_reset_and_save(tmp_path):
+    """The identified racket read at start and planned with; switched off and on at run
+    time; reset to the nominal one (the service's callback); saved at shutdown; a state
+    in another frame refused and counted; a malformed file stops the node in one line."""
+    from std_srvs.srv import Trigger
+
+    from pp_common.ros_node import BadConfiguration
+    from pp_physics.params import RacketParams
+    from pp_racket.racket_model import RacketModelEstimator
+    path = tmp_path / 'racket.json'
+    saved = worn_file(path)
+    rclpy.init(args=['--ros-args', '-p', f'identification.file:={path}'])
+    try:
+        node = PlannerNode()
+        try:
+            assert node.identification.enabled and node.identification.path == str(path)
+            assert node.identification.estimator.racket() == saved.racket()
+            assert node.core.planner.config.racket == saved.racket()
+            assert abs(saved.racket().k_e - 0.702) < 0.01
+            (desc,) = node.describe_parameters(['identification.file'])
+            assert desc.read_only
+            assert node.set_parameters([Parameter('identification.enabled',
+                                                  value=False)])[0].successful
+            assert node.core.planner.config.racket == RacketParams()
+            assert node.set_parameters([Parameter('identification.enabled',
+                                                  value=True)])[0].successful
+            assert node.core.planner.config.racket == saved.racket()
+            from pp_msgs.msg import BallState
+            msg = BallState()
+            msg.header.frame_id = 'world'
+            node._on_state(msg)
+            assert node.core.counts['state rejected'] == 1 and node.received['states'] == 1
+            res = node._on_reset(Trigger.Request(), Trigger.Response())
+            assert res.success and 'nominal' in res.message
+            assert node.core.planner.config.racket == RacketParams()
+        finally:
+            node.destroy_node()
+        again = RacketModelEstimator()
+        again.load(path)
+        assert again.racket() == RacketParams() and again.used == 0
+        path.write_text('{"format": "pp-racket-model/1"}')
+        with pytest.raises(BadConfiguration):
+            PlannerNode()
+    finally:
+        rclpy.try_shutdown()

@@ -112,6 +112,7 @@ class Serve:
             'racket_k_e': self.racket.k_e,
             'racket_k_v': self.racket.k_v,
             'racket_k_w': self.racket.k_w,
+            'racket_k_e_slope': self.racket.k_e_slope,
             'aim': self.aim.tolist(),
         }
 

@@ -86,12 +86,15 @@ def judge_incoming(traj: Trajectory, table: TableParams) -> Optional[Verdict]:
 
 def judge_strike(traj: Trajectory, command: StrikeCommand, ball: BallParams,
                  table: TableParams, racket: RacketParams,
-                 t_max: float = 3.0) -> Tuple[Verdict, Optional[Trajectory]]:
+                 t_max: float = 3.0, contact=racket_rebound
+                 ) -> Tuple[Verdict, Optional[Trajectory]]:
     """Apply `command` to the incoming flight `traj`; returns the verdict and the return flight.
 
     `racket` holds the coefficients of the racket that hits (the simulated world draws them
     per ball) and the paddle radius of the hit test. The return flight starts at the hit
-    (None when the racket missed).
+    (None when the racket missed). `contact` is the impact law, called like
+    pp_physics.contacts.racket_rebound (that one by default: paper 003's Eq. 2; a
+    benchmark's out-of-model racket gives its own).
     """
     target = np.asarray(command.target, dtype=float)
     if not traj.t[0] <= command.t <= traj.t[-1]:
@@ -110,7 +113,7 @@ def judge_strike(traj: Trajectory, command: StrikeCommand, ball: BallParams,
                      + np.cross(np.asarray(command.racket_angular_velocity, dtype=float),
                                 offset))
     try:
-        v1, w1 = racket_rebound(v, w, command.orientation, face_velocity, racket, ball)
+        v1, w1 = contact(v, w, command.orientation, face_velocity, racket, ball)
         ret = simulate(p, v1, w1, ball, table, t_max=t_max, t0=command.t)
     except ValueError as exc:
         return Verdict(OUTCOME_MISSED, f'racket did not meet the ball: {exc}', command.t,

@@ -11,6 +11,7 @@ constants the pacing needs beyond the parameters are named here with their reaso
 from dataclasses import dataclass, field
 from typing import Optional, Tuple
 
+from pp_physics.params import RACKET_PRESETS, racket_from_spec, RacketParams
 from pp_physics.randomize import RacketSpread
 from pp_sim.launcher import LauncherConfig, PRESETS
 from pp_sim.pacing import Pacer
@@ -69,6 +70,11 @@ class SimSettings:
     randomize: bool = _field(
         _LAUNCHER.randomize, 'draw per-ball drag, Magnus, restitution and friction '
         'coefficients, and the racket coefficients k_e, k_v, k_w')
+    racket: str = _field(
+        'nominal', 'the session racket: a preset of '
+        f'{sorted(RACKET_PRESETS)} or coefficients like "k_e=0.72 k_v=0.5 k_e_slope=-0.01" '
+        '(the others nominal; k_w follows k_v); each ball draws its own around it with the '
+        'spreads below')
     racket_restitution_spread: float = _field(
         _SPREAD.restitution_rel, 'relative spread of the racket restitution k_e: U(-s, s)',
         (0.0, 0.5))
@@ -94,6 +100,11 @@ class SimSettings:
         unknown = [p for p in self.presets if p not in PRESETS]
         if unknown or not self.presets:
             raise ValueError(f'presets: unknown {unknown}; known: {list(PRESETS)}')
+        self.session_racket()           # ValueError names a bad racket
+
+    def session_racket(self) -> RacketParams:
+        """The session racket of ``racket`` (pp_physics.params.racket_from_spec)."""
+        return racket_from_spec(self.racket)
 
     def world_config(self) -> WorldConfig:
         """The world these settings make: the launcher draws from ``presets`` with the
@@ -104,6 +115,7 @@ class SimSettings:
         launcher = LauncherConfig(presets=tuple(self.presets),
                                   preset_weights=tuple(weights[p] for p in self.presets),
                                   bounces=self.bounces, randomize=self.randomize,
+                                  nominal_racket=self.session_racket(),
                                   racket_spread=spread)
         return WorldConfig(truth_rate=self.truth_rate, pause=self.pause,
                            first_serve=self.first_serve, n_balls=self.n_balls,
