@@ -8,10 +8,19 @@ import sys
 from pp_common import seeds
 from pp_common.cli_errors import check_positive
 
+#: the default of --balls: balls per detection path (e2e), balls per session
+#: (identification)
+E2E_BALLS = 10
+IDENTIFICATION_BALLS = 200
+#: the session rackets of `pp bench identification` (pp_bench.identification.PRESETS)
+IDENTIFICATION_RACKETS = ('worn', 'nominal', 'out_of_model')
+
 
 def check_bench_arguments(args) -> None:
     """ValueError naming the first bad `pp bench` option, before any measurement."""
     from pp_common.jsonio import check_writable
+    if args.balls is None:
+        args.balls = IDENTIFICATION_BALLS if args.what == 'identification' else E2E_BALLS
     for option in ('accuracy_frames', 'points', 'frames', 'n', 'balls_per_target', 'balls',
                    'reps', 'samples'):
         check_positive(getattr(args, option), '--' + option.replace('_', '-'))
@@ -85,6 +94,15 @@ def cmd_bench(args):
         from pp_bench.calibration import bench_calibration, format_calibration
         results.update(bench_calibration())
         print(format_calibration(results))
+    if args.what == 'identification':
+        from pp_bench.identification import bench_identification, format_identification
+        res = bench_identification(n_balls=args.balls,
+                                   presets=args.racket or IDENTIFICATION_RACKETS,
+                                   fit=not args.no_fit_check,
+                                   progress=lambda m: print(f'  {m}', file=sys.stderr,
+                                                            flush=True))
+        results.update(res)
+        print(format_identification(res))
     if args.what == 'hit':
         from pp_bench.hit import bench_hit, format_hit
         res = bench_hit(n=args.n, names=args.predictor or None,
@@ -120,8 +138,9 @@ def cmd_bench(args):
 def add_bench_parser(sub):
     """Add `bench` to the `pp` command line's subparsers."""
     bench = sub.add_parser('bench', help='benchmarks (print tables; --json writes figures)')
-    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'hit', 'racket', 'e2e',
-                                        'calibration', 'reliability', 'msgs'],
+    bench.add_argument('what', choices=['sim', 'vision', 'predict', 'hit', 'racket',
+                                        'identification', 'e2e', 'calibration',
+                                        'reliability', 'msgs'],
                        help='what to measure')
     bench.add_argument('--accuracy-frames', type=int, default=5000,
                        help='rendered frames for the detector accuracy (vision)')
@@ -158,7 +177,15 @@ def add_bench_parser(sub):
     bench.add_argument('--no-ablation', action='store_true',
                        help="skip paper 004's ablation and own protocol on the strike test set "
                             '(racket)')
-    bench.add_argument('--balls', type=int, default=10, help='balls per path (e2e)')
+    bench.add_argument('--balls', type=int, default=None,
+                       help=f'balls per path (e2e, default {E2E_BALLS}); balls per session '
+                            f'(identification, default {IDENTIFICATION_BALLS})')
+    bench.add_argument('--racket', action='append', choices=IDENTIFICATION_RACKETS,
+                       help='identification: only these session rackets (repeatable; '
+                            'default all)')
+    bench.add_argument('--no-fit-check', action='store_true',
+                       help='identification: skip the return-flight fit on simulated and '
+                            'real flights')
     bench.add_argument('--path', action='append', choices=['in_camera', 'images'],
                        help='only these detection paths (e2e; repeatable)')
     bench.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',

@@ -204,6 +204,14 @@ def run_row(row: str, balls: Sequence[Ball], session: RacketParams, seed: int,
     base = PlannerConfig(speed_mode=SPEED_FREE)
     estimator = RacketModelEstimator(base) if row == 'on' else None
     observer = StrikeObserver(estimator) if estimator is not None else None
+    calls: List = []         # observe's arguments, for the update's cost
+    if estimator is not None:
+        observe = estimator.observe
+
+        def recorded(*args, **kwargs):
+            calls.append((args, kwargs))
+            return observe(*args, **kwargs)
+        estimator.observe = recorded
     fixed = replace(base, racket=session) if row == 'oracle' else base
     planner = PhysicsPlanner(fixed)
     rng = np.random.default_rng([seed, 4])
@@ -261,7 +269,7 @@ def run_row(row: str, balls: Sequence[Ball], session: RacketParams, seed: int,
     extra = {'p50_plan_ms': float(np.median(plan_ms)) if plan_ms else math.nan}
     if estimator is not None:
         extra.update(checkpoints=checkpoints, strikes=outcomes,
-                     final=estimator.summary())
+                     final=estimator.summary(), update_cost=update_cost(calls))
     return results, extra
 
 
@@ -279,8 +287,8 @@ def block_figures(results: Sequence[Result], first: int, last: int) -> Dict[str,
 
 def bench_identification(n_balls: int = 200, presets: Sequence[str] = PRESETS,
                          seed: int = seeds.RACKET_IDENTIFICATION,
-                         predictor_name: str = 'physics/ekf', progress=None
-                         ) -> Dict[str, object]:
+                         predictor_name: str = 'physics/ekf', progress=None,
+                         fit: bool = True) -> Dict[str, object]:
     """The benchmark's figures (module doc) as a JSON-ready dict."""
     from pp_predict.registry import make_predictor
 
@@ -319,6 +327,8 @@ def bench_identification(n_balls: int = 200, presets: Sequence[str] = PRESETS,
                 entry['coefficients'] = dict(extra, truth=entry['truth'])
         entry['targets'] = targets_met(entry, blocks[-1])
         out['racket'][preset] = entry
+    if fit:
+        out['fit_check'] = fit_checks(progress)
     return out
 
 
@@ -370,7 +380,97 @@ def format_identification(res: Dict[str, object]) -> str:
         refused = c['final']['refused_by_reason']
         lines.append('strikes refused by reason: ' + ', '.join(
             f'{k} {v}' for k, v in refused.items()) + f'; no strike {c["strikes"]["no_strike"]}')
+        cost = c['update_cost']
+        lines.append(f'estimator update: p50 {cost["p50_us"]:.1f} us, p99 {cost["p99_us"]:.1f} us '
+                     f'({cost["updates"]} updates)')
+    if 'fit_check' in res:
+        lines += ['', 'return-flight fit, 8-100 ms after a contact (a bounce) taken back to it, '
+                  'against a fit centred on it [m/s]:',
+                  f'{"flights":>14s} {"n":>5s} {"bias x / y / z":>24s} {"sd x / y / z":>24s}']
+        for name, f in res['fit_check'].items():
+            if not f.get('flights'):
+                lines.append(f'{name:>14s} {0:5d} (none: {f.get("missing", "no flight")})')
+                continue
+            b, sd = f['mean_error_m_s'], f['sd_error_m_s']
+            lines.append(f'{name:>14s} {f["flights"]:5d} '
+                         f'{" / ".join(f"{x:+.3f}" for x in b):>24s} '
+                         f'{" / ".join(f"{x:.3f}" for x in sd):>24s}')
     return '\n'.join(lines)
+
+
+#: [s] the virtual contact of the fit check is this long after a flight's bounce (the
+#: reference fit, centred on it, then sees only the flight after the bounce)
+CHECK_AFTER_BOUNCE = 0.045
+#: [s] half the span of the reference fit centred on the virtual contact
+REFERENCE_HALF_SPAN = 0.04
+
+
+def fit_check(trajectories) -> Dict[str, object]:
+    """The return-flight fit (pp_racket.strike_observer.fit_outgoing) on flights leaving a
+    contact: each flight's table bounce stands for the racket, and a virtual hit
+    CHECK_AFTER_BOUNCE after it; the fit of the states 8-100 ms after that hit, taken back
+    to it, against the reference: the same model fitted to the states within
+    REFERENCE_HALF_SPAN on both sides of it (no extrapolation). Errors per axis [m/s]: the
+    mean (bias) and the standard deviation."""
+    from pp_racket.strike_observer import fit_outgoing, WINDOW
+    errors = []
+    for tr in trajectories:
+        t, p = np.asarray(tr.t, dtype=float), np.asarray(tr.p, dtype=float)
+        if len(t) < 20:
+            continue
+        k = int(np.argmin(p[:, 2]))
+        if not 0 < k < len(t) - 1 or p[k, 2] > 0.06:
+            continue
+        t_hit = t[k] + CHECK_AFTER_BOUNCE
+        win = (t >= t_hit + WINDOW[0]) & (t <= t_hit + WINDOW[1])
+        ref = np.abs(t - t_hit) <= REFERENCE_HALF_SPAN
+        if win.sum() < 8 or ref.sum() < 8 or t[ref].min() <= t[k] or \
+                t[win].max() < t_hit + 0.8 * WINDOW[1]:
+            continue
+        try:
+            v = fit_outgoing(t[win], p[win], t_hit).velocity
+            v_ref = fit_outgoing(t[ref], p[ref], t_hit).velocity
+        except ValueError:
+            continue
+        errors.append(v - v_ref)
+    e = np.array(errors).reshape(-1, 3)
+    return {'flights': int(len(e)),
+            'mean_error_m_s': e.mean(axis=0).tolist() if len(e) else [math.nan] * 3,
+            'sd_error_m_s': e.std(axis=0).tolist() if len(e) else [math.nan] * 3}
+
+
+def fit_checks(progress=None) -> Dict[str, Dict[str, object]]:
+    """:func:`fit_check` on the simulated test flights (in model and out of model, seeds
+    of the predictors' tests) and on the real set (whole), as there are."""
+    from pp_bringup import data_sets
+    from pp_common.trajectory_io import read_trajectories
+    out = {}
+    for name, truth, seed in (('simulated', 'in-model', seeds.PREDICT_TEST),
+                              ('out_of_model', 'out-of-model', seeds.PREDICT_TEST_OUT_OF_MODEL)):
+        if progress:
+            progress(f'fit check: {name} flights')
+        out[name] = fit_check(read_trajectories(data_sets.dataset(300, seed, truth=truth)))
+    real = data_sets.real_set_path()
+    if real.exists():
+        out['real'] = fit_check(read_trajectories(real))
+    else:
+        out['real'] = {'flights': 0, 'missing': str(real)}
+    return out
+
+
+def update_cost(strikes: Sequence, repeats: int = 5) -> Dict[str, float]:
+    """The estimator's update time [us] over the strikes (observe's arguments) of a
+    session, each taken by a fresh estimator ``repeats`` times: median and p99."""
+    times = []
+    for _ in range(repeats):
+        est = RacketModelEstimator(PlannerConfig(speed_mode=SPEED_FREE))
+        for args, kwargs in strikes:
+            t0 = time.perf_counter()
+            est.observe(*args, **kwargs)
+            times.append(time.perf_counter() - t0)
+    us = np.array(times) * 1e6
+    return {'updates': int(len(us)), 'p50_us': float(np.median(us)) if len(us) else math.nan,
+            'p99_us': float(np.percentile(us, 99)) if len(us) else math.nan}
 
 
 def main_figures(res: Dict[str, object]) -> Optional[Dict[str, float]]:
