@@ -54,7 +54,7 @@ import numpy as np
 
 from pp_physics.params import MAX_RESTITUTION_SLOPE, RacketParams, \
     RESTITUTION_REFERENCE_SPEED
-from pp_racket.base import PlannerConfig
+from pp_racket.base import _vec3 as _vec, PlannerConfig
 
 #: the identified coefficients, in the order of the state
 COEFFICIENTS = ('k_e', 'k_e_slope', 'k_v')
@@ -115,16 +115,6 @@ class EstimatorOptions:
                 raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
         if not (self.gate > 0.0 and self.max_step_sd > 0.0 and self.velocity_out_sd > 0.0):
             raise ValueError('gate, max_step_sd and velocity_out_sd must be > 0')
-
-
-def _vec(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be 3 finite numbers, got {value!r}') from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f'{name} must be 3 finite numbers, got {value!r}')
-    return arr
 
 
 def _sd(name: str, value: Optional[float], default: float) -> float:
