@@ -26,8 +26,12 @@ CASES = [
     ('pp_vision.fusion_node', ['rig:=rigs/no_such_rig.yaml'], 'no_such_rig.yaml'),
     ('pp_predict.predictor_node', ['predictor:=no_such_predictor'], 'no_such_predictor'),
     ('pp_racket.planner_node', ['speed_mode:=fastest'], 'fastest'),
+    # an identification file that is no racket model (a YAML file)
+    ('pp_racket.planner_node', [f'identification.file:={ROOT / "config" / "sim.yaml"}'],
+     'sim.yaml: not JSON'),
     ('pp_sim.sim_node', ['presets:=[lob]'], 'lob'),
     ('pp_sim.sim_node', ['tick:=1.0'], 'tick'),
+    ('pp_sim.sim_node', ['racket:=shiny'], "racket 'shiny'"),
     ('pp_sim.camera_node', ['camera:=cam_nowhere'], 'cam_nowhere'),
     ('pp_sim.camera_node', ['rig:=rigs/no_such_rig.yaml'], 'no_such_rig.yaml'),
     ('pp_viz.viz_node', ['max_points:=1'], 'max_points'),
