@@ -327,8 +327,8 @@ class PlannerNode(Node):
             self._reported = now
             self.get_logger().info(
                 f'received {self.received["predictions"]} predictions, '
-                f'{self.received["targets"]} targets, {self.received["states"]} states; '
-                f'goals and refusals {counts}')
+                f'{self.received["targets"]} targets; goals and refusals {counts}; '
+                f'{self.received["states"]} ball states')
 
     def _on_malformed(self, what: str, exc: Exception):
         self.received[what] += 1
