@@ -160,6 +160,15 @@ def test_goal_verdict_and_camera_bookkeeping_of_a_ball():
     assert verdict_report(RefereeResult())['outcome'] == 'unknown'
     line = live_line(3, {**g, **v, 'fused': 42})
     assert line.startswith('  ball 3: returned') and '[20 mm]' in line and '42 states' in line
+    # the planner's racket identification, from its DiagnosticStatus values
+    from pp_bringup.demo_report import racket_estimate
+    est = racket_estimate({'enabled': 'True', 'k_e': '0.71', 'k_v': '0.5', 'k_e_slope': '-0.01',
+                           'strikes_used': '12', 'k_w': 'x'})
+    assert est['enabled'] and est['k_e'] == 0.71 and math.isnan(est['k_w'])
+    line = live_line(3, {**g, **v, 'fused': 42, 'racket_estimate': est})
+    assert 'racket k_e 0.710 k_v 0.500 slope -0.0100 (12 strikes)' in line
+    off = live_line(3, {**g, **v, 'racket_estimate': dict(est, enabled=False)})
+    assert 'racket k_e' not in off
     dets = []
     for i, (cam, found) in enumerate([('a', True), ('a', False), ('b', True), ('a', True)]):
         d = BallDetection(found=found, frame_index=10 + i)

@@ -405,7 +405,9 @@ def _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data):
         b.setdefault('strike_error_mm', None)
         b.setdefault('landing_error_mm', None)
     estimates = [b['racket_estimate'] for b in per_ball if b.get('racket_estimate')]
-    if estimates:
+    if estimates and not estimates[-1].get('enabled'):
+        print('racket identification off: the planner assumed the nominal racket')
+    elif estimates:
         e = estimates[-1]
         print(f'racket identified after {len(balls)} balls: k_e {e["k_e"]:.3f}, k_e_slope '
               f'{e["k_e_slope"]:+.4f} s/m, k_v {e["k_v"]:.3f} ({e["strikes_used"]:.0f} '

@@ -200,6 +200,7 @@ def racket_estimate(values: Dict[str, str]) -> Dict[str, float]:
             out[k] = float(values[k])
         except (KeyError, ValueError):
             out[k] = math.nan
+    out['enabled'] = values.get('enabled') == 'True'
     return out
 
 
@@ -218,7 +219,7 @@ def live_line(ball: int, b: Dict[str, object]) -> str:
                      f'[{b["landing_error_mm"]:.0f} mm]')
     parts.append(f'{b.get("fused", 0)} states')
     est = b.get('racket_estimate')
-    if est:
+    if est and est.get('enabled'):
         parts.append(f'racket k_e {est["k_e"]:.3f} k_v {est["k_v"]:.3f} slope '
                      f'{est["k_e_slope"]:+.4f} ({est["strikes_used"]:.0f} strikes)')
     detail = b.get('detail')
