@@ -17,7 +17,7 @@ from typing import Callable, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from pp_racket import cascade_train
-from pp_racket.distilled import DistilledModel, INPUTS, net_rows, NET_INPUTS, OUTPUTS
+from pp_racket.distilled import DistilledModel, net_rows, NET_INPUTS, OUTPUTS, PLAN_INPUTS
 
 #: loss weight of each of the net's outputs (NET_OUTPUTS: the corrections of v x, y, z and
 #: of the flight time, the apex)
@@ -30,7 +30,7 @@ ProgressFn = Callable[[str], None]
 class DistillTrainConfig:
     """The net's size and the optimizer's settings."""
 
-    layers: Tuple[int, ...] = (32, 32)     #: tanh units per hidden layer
+    layers: Tuple[int, ...] = (48, 48)     #: tanh units per hidden layer
     epochs: int = 300
     batch: int = 256
     learning_rate: float = 3e-3
@@ -120,12 +120,13 @@ def train(train_x: np.ndarray, train_y: np.ndarray, val_x: np.ndarray, val_y: np
           config: DistillTrainConfig = DistillTrainConfig(),
           metadata: Optional[Dict[str, object]] = None,
           progress: Optional[ProgressFn] = None) -> DistilledModel:
-    """The net fitted to the plans (train_x: rows of INPUTS, train_y: of OUTPUTS; the net's
-    own rows from pp_racket.distilled.net_rows), the epoch kept chosen on (val_x, val_y)."""
+    """The net fitted to the plans (train_x: rows of PLAN_INPUTS, the request's and the
+    racket's numbers; train_y: of OUTPUTS; the net's own rows from
+    pp_racket.distilled.net_rows), the epoch kept chosen on (val_x, val_y)."""
     torch = import_torch()
     torch.set_num_threads(1)
-    if train_x.shape[1] != len(INPUTS) or train_y.shape[1] != len(OUTPUTS):
-        raise ValueError(f'rows must be {len(INPUTS)} inputs -> {len(OUTPUTS)} outputs')
+    if train_x.shape[1] != len(PLAN_INPUTS) or train_y.shape[1] != len(OUTPUTS):
+        raise ValueError(f'rows must be {len(PLAN_INPUTS)} inputs -> {len(OUTPUTS)} outputs')
     train_x, train_y = net_rows(train_x, train_y)
     val_x, val_y = net_rows(val_x, val_y)
     gen = torch.Generator().manual_seed(config.seed)

@@ -8,14 +8,22 @@ A cascade of three stages:
    point to the target crosses the net with its centre NET_CLEARANCE over the net top
    (:func:`pp_racket.outgoing.flight_time_for_net_height`) and the v0 that reaches the
    target at T0 (:func:`pp_racket.outgoing.seed_velocity`);
-2. the *outgoing-ball net*: (hit point, target, incoming velocity, incoming spin, T0, v0)
-   -> the correction of that guess to the outgoing velocity v1 the physics planner
-   (`physics`, free speed, the teacher: its exact solution with spin, Magnus and the
-   return limits) aims for, with the planned flight time and apex. It stands for paper
-   004's Parts 1-3 (flight time, reverse trajectory, outgoing vertical velocity);
+2. the *outgoing-ball net*: (hit point, target, incoming velocity, incoming spin, the
+   racket's coefficients, T0, v0) -> the correction of that guess to the outgoing velocity
+   v1 the physics planner (`physics`, free speed, the teacher: its exact solution with
+   spin, Magnus and the return limits) aims for, with the planned flight time and apex.
+   It stands for paper 004's Parts 1-3 (flight time, reverse trajectory, outgoing
+   vertical velocity);
 3. the *impact inversion*: paper 003's Eq. 2 inverted in closed form for the racket
-   moving along its normal (:func:`pp_racket.impact.face_direction_floats`), in
-   place of paper 004's Part 4, a net that learned that same inversion.
+   moving along its normal (:func:`pp_racket.impact.face_direction_floats`, then
+   :func:`pp_racket.impact.free_speed`: k_e at the impact's normal speed), in place of
+   paper 004's Part 4, a net that learned that same inversion.
+
+The racket is the config's (``PlannerConfig.racket``): its k_e, k_v and k_e_slope are
+inputs of the net (:data:`RACKET_INPUTS`; the net was trained over RACKET_RANGE, the
+teacher told each row's racket) and of the inversion, so a racket identified on the robot
+needs no retraining. k_w is not an input: the teacher's rackets had it tied to k_v by the
+rigid-ball tie (RacketParams, k_w = 1500 k_v / 0.4), as the identification assumes.
 
 The net has ``layers`` tanh hidden layers and a linear output; its inputs and outputs are
 normalized with the training set's means and scales, folded into the first and last
@@ -28,13 +36,15 @@ a hit point not on the robot's side or inside the table; then a racket speed ove
 ``max_apex_height``. The plan's ``predicted_landing`` is the target, its ``flight_time``
 and ``apex_height`` the net's.
 
-Model file ``pp-distilled-cascade/1``: one ``.npz`` with ``w0``, ``b0``, ``w1``, ...
+Model file ``pp-distilled-cascade/2``: one ``.npz`` with ``w0``, ``b0``, ``w1``, ...
 (weights (n_in, n_out)), ``x_mean``, ``x_scale``, ``y_mean``, ``y_scale`` and the metadata
 (JSON: inputs, outputs, layers, the teacher, data seeds, validation figures), and a
-``.json`` copy of the metadata beside it.
+``.json`` copy of the metadata beside it. A ``/1`` file (a net without the racket inputs)
+is refused.
 """
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Dict, List, Optional, Union
 
@@ -42,19 +52,29 @@ import numpy as np
 
 from pp_common.config import find_config_file
 from pp_common.model_files import open_model_file, save_model_file
-from pp_physics.params import BallParams, TableParams
+from pp_physics.params import BallParams, RacketParams, RESTITUTION_REFERENCE_SPEED, \
+    TableParams
 from pp_racket.base import NoSolution, Planner, PlannerConfig, RacketPlan, SPEED_FREE, \
     StrikeRequest
 from pp_racket.impact import face_direction_floats
 from pp_racket.outgoing import FLIGHT_TIME_RANGE
 
-MODEL_FORMAT = 'pp-distilled-cascade/1'
+MODEL_FORMAT = 'pp-distilled-cascade/2'
+_FORMAT_WITHOUT_RACKET = 'pp-distilled-cascade/1'
 MODEL_FILE = 'models/cascade_distilled.npz'
 #: the request's numbers the planner reads, in order (table frame, SI units)
 INPUTS = ('hit_x', 'hit_y', 'hit_z', 'target_x', 'target_y', 'v_in_x', 'v_in_y', 'v_in_z',
           'w_in_x', 'w_in_y', 'w_in_z')
-#: the net's inputs: INPUTS and the closed-form flight (:func:`prior`)
-NET_INPUTS = INPUTS + ('prior_t', 'prior_vx', 'prior_vy', 'prior_vz')
+#: the racket's numbers the planner reads (PlannerConfig.racket: k_e [-], k_v [-],
+#: k_e_slope [s/m]; k_w tied to k_v)
+RACKET_INPUTS = ('racket_k_e', 'racket_k_v', 'racket_k_e_slope')
+#: the numbers a plan depends on: the request's and the racket's (the trainer's rows)
+PLAN_INPUTS = INPUTS + RACKET_INPUTS
+#: the net's inputs: PLAN_INPUTS and the closed-form flight (:func:`prior`)
+NET_INPUTS = PLAN_INPUTS + ('prior_t', 'prior_vx', 'prior_vy', 'prior_vz')
+#: the rackets of the teacher data (pp_bringup.distill_data), uniform in each coefficient:
+#: (low, high) of k_e [-], k_v [-], k_e_slope [s/m]; the planner extrapolates outside
+RACKET_RANGE = {'k_e': (0.62, 0.90), 'k_v': (0.28, 0.62), 'k_e_slope': (-0.025, 0.010)}
 #: the plan's numbers: the outgoing velocity, the flight time (hit to landing), the apex
 OUTPUTS = ('v_out_x', 'v_out_y', 'v_out_z', 'flight_time', 'apex_height')
 #: the net's outputs: OUTPUTS less the closed-form flight's (v1 - v0, T - T0, apex)
@@ -74,9 +94,23 @@ def features(hit, target, v_in, w_in) -> np.ndarray:
                           axis=1)
 
 
+def racket_features(racket: RacketParams) -> np.ndarray:
+    """The racket's numbers (:data:`RACKET_INPUTS`), (3,)."""
+    return np.array([racket.k_e, racket.k_v, racket.k_e_slope], dtype=float)
+
+
+def racket_of(row, nominal: RacketParams = RacketParams()) -> RacketParams:
+    """The racket of a row of RACKET_INPUTS (k_e, k_v, k_e_slope): `nominal`'s radius, k_w
+    tied to k_v as in `nominal` (the rigid-ball tie)."""
+    k_e, k_v, slope = (float(c) for c in row)
+    return replace(nominal, k_e=k_e, k_v=k_v, k_e_slope=slope,
+                   k_w=nominal.k_w * k_v / nominal.k_v)
+
+
 def prior(x: np.ndarray, ball: BallParams = BallParams(),
           table: TableParams = TableParams()) -> np.ndarray:
-    """The closed-form flight (stage 1) for rows x of :data:`INPUTS` (N, 11): (N, 4) of
+    """The closed-form flight (stage 1) for rows x of :data:`INPUTS` (N, 11; or of
+    PLAN_INPUTS, the racket columns not used): (N, 4) of
     T0 [s] and v0 [m/s], as pp_racket.outgoing computes them (float for float): the flight
     to the aim point (target, ball centre one radius up) whose closed-form height at the
     net is NET_CLEARANCE over the net top, T0 within FLIGHT_TIME_RANGE."""
@@ -97,7 +131,11 @@ def prior(x: np.ndarray, ball: BallParams = BallParams(),
 def net_rows(x: np.ndarray, y: Optional[np.ndarray] = None, ball: BallParams = BallParams(),
              table: TableParams = TableParams()):
     """(the net's inputs NET_INPUTS, and for plans y (N, 5) of OUTPUTS its targets
-    NET_OUTPUTS) for rows x of INPUTS: what the trainer fits."""
+    NET_OUTPUTS) for rows x of PLAN_INPUTS (N, 14): what the trainer fits."""
+    x = np.atleast_2d(x)
+    if x.shape[1] != len(PLAN_INPUTS):
+        raise ValueError(f'x: rows of the {len(PLAN_INPUTS)} PLAN_INPUTS, got {x.shape[1]} '
+                         'columns')
     pr = prior(x, ball, table)
     xn = np.concatenate([np.atleast_2d(x), pr], axis=1)
     if y is None:
@@ -154,8 +192,8 @@ class DistilledModel:
         return int(sum(w.size + b.size for w, b in self.weights))
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """The net's outputs (:data:`NET_OUTPUTS`) for its inputs x (NET_INPUTS), (15,) or
-        (N, 15)."""
+        """The net's outputs (:data:`NET_OUTPUTS`) for its inputs x (NET_INPUTS), (18,) or
+        (N, 18)."""
         h = x
         for w, b in self._hidden:
             h = np.tanh(h @ w + b)
@@ -176,20 +214,28 @@ def save_model(model: DistilledModel, path: PathLike) -> Path:
 
 
 def load_model(path: PathLike) -> DistilledModel:
-    """Read a model written by :func:`save_model`; ValueError names a bad or missing field."""
-    with open_model_file(path, MODEL_FORMAT) as (data, meta):
-        if list(meta.get('inputs', ())) != list(NET_INPUTS) or list(
-                meta.get('outputs', ())) != list(NET_OUTPUTS):
-            raise ValueError(f'{path}: inputs/outputs are not {NET_INPUTS} -> '
-                             f'{NET_OUTPUTS}')
-        n = len(meta.get('layers', ())) + 1
-        weights = [(data[f'w{k}'], data[f'b{k}']) for k in range(n)]
-        return DistilledModel(weights, data['x_mean'], data['x_scale'], data['y_mean'],
-                              data['y_scale'], meta)
+    """Read a model written by :func:`save_model`; ValueError names a bad or missing field
+    (and says so for a ``pp-distilled-cascade/1`` file, a net without the racket inputs)."""
+    try:
+        with open_model_file(path, MODEL_FORMAT, 'distilled cascade') as (data, meta):
+            if list(meta.get('inputs', ())) != list(NET_INPUTS) or list(
+                    meta.get('outputs', ())) != list(NET_OUTPUTS):
+                raise ValueError(f'inputs/outputs are not {NET_INPUTS} -> {NET_OUTPUTS}')
+            n = len(meta.get('layers', ())) + 1
+            weights = [(data[f'w{k}'], data[f'b{k}']) for k in range(n)]
+            return DistilledModel(weights, data['x_mean'], data['x_scale'], data['y_mean'],
+                                  data['y_scale'], meta)
+    except ValueError as exc:
+        if repr(_FORMAT_WITHOUT_RACKET) in str(exc):
+            raise ValueError(f'{path}: format {_FORMAT_WITHOUT_RACKET!r} (a net without the '
+                             f'racket inputs) is not {MODEL_FORMAT!r}: retrain it with '
+                             '`pp train cascade`') from exc
+        raise
 
 
 class DistilledCascadePlanner(Planner):
-    """The outgoing-ball net, then the closed-form impact inversion (free racket speed)."""
+    """The outgoing-ball net, then the closed-form impact inversion (free racket speed),
+    both for the racket of `config` (PlannerConfig.racket)."""
 
     name = 'cascade'
 
@@ -202,8 +248,12 @@ class DistilledCascadePlanner(Planner):
         self.model = model
         t, b = config.table, config.ball
         self._r = float(b.radius)
-        self._kv, self._ke = float(config.racket.k_v), float(config.racket.k_e)
+        racket = config.racket
+        self._kv, self._ke = float(racket.k_v), float(racket.k_e)
+        self._slope = float(racket.k_e_slope)
         self._b = self._kv * self._r
+        # pp_racket.impact.free_speed's quadratic k1 q^2 + bq q - (v1n - v0n) = 0
+        self._bq = 1.0 + self._ke - self._slope * RESTITUTION_REFERENCE_SPEED
         self._net_x, self._length = float(t.net_x), float(t.length)
         self._half_width = float(t.half_width)
         self._max_speed = float(config.max_racket_speed)
@@ -213,6 +263,7 @@ class DistilledCascadePlanner(Planner):
             raise ValueError('cascade (distilled): the closed-form flight needs drag (k_d > 0)')
         self._net_top = float(t.net_height) + NET_CLEARANCE
         self._x = np.empty(len(NET_INPUTS))
+        self._x[len(INPUTS):len(PLAN_INPUTS)] = racket_features(racket)
 
     def parameter_count(self) -> int:
         """Weights and biases of the net (the inversion has none)."""
@@ -250,21 +301,30 @@ class DistilledCascadePlanner(Planner):
         p_vx = math.copysign(math.expm1(k * abs(dx)) / (k * t0), dx)
         p_vy = math.copysign(math.expm1(k * abs(dy)) / (k * t0), dy)
         p_vz = 0.5 * self._g * t0 + (r - pz) / t0
-        x[11], x[12], x[13], x[14] = t0, p_vx, p_vy, p_vz
+        x[14], x[15], x[16], x[17] = t0, p_vx, p_vy, p_vz
         dvx, dvy, dvz, dt, apex = self.model(x).tolist()
         v1x, v1y, v1z, t_flight = p_vx + dvx, p_vy + dvy, p_vz + dvz, t0 + dt
         if apex > self._max_apex:
             raise NoSolution(f'cascade: the return rises to {apex:.3f} m, over the apex limit '
                              f'{self._max_apex:.3f} m')
-        # Eq. 2 inverted (pp_racket.impact.invert_free, in plain floats)
+        # Eq. 2 inverted (pp_racket.impact.invert_free and free_speed, in plain floats)
         v0x, v0y, v0z = float(v0[0]), float(v0[1]), float(v0[2])
         kv1 = 1.0 - self._kv
         nx, ny, nz, _ = face_direction_floats(v1x - kv1 * v0x, v1y - kv1 * v0y,
                                               v1z - kv1 * v0z, wx, wy, wz, self._b)
         v0n = v0x * nx + v0y * ny + v0z * nz
-        s = (v1x * nx + v1y * ny + v1z * nz + self._ke * v0n) / (1.0 + self._ke)
-        if not v0n - s < 0.0:
+        d = v1x * nx + v1y * ny + v1z * nz - v0n
+        bq = self._bq
+        disc = bq * bq + 4.0 * self._slope * d
+        if not math.isfinite(disc):
+            raise NoSolution('cascade: the network gave a non-finite result')
+        if not disc >= 0.0:
+            raise NoSolution('cascade: no racket speed gives this normal velocity')
+        root = bq + math.sqrt(disc)
+        q = 2.0 * d / root if root != 0.0 else math.nan   # the normal impact speed
+        if not q > 0.0:
             raise NoSolution('cascade: the ball would not approach the racket face')
+        s = v0n + q
         if not (abs(s) <= self._max_speed and math.isfinite(s) and t_flight > 0.0):
             raise NoSolution(f'cascade: racket speed {abs(s):.2f} m/s over the limit '
                              f'{self._max_speed:.2f} m/s' if math.isfinite(s)
