@@ -43,6 +43,11 @@ def check_bench_arguments(args) -> None:
         if args.balls_per_target < len(SPIN_CLASSES):
             raise ValueError(f'--balls-per-target must be >= {len(SPIN_CLASSES)} (one per '
                              f'spin class), got {args.balls_per_target}')
+    if args.what == 'identification' and args.planner:
+        from pp_bench.identification import PLANNERS
+        if len(args.planner) > 1 or args.planner[0] not in PLANNERS:
+            raise ValueError(f'--planner {args.planner!r}: identification takes one of '
+                             f'{", ".join(PLANNERS)}')
     if args.set:
         from pp_bringup.launch import parse_overrides
         parse_overrides(args.set)
@@ -99,6 +104,7 @@ def cmd_bench(args):
         res = bench_identification(n_balls=args.balls,
                                    presets=args.racket or IDENTIFICATION_RACKETS,
                                    fit=not args.no_fit_check,
+                                   planner=(args.planner or ['physics'])[0],
                                    progress=lambda m: print(f'  {m}', file=sys.stderr,
                                                             flush=True))
         results.update(res)
@@ -157,7 +163,9 @@ def add_bench_parser(sub):
     bench.add_argument('--predictor', action='append', help='only these (repeatable)')
     bench.add_argument('--no-out-of-model', action='store_true',
                        help='predict: skip the out-of-model set (seed 2101)')
-    bench.add_argument('--planner', action='append', help='only these planners (racket)')
+    bench.add_argument('--planner', action='append',
+                       help='only these planners (racket); the planner (identification: '
+                            'physics or cascade, default physics)')
     bench.add_argument('--layout', default='grid9', choices=['grid9', 'grid6'],
                        help="targets (racket): paper 004's 3x3 grid or its 6-target layout")
     bench.add_argument('--balls-per-target', type=int, default=100,

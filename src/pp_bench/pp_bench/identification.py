@@ -9,7 +9,8 @@ Each ball's request is the one the planner node makes from the `physics/ekf` pre
 noisy observations of the incoming flight up to the lead time before the hit (the node's
 default hit policy: pp_bringup.strike_balls.predicted_request); the free-speed physics
 planner plans it and the referee (pp_sim.referee.judge_strike) executes the plan on the
-ball's true flight. Three rows, each its own session over the same balls and rackets:
+ball's true flight (`planner` ``cascade``: the distilled cascade instead, which takes the
+racket as inputs). Three rows, each its own session over the same balls and rackets:
 
 * ``off``: the planner assumes the nominal racket throughout;
 * ``on``: the planner plans with the estimate of a pp_racket.racket_model.RacketModelEstimator
@@ -45,12 +46,16 @@ from pp_physics.randomize import sample_racket
 from pp_racket.base import NoSolution, PlannerConfig, SPEED_FREE
 from pp_racket.physics_planner import PhysicsPlanner
 from pp_racket.racket_model import RacketModelEstimator
+from pp_racket.registry import make_planner
 from pp_racket.strike_observer import strike_of_plan, StrikeObserver
 from pp_sim.dataset import ObservationConfig
 from pp_sim.flight_samples import anisotropic_noise, sample_truth
 from pp_sim.referee import judge_strike, OUTCOME_RETURNED, StrikeCommand
 
 ROWS = ('off', 'on', 'oracle')
+#: the planners that read the racket of their PlannerConfig (free speed): the physics
+#: planner and the distilled cascade
+PLANNERS = ('physics', 'cascade')
 #: the out-of-model session racket (:class:`ShellRacket`)
 OUT_OF_MODEL = 'out_of_model'
 PRESETS = ('worn', 'nominal', OUT_OF_MODEL)
@@ -199,8 +204,9 @@ def best_fit(balls: Sequence[Ball], contact) -> RacketParams:
 
 
 def run_row(row: str, balls: Sequence[Ball], session: RacketParams, seed: int,
-            progress=None, contact=racket_rebound):
-    """(results per ball, the estimator or None) of one row (module doc)."""
+            progress=None, contact=racket_rebound, planner_name: str = 'physics'):
+    """(results per ball, the estimator or None) of one row (module doc), planned by the
+    registry's `planner_name` at free speed."""
     base = PlannerConfig(speed_mode=SPEED_FREE)
     estimator = RacketModelEstimator(base) if row == 'on' else None
     observer = StrikeObserver(estimator) if estimator is not None else None
@@ -213,14 +219,14 @@ def run_row(row: str, balls: Sequence[Ball], session: RacketParams, seed: int,
             return observe(*args, **kwargs)
         estimator.observe = recorded
     fixed = replace(base, racket=session) if row == 'oracle' else base
-    planner = PhysicsPlanner(fixed)
+    planner = make_planner(planner_name, fixed)
     rng = np.random.default_rng([seed, 4])
     results, checkpoints, plan_ms = [], {}, []
     outcomes = {'used': 0, 'refused': 0, 'no_strike': 0}
     for k, ball in enumerate(balls, start=1):
         clock = 10.0 * k        # [s] ball k's own times on the session's clock
         if estimator is not None:
-            planner = PhysicsPlanner(estimator.planner_config())
+            planner = make_planner(planner_name, estimator.planner_config())
         req = ball.request
         res = Result(False)
         if req is not None:
@@ -288,8 +294,9 @@ def block_figures(results: Sequence[Result], first: int, last: int) -> Dict[str,
 def bench_identification(n_balls: int = 200, presets: Sequence[str] = PRESETS,
                          seed: int = seeds.RACKET_IDENTIFICATION,
                          predictor_name: str = 'physics/ekf', progress=None,
-                         fit: bool = True) -> Dict[str, object]:
-    """The benchmark's figures (module doc) as a JSON-ready dict."""
+                         fit: bool = True, planner: str = 'physics') -> Dict[str, object]:
+    """The benchmark's figures (module doc) as a JSON-ready dict; `planner`: the
+    registry's planner at free speed (PLANNERS)."""
     from pp_predict.registry import make_predictor
 
     unknown = [p for p in presets if p not in RACKET_PRESETS and p != OUT_OF_MODEL]
@@ -298,9 +305,12 @@ def bench_identification(n_balls: int = 200, presets: Sequence[str] = PRESETS,
                          f'{sorted(RACKET_PRESETS) + [OUT_OF_MODEL]}')
     if n_balls < 1:
         raise ValueError(f'balls must be >= 1, got {n_balls}')
+    if planner not in PLANNERS:
+        raise ValueError(f'planner {planner!r} is not one of {PLANNERS}')
     predictor = make_predictor(predictor_name)
     blocks = [(a, min(b, n_balls)) for a, b in BLOCKS if a <= n_balls]
     out: Dict[str, object] = {'balls': n_balls, 'seed': seed, 'predictor': predictor_name,
+                              'planner': planner,
                               'lead_time_s': LEAD_TIME, 'drop_rate': DROP_RATE,
                               'racket': {}}
     for preset in presets:
@@ -320,7 +330,7 @@ def bench_identification(n_balls: int = 200, presets: Sequence[str] = PRESETS,
             entry['law'] = asdict(contact)
             entry['truth_is'] = "the best fit of the planners' model to the true strikes"
         for row in ROWS:
-            results, extra = run_row(row, balls, session, seed, progress, contact)
+            results, extra = run_row(row, balls, session, seed, progress, contact, planner)
             entry[row] = {f'balls_{a}_{b}': block_figures(results, a, b) for a, b in blocks}
             entry[row]['p50_plan_ms'] = extra.pop('p50_plan_ms')
             if row == 'on':
@@ -344,8 +354,8 @@ def targets_met(entry: Dict[str, object], block) -> Dict[str, object]:
 
 def format_identification(res: Dict[str, object]) -> str:
     """The tables of the benchmark."""
-    lines = [f'pp bench identification: {res["balls"]} balls per session, predictor '
-             f'{res["predictor"]}, seed {res["seed"]}']
+    lines = [f'pp bench identification: {res["balls"]} balls per session, planner '
+             f'{res["planner"]} (free speed), predictor {res["predictor"]}, seed {res["seed"]}']
     for preset, e in res['racket'].items():
         t = e['truth']
         lines.append('')
