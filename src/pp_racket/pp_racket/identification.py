@@ -9,7 +9,8 @@ While ``enabled``, :meth:`Identification.planner_config` is the planners' config
 with the identified racket (else the nominal one), and strikes update the estimate; while
 not, strikes are neither observed nor used. ``path`` names the file the estimate is read
 from at start (a missing one: the nominal racket; a malformed one: ValueError) and saved
-to by :meth:`Identification.save` (the node calls it at shutdown).
+to by :meth:`Identification.save` (the node calls it at shutdown; only an estimate that
+moved since, by a strike or a reset, is written).
 """
 
 import os
@@ -36,6 +37,8 @@ class Identification:
         self.path = os.path.expanduser(str(path)) if path else ''
         self.counts = {'strikes_used': 0, 'strikes_refused': 0}
         self.last: Optional[StrikeOutcome] = None
+        #: whether the estimate moved (a strike used, a reset) since it was read
+        self.changed = False
         self.loaded = self._load()
 
     def _load(self) -> str:
@@ -81,18 +84,23 @@ class Identification:
         out = self.observer.poll(now)
         for o in out:
             self.counts['strikes_used' if o.used else 'strikes_refused'] += 1
+            self.changed |= o.used
             self.last = o
         return out
 
     def reset(self) -> None:
         """Back to the nominal racket (the strikes pending are kept)."""
         self.estimator.reset()
+        self.changed = True
 
     def save(self) -> Optional[str]:
-        """Write the estimate to ``path`` (None when there is none)."""
-        if not self.path:
+        """Write the estimate to ``path`` if it moved since it was read (None when there is
+        no path or nothing to save: a node built and destroyed writes nothing)."""
+        if not self.path or not self.changed:
             return None
-        return str(self.estimator.save(self.path))
+        path = str(self.estimator.save(self.path))
+        self.changed = False
+        return path
 
     def status(self) -> Tuple[str, List[Tuple[str, str]]]:
         """(message, key-value pairs) of the node's DiagnosticStatus."""

@@ -22,7 +22,7 @@ each STATUS_OK goal that stands for its ball is paired with the fused states of 
 whose fit taken back to the hit time is the outgoing velocity (pp_racket.strike_observer);
 the racket model estimator (pp_racket.racket_model) takes the strike or refuses it with the
 reason (logged), and the planner is built again with the identified racket. The estimate
-is read from `identification.file` at start and saved there at shutdown.
+is read from `identification.file` at start and saved there at shutdown when it moved.
 
 On each prediction the core (pp_racket.pipeline) does the work: its strike request
 (pp_racket.adapters) for the ball's landing target (pp_racket.targets), its age (a
@@ -410,11 +410,12 @@ class PlannerNode(Node):
     def destroy_node(self):
         """Save the identified racket (identification.file) before the node goes."""
         ident = getattr(self, 'identification', None)
-        if ident is not None and ident.enabled and ident.path:
+        if ident is not None and ident.path:
             try:
                 path = ident.save()
-                self.get_logger().info(f'identified racket saved to {path}: '
-                                       f'{ident.describe()}')
+                if path is not None:
+                    self.get_logger().info(f'identified racket saved to {path}: '
+                                           f'{ident.describe()}')
             except OSError as exc:
                 self.get_logger().error(f'identified racket not saved to {ident.path}: '
                                         f'{exc}')

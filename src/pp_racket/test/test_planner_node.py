@@ -184,3 +184,17 @@ def test_identification_file_switch_reset_and_save(tmp_path):
             PlannerNode()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_node_built_and_destroyed_writes_no_identification_file(tmp_path):
+    """The launcher's parameter check builds each node once: nothing identified, nothing
+    written."""
+    path = tmp_path / 'racket.json'
+    rclpy.init(args=['--ros-args', '-p', f'identification.file:={path}'])
+    try:
+        node = PlannerNode()
+        assert 'starting from the nominal one' in node.identification.loaded
+        node.destroy_node()
+        assert not path.exists()
+    finally:
+        rclpy.try_shutdown()
