@@ -82,6 +82,9 @@ def test_demo_runs_the_closed_loop_and_reports_each_ball(tmp_path):
     assert result['topics']['ball/state']['published'] >= sum(
         b['fused_states'] for b in result['per_ball'])
     assert result['bag'] is None
+    # world seconds per wall second over the run: the lockstep keeps it at most 1
+    assert 0.02 < result['real_time_factor'] <= 1.05, result['real_time_factor']
+    assert 'x real time' in res.stdout
     assert '| ball |' in res.stdout and 'node exit codes' in res.stdout
     assert res.stdout.count('  ball ') >= 3            # one live line per ball
     assert sorted(p.name for p in (tmp_path / 'logs').iterdir())

@@ -13,8 +13,9 @@ newest state's). World time reaches a stamp when the first /clock message at or 
 arrives; the world ticks every `sim.tick` seconds, so a frame waits up to one tick to
 exist, which is counted. States lost: exposure instants at which at least `min_cameras`
 cameras published a detection with the ball, without a fused state at that stamp.
-CPU per node: user + system time of each process over the run, in % of one core. The
-graph is the demo's without the visualization node.
+CPU per node: user + system time of each process over the run, in % of one core, and the
+simulator's (the world and its cameras, which a robot PC does not run) beside the graph's
+(every other node). The graph is the demo's without the visualization node.
 """
 
 import bisect
@@ -176,15 +177,33 @@ def run_path(path: str, balls: int, sets: List[str], log_dir: Path,
                          ('goal', 'strike_goal')]:
         n = len(probe.got[stage])
         topics[topic] = {'published': n, 'received': n}
+    shares = cpu_shares(cpu, {s.name: s.module for s in specs})
     returned = sum(1 for r in probe.verdicts if r.outcome == RefereeResult.OUTCOME_RETURNED)
     lost = _lost_states(probe, 2)
     return {'latency_ms': {s: _stats_ms(probe.latencies(s)) for s in STAGES},
             'hops_ms': {k: _stats_ms(v) for k, v in hops(probe).items()},
             'topics': topics, 'lost_states': lost['lost'], 'states': lost,
             'returned_rate': returned / max(1, len(probe.verdicts)),
-            'balls': len(probe.verdicts), 'cpu_percent': cpu,
+            'balls': len(probe.verdicts), 'cpu_percent': cpu, 'cpu_share': shares,
             'real_time_factor': (world - probe.clock_world[0]) / wall
             if probe.clock_world and wall > 0 else math.nan}
+
+
+#: the simulator's processes (the world and its rendering cameras): what a robot PC does
+#: not run
+SIMULATOR_MODULES = ('pp_sim.sim_node', 'pp_sim.camera_node')
+
+
+def cpu_shares(cpu: Dict[str, float], modules: Dict[str, str]) -> Dict[str, float]:
+    """The simulator's CPU (world and cameras) beside the graph's (every other node) [%
+    of a core], and the simulator's fraction of the two."""
+    sim = sum(c for name, c in cpu.items() if modules.get(name) in SIMULATOR_MODULES
+              and math.isfinite(c))
+    graph = sum(c for name, c in cpu.items() if modules.get(name) not in SIMULATOR_MODULES
+                and math.isfinite(c))
+    total = sim + graph
+    return {'simulator_percent': sim, 'graph_percent': graph,
+            'simulator_fraction': sim / total if total > 0 else math.nan}
 
 
 def bench_e2e(balls: int = 10, paths=('in_camera', 'images'), sets=(),
@@ -222,4 +241,10 @@ def format_e2e(res: Dict[str, object]) -> str:
     for path, r in res['paths'].items():
         for name, c in r['cpu_percent'].items():
             lines.append(f'| {path} | {name} | {c:.0f} |')
+    lines += ['', '| path | simulator (world, cameras) [% of a core] | graph [% of a core] | '
+              "simulator's share |", '|---|---|---|---|']
+    for path, r in res['paths'].items():
+        sh = r['cpu_share']
+        lines.append(f'| {path} | {sh["simulator_percent"]:.0f} | {sh["graph_percent"]:.0f} | '
+                     f'{100 * sh["simulator_fraction"]:.0f} % |')
     return '\n'.join(lines)

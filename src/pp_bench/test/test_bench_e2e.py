@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pp_bench.e2e import _lost_states, _stats_ms, format_e2e, hops, TimedProbe
+from pp_bench.e2e import cpu_shares, _lost_states, _stats_ms, format_e2e, hops, TimedProbe
 from pp_common.stamps import to_time
 from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, StrikeGoal
 
@@ -65,8 +65,14 @@ def test_the_table_names_every_stage_and_path():
          'hops_ms': {'detection->state': stage}, 'balls': 2, 'returned_rate': 0.5,
          'lost_states': 0, 'states': {'expected': 10}, 'real_time_factor': 0.3,
          'topics': {'ball/detections': {'published': 5, 'received': 5}},
-         'cpu_percent': {'fusion': 12.0}}
+         'cpu_percent': {'fusion': 12.0, 'sim': 40.0, 'cam_left': 60.0}}
+    r['cpu_share'] = cpu_shares(r['cpu_percent'], {
+        'fusion': 'pp_vision.fusion_node', 'sim': 'pp_sim.sim_node',
+        'cam_left': 'pp_sim.camera_node'})
+    assert r['cpu_share'] == {'simulator_percent': 100.0, 'graph_percent': 12.0,
+                              'simulator_fraction': 100.0 / 112.0}
     text = format_e2e({'paths': {'in_camera': r}})
     assert '| in_camera | exposure -> goal | 1.00 | 2.00 | 3.00 | 4 |' in text
     assert '| in_camera | 2 | 50 % | 0 / 10 | 0.30 | 5 / 5 |' in text
     assert '| in_camera | fusion | 12 |' in text
+    assert '| in_camera | 100 | 12 | 89 % |' in text

@@ -89,6 +89,14 @@ class Monitor:
         self.goals.append(msg)
         self.goal_sent.append(info['source_timestamp'] * 1e-9)
 
+    def real_time_factor(self) -> float:
+        """World seconds per wall second over the run: the /clock messages' world time
+        against their source timestamps, first to last (nan before two)."""
+        if len(self.clock_sent) < 2 or not self.clock_sent[-1] > self.clock_sent[0]:
+            return math.nan
+        return ((self.clock_value[-1] - self.clock_value[0])
+                / (self.clock_sent[-1] - self.clock_sent[0]))
+
     def world_time(self, wall: float) -> float:
         """The world clock [s] when a message was published at `wall` [s, its source
         timestamp]: the last /clock published before it (NaN before the first)."""
@@ -352,9 +360,10 @@ def _run(args, specs: List[NodeSpec], stop: StopSignals) -> Dict[str, object]:
         while time.monotonic() < drain_until:
             g.executor.spin_once(timeout_sec=0.02)
         counts = mon.counts()
+        rtf = mon.real_time_factor()
         cameras = sorted(published_detections(mon.detections))
         plot_data = _plot_data(balls, mon) if args.plot else None
-    result = _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data)
+    result = _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data, rtf)
     result['interrupted'] = stop.signal
     if stop:
         # the command line's interrupted exit (`pp: interrupted`, 130), the figures so far
@@ -377,14 +386,16 @@ def _recorded(bag: Path) -> Dict[str, int]:
     return {t.lstrip('/'): int(v.get('written', 0)) for t, v in info.get('topics', {}).items()}
 
 
-def _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data):
+def _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data,
+            real_time_factor=math.nan):
     ok = all(c == 0 for c in codes.values()) and len(balls) >= args.balls
     print()
     print(summary_tables(balls, cameras))
     outcomes = outcome_counts(balls)
     returned = outcomes['returned']
     print(f'\n{len(balls)} balls, {returned} returned ({100.0 * returned / max(1, len(balls)):.0f}'
-          f' %) in {wall:.1f} s; node exit codes: {codes}')
+          f' %) in {wall:.1f} s, the world at {real_time_factor:.2f} x real time; node exit '
+          f'codes: {codes}')
     bag = Path(args.record).resolve() if args.record else None
     recorded = _recorded(bag) if bag is not None else {}
     topics = {t: {'published': n, 'recorded': recorded.get(t) if bag else None}
@@ -415,5 +426,6 @@ def _finish(args, balls, counts, cameras, codes, wall, log_dir, plot_data):
     return {'ok': ok, 'balls': len(balls), 'returned': returned, 'outcomes': outcomes,
             'racket_identification': estimates[-1] if estimates else None,
             'per_ball': per_ball, 'bag': str(bag) if bag else None, 'topics': topics,
-            'wall_s': wall, 'exit_codes': codes, 'log_dir': str(log_dir),
+            'wall_s': wall, 'real_time_factor': real_time_factor, 'exit_codes': codes,
+            'log_dir': str(log_dir),
             'images': bool(args.images)}
