@@ -48,11 +48,34 @@ def check_bench_arguments(args) -> None:
         if len(args.planner) > 1 or args.planner[0] not in PLANNERS:
             raise ValueError(f'--planner {args.planner!r}: identification takes one of '
                              f'{", ".join(PLANNERS)}')
+    if args.what == 'graph':
+        args.rates = parse_rates(args.rates)
+        if args.bag is not None:
+            from pathlib import Path
+            if not Path(args.bag).is_dir():
+                raise ValueError(f'--bag {args.bag}: no such bag directory')
     if args.set:
         from pp_bringup.launch import parse_overrides
         parse_overrides(args.set)
     if args.json:
         check_writable(args.json, '--json')
+
+
+def parse_rates(text) -> tuple:
+    """`--rates 169,400` as floats [Hz]; ValueError names a bad one."""
+    if text is None:
+        from pp_bench.graph import RATES
+        return RATES
+    out = []
+    for part in str(text).split(','):
+        try:
+            rate = float(part)
+        except ValueError:
+            raise ValueError(f'--rates {text!r}: {part!r} is not a number') from None
+        if not 1.0 <= rate <= 2000.0:
+            raise ValueError(f'--rates {text!r}: {part} Hz is not within 1-2000 Hz')
+        out.append(rate)
+    return tuple(out)
 
 
 def cmd_bench(args):
@@ -99,6 +122,12 @@ def cmd_bench(args):
         from pp_bench.calibration import bench_calibration, format_calibration
         results.update(bench_calibration())
         print(format_calibration(results))
+    if args.what == 'graph':
+        from pp_bench.graph import bench_graph, format_graph
+        res = bench_graph(rates=args.rates, bag=args.bag, log_dir=args.log_dir,
+                          progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
+        results.update(res)
+        print(format_graph(res))
     if args.what == 'identification':
         from pp_bench.identification import bench_identification, format_identification
         res = bench_identification(n_balls=args.balls,
@@ -145,7 +174,7 @@ def add_bench_parser(sub):
     """Add `bench` to the `pp` command line's subparsers."""
     bench = sub.add_parser('bench', help='benchmarks (print tables; --json writes figures)')
     bench.add_argument('what', choices=['sim', 'vision', 'predict', 'hit', 'racket',
-                                        'identification', 'e2e', 'calibration',
+                                        'identification', 'e2e', 'graph', 'calibration',
                                         'reliability', 'msgs'],
                        help='what to measure')
     bench.add_argument('--accuracy-frames', type=int, default=5000,
@@ -198,7 +227,14 @@ def add_bench_parser(sub):
                        help='only these detection paths (e2e; repeatable)')
     bench.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                        help='override a node parameter of the graph (e2e)')
-    bench.add_argument('--log-dir', default=None, help='node logs (e2e; default: a temp dir)')
+    bench.add_argument('--log-dir', default=None,
+                       help='node logs (e2e, graph; default: a temp dir)')
+    bench.add_argument('--bag', default=None,
+                       help='graph: the bag whose ball/detections are replayed (default: a '
+                            'simulated session recorded once per rate into build/data)')
+    bench.add_argument('--rates', default=None,
+                       help='graph: camera rates of the rows [Hz], comma-separated '
+                            '(default 169,400)')
     bench.add_argument('--reps', type=int, default=2000,
                        help='msgs: timed serialize + deserialize round trips per message')
     bench.add_argument('--samples', type=int, default=120,

@@ -2,6 +2,7 @@
 names under which the detector's configuration appears as ROS parameters."""
 
 import math
+from typing import Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -44,10 +45,13 @@ def detection_from_msg(msg: BallDetection):
     return msg.header.frame_id, from_time(msg.header.stamp), bool(msg.found), msg.u, msg.v
 
 
-def state_to_msg(state, frame_id: str) -> BallState:
-    """A fused state (pp_vision.fusion.FusedState) as a BallState."""
+def state_to_msg(state, frame_id: str, stamp: Optional[Time] = None) -> BallState:
+    """A fused state (pp_vision.fusion.FusedState) as a BallState; ``stamp``: the exact
+    stamp of its detections (a double keeps a wall-clock stamp only to 0.24 us), else the
+    state's own."""
     msg = BallState()
-    msg.header.stamp = to_time(state.stamp)
+    msg.header.stamp = (Time(sec=stamp.sec, nanosec=stamp.nanosec) if stamp is not None
+                        else to_time(state.stamp))
     msg.header.frame_id = frame_id
     msg.trajectory_id = int(state.trajectory_id)
     p = state.position

@@ -15,6 +15,7 @@ running count; the counts are in the periodic report.
 """
 
 import time
+from collections import OrderedDict
 
 from rclpy.node import Node
 
@@ -36,6 +37,9 @@ from pp_vision.triangulation import TriangulationConfig
 #: moment (two cores shared with rendering cameras) loses no detection (`pp bench e2e`
 #: measured 38 of 748 states lost at a depth of 50)
 DETECTION_QOS = best_effort(500)
+#: the exact stamps kept of the latest detection instants (a fused state goes out with its
+#: detections' stamp to the nanosecond: as a double a wall-clock stamp keeps 0.24 us)
+EXACT_STAMPS = 256
 
 
 class FusionNode(Node):
@@ -116,6 +120,7 @@ class FusionNode(Node):
         self.sub = checked_subscription(self, BallDetection, g('detection_topic').value,
                                         self._on_detection, DETECTION_QOS, self._on_malformed)
         self.received = 0
+        self._exact = OrderedDict()      # stamp [s] -> its detections' builtin Time
 
     def _report(self):
         stats = self.core.stats
@@ -141,6 +146,9 @@ class FusionNode(Node):
             if camera is None:
                 raise faults.refuse('unknown_camera', f'header.frame_id {frame_id!r} is no '
                                     f'camera of the rig ({sorted(self.by_frame)})')
+            self._exact[stamp] = msg.header.stamp
+            if len(self._exact) > EXACT_STAMPS:
+                self._exact.popitem(last=False)
             states = self.core.add(camera, stamp, found, u, v)
         except BadInput:
             states = []                     # counted by the core
@@ -148,9 +156,19 @@ class FusionNode(Node):
             faults.add('malformed', f'detection from {msg.header.frame_id!r}: {exc}')
             states = []
         for s in states:
-            self.pub.publish(state_to_msg(s, self.frame_id))
+            self.pub.publish(state_to_msg(s, self.frame_id, self._exact_stamp(s.stamp)))
         for line in faults.due(time.monotonic()):
             self.get_logger().warning(line)
+
+    def _exact_stamp(self, stamp: float):
+        """The detections' builtin Time of a fused stamp [s] (the core may give it back a
+        rounding away, as a mean of equal doubles), or None."""
+        exact = self._exact.get(stamp)
+        if exact is None:
+            for key in reversed(self._exact):
+                if abs(key - stamp) < 1e-6:
+                    return self._exact[key]
+        return exact
 
 
 def main(args=None):

@@ -29,3 +29,20 @@ def test_detection_message_round_trip():
 
 def test_parameter_prefix():
     assert DETECTOR_PARAM_PREFIX == 'detector.'
+
+
+def test_a_state_keeps_its_detections_stamp_to_the_nanosecond():
+    """A wall-clock stamp as a double keeps only 0.24 us: the state goes out with the
+    detections' own Time when the node gives it."""
+    from pp_common.stamps import from_time
+    from pp_vision.adapters import state_to_msg
+    from pp_vision.fusion import FusedState
+    stamp = Time(sec=1_798_157_000, nanosec=123_456_789)
+    state = FusedState(from_time(stamp), 3, np.zeros(3), np.eye(3) * 1e-6, None,
+                       ('cam_left', 'cam_right'), 0.1)
+    exact = state_to_msg(state, 'table', stamp)
+    assert (exact.header.stamp.sec, exact.header.stamp.nanosec) == (1_798_157_000, 123_456_789)
+    assert exact.header.stamp is not stamp           # a copy, not the detection's own
+    rounded = state_to_msg(state, 'table')
+    assert rounded.header.stamp.sec == 1_798_157_000
+    assert abs(rounded.header.stamp.nanosec - 123_456_789) < 1000

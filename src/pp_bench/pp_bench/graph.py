@@ -1,0 +1,349 @@
+"""`pp bench graph`: the perception-to-goal graph alone, without the simulator's load.
+
+Recorded detections are replayed at the timing of their exposure stamps into the real
+fusion, predictor and planner processes (the demo graph's, each its own process over Fast
+DDS on loopback, in a private domain), with nothing else running: what a robot PC that
+receives detections from its cameras does.
+
+* **The detections**: a bag's `ball/detections` (`--bag`), or, without one, a session the
+  benchmark records first and keeps in `build/data/graph_bench/`: the simulated world and
+  the three in-camera processes of the paper 000 rig, every camera at the row's rate, and
+  the recorder (`pp_bag.recorder_node`) taking `ball/detections` only.
+* **The replay** (this process): every exposure instant's detections are published
+  together when the system clock reaches the instant (the first one 1 s after the graph
+  is up, the others at the recorded intervals), each stamped with that time: the nodes run
+  on the system clock (`use_sim_time` false), and every latency is a difference of two
+  system-clock times.
+* **Latency** per stage from the exposure stamp: the middleware's receive time at this
+  process's probe of the fused state, the prediction and the STATUS_OK goal, minus their
+  stamp (each stage keeps the exposure stamp of the instant it came from).
+* **Node time** (`node_ms`): a node's output's source timestamp (when the node published
+  it) minus the probe's receive time of its input (the instant's last detection, the
+  state, the prediction of the same stamp): its own processing and queueing, plus the
+  difference of the two deliveries.
+* **CPU** per node over the replay (user + system time, fraction of one core), and
+  **lost**: detections published but not received here (best effort), instants that two or
+  more cameras saw with the ball and no fused state came for (`ball/state`); beside them
+  ``states_not_predicted``: states from each flight's 10th on with no prediction of their
+  stamp (the predictor's declines included: a ball past the hit volume, say).
+
+Rows: `detections_RATE` for each rate of `--rates` (default 169, the paper 000 rig, and
+400 as a stress row).
+"""
+
+import math
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from pp_bench.e2e import _cpu_seconds, _key, _stats_ms
+from pp_bench.load_run import rig_at
+from pp_bringup.graph_harness import GraphHarness
+from pp_bringup.launch import GraphOptions, load_graph
+from pp_bringup.paths import repo_root
+from pp_bringup.processes import NodeSpec
+from pp_common.ros_qos import best_effort, reliable
+
+GRAPH = 'graphs/demo.yaml'
+#: the nodes of the graph measured
+NODES = ('fusion', 'predictor', 'planner')
+RATES = (169.0, 400.0)
+#: balls of a recorded session
+SESSION_BALLS = 5
+#: [s] from the graph being up to the first replayed instant
+LEAD_IN = 1.0
+#: [s] after the last instant, for the last outputs
+TAIL = 1.5
+#: the first states of each flight a prediction is not counted missing for
+PREDICTION_FROM_STATE = 10
+
+
+def session_bag(rate: float, balls: int = SESSION_BALLS, folder: Optional[Path] = None,
+                seed: int = 1, progress=None) -> Path:
+    """A bag of `ball/detections` of a simulated session at `rate` [Hz] (recorded once,
+    then reused)."""
+    folder = Path(folder or repo_root() / 'build' / 'data' / 'graph_bench')
+    bag = folder / f'detections_{rate:g}hz_n{balls}_seed{seed}'
+    if (bag / 'metadata.yaml').exists():
+        return bag
+    folder.mkdir(parents=True, exist_ok=True)
+    if bag.exists():                    # a session cut short: record it again
+        import shutil
+        shutil.rmtree(bag)
+    rig = rig_at(rate, folder)
+    specs = [s for s in load_graph(GRAPH, {'sim': {'n_balls': balls, 'seed': seed}},
+                                   GraphOptions(rig=str(rig)))
+             if s.module in ('pp_sim.sim_node', 'pp_sim.camera_node')]
+    n_cams = sum(s.module == 'pp_sim.camera_node' for s in specs)
+    for s in specs:
+        if s.module == 'pp_sim.sim_node':
+            s.parameters.update(cameras=n_cams)
+    if progress:
+        progress(f'recording {balls} balls at {rate:g} Hz into {bag}')
+    from pp_msgs.msg import RefereeResult
+    with GraphHarness(folder / f'logs_{rate:g}hz', probe_name='bench_graph_rec') as g:
+        g.start(NodeSpec('recorder', 'pp_bag.recorder_node', parameters={
+            'output': str(bag), 'topics': ['/ball/detections'], 'depth': 20000}))
+        for s in specs:
+            if s.module == 'pp_sim.camera_node':
+                g.start(s)
+        g.wait_for_publishers('ball/detections', n_cams, timeout=60.0)
+        g.wait_for(lambda: g.node.count_subscribers('ball/detections') >= 1,
+                   'the recorder on ball/detections', 60.0)
+        g.subscribe(RefereeResult, 'referee/result', qos=reliable(100))
+        for s in specs:
+            if s.module == 'pp_sim.sim_node':
+                g.start(s)
+        g.wait_for_messages('referee/result', balls, timeout=120.0 + 60.0 * balls)
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            g.spin_once(0.05)
+        codes = g.stop()
+    if any(codes.values()):
+        raise RuntimeError(f'graph bench: the recording session ended with {codes}')
+    return bag
+
+
+def synthetic_detections(rig_path, n_balls: int = 2, rate: float = 169.0,
+                         seed: int = 7, scale: float = 0.5) -> List[object]:
+    """BallDetection messages of launcher flights seen by every camera of a rig at `rate`
+    (the true ball projected, no noise; pixels at `scale` of the rig's resolution, as the
+    demo's cameras render and its fusion reads them: vision.yaml `rig_scale`), one exposure
+    instant for all cameras; 0.5 s between flights. For tests and a bag-free look at the
+    graph."""
+    from pp_msgs.msg import BallDetection
+    from pp_sim.launcher import Launcher, LauncherConfig
+    from pp_vision.rig import load_rig
+    rig = load_rig(rig_path)
+    launcher = Launcher(LauncherConfig(), seed=seed)
+    out, t0, frame = [], 1.0, 0
+    for _ in range(n_balls):
+        serve = launcher.serve()
+        tr = serve.trajectory
+        times = np.arange(tr.t[0], tr.t[-1], 1.0 / rate)
+        pts = np.array([tr.state_at(t, serve.ball)[0] for t in times])
+        for cam in (c.scaled(scale) for c in rig.cameras.values()):
+            uv = cam.project(pts)
+            for k, (t, (u, v)) in enumerate(zip(times, uv)):
+                m = BallDetection(frame_index=frame + k, found=bool(np.all(np.isfinite(
+                    (u, v))) and 0 <= u < cam.width and 0 <= v < cam.height))
+                if m.found:
+                    m.u, m.v, m.radius, m.score = float(u), float(v), 5.0, 1.0
+                ns = int(round((t0 + t - tr.t[0]) * 1e9))
+                m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+                m.header.frame_id = cam.frame_id
+                out.append(m)
+        frame += len(times)
+        t0 += float(tr.t[-1] - tr.t[0]) + 0.5
+    return sorted(out, key=lambda m: _key(m.header.stamp))
+
+
+def load_detections(bag) -> List[object]:
+    """The BallDetection messages of a bag, by exposure stamp."""
+    from pp_bag.replay import open_bag
+    from pp_bag.tools import read_messages
+    b = open_bag(bag)
+    try:
+        msgs = [m for _, m in read_messages(b, 'ball/detections')]
+    finally:
+        close = getattr(b, 'close', None)
+        if close:
+            close()
+    if not msgs:
+        raise ValueError(f'{bag}: no ball/detections in the bag')
+    return sorted(msgs, key=lambda m: _key(m.header.stamp))
+
+
+class Probe:
+    """The graph's outputs with the middleware's receive and source times [ns]. The
+    subscriptions take raw CDR bytes (decoded after the run): a probe that deserializes as
+    it goes falls behind, and a reliable reader that falls behind holds its writers up."""
+
+    def __init__(self, g: GraphHarness):
+        from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, StrikeGoal
+        self.types = {'detection': BallDetection, 'state': BallState,
+                      'prediction': PredictedTrajectory, 'goal': StrikeGoal}
+        self.raw: Dict[str, list] = {s: [] for s in self.types}
+        for stage, topic, qos in [
+                ('detection', 'ball/detections', best_effort(20000)),
+                ('state', 'ball/state', reliable(20000)),
+                ('prediction', 'ball/prediction', reliable(20000)),
+                ('goal', 'strike_goal', reliable(5000))]:
+            box = self.raw[stage]
+            g.node.create_subscription(
+                self.types[stage], topic, lambda m, info, box=box: box.append(
+                    (info['received_timestamp'], info['source_timestamp'], m)), qos,
+                raw=True)
+
+    @property
+    def got(self) -> Dict[str, list]:
+        """(received [ns], source [ns], message) per stage, decoded."""
+        from rclpy.serialization import deserialize_message
+        if not hasattr(self, '_got'):
+            self._got = {s: [(rx, src, deserialize_message(b, self.types[s]))
+                             for rx, src, b in v] for s, v in self.raw.items()}
+        return self._got
+
+
+def replay(g: GraphHarness, dets: Sequence[object], late: Optional[list] = None) -> int:
+    """Publish the detections at their instants' timing (module doc); returns how many.
+    ``late`` gets each instant's publishing delay after its time [s] (the replay's own)."""
+    from pp_msgs.msg import BallDetection
+    pub = g.publisher(BallDetection, 'ball/detections', best_effort(1000))
+    groups: Dict[int, list] = {}
+    for m in dets:
+        groups.setdefault(_key(m.header.stamp), []).append(m)
+    keys = sorted(groups)
+    t0_ns = time.time_ns() + int(LEAD_IN * 1e9)
+    sent = 0
+    for k in keys:
+        ns = t0_ns + (k - keys[0])           # integer nanoseconds: the instants stay exact
+        while True:
+            left = (ns - time.time_ns()) * 1e-9
+            if left <= 0.0:
+                break
+            time.sleep(left - 0.0005 if left > 0.001 else 0.0)
+        for m in groups[k]:
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            pub.publish(m)
+            sent += 1
+        if late is not None:
+            late.append((time.time_ns() - ns) * 1e-9)
+    return sent
+
+
+def figures(probe: Probe, sent: int, min_cameras: int = 2) -> Dict[str, object]:
+    """The row's latency, node time and losses (module doc)."""
+    from pp_msgs.msg import StrikeGoal
+    got = probe.got
+    lat = {}
+    for stage in ('state', 'prediction', 'goal'):
+        x = [(rx - _key(m.header.stamp)) * 1e-9 for rx, _, m in got[stage]
+             if stage != 'goal' or m.status == StrikeGoal.STATUS_OK]
+        lat[stage] = _stats_ms(np.array(x))
+    last_det: Dict[int, int] = {}
+    cams: Dict[int, set] = {}
+    for rx, _, m in got['detection']:
+        if m.found:
+            k = _key(m.header.stamp)
+            last_det[k] = max(last_det.get(k, rx), rx)
+            cams.setdefault(k, set()).add(m.header.frame_id)
+    state_rx = {}
+    for rx, _, m in got['state']:
+        state_rx.setdefault(_key(m.header.stamp), rx)
+    pred_rx = {}
+    for rx, _, m in got['prediction']:
+        pred_rx.setdefault(_key(m.header.stamp), rx)
+    node = {}
+    for name, stage, before in (('fusion', 'state', last_det),
+                                ('predictor', 'prediction', state_rx),
+                                ('planner', 'goal', pred_rx)):
+        x = [(src - before[_key(m.header.stamp)]) * 1e-9 for _, src, m in got[stage]
+             if _key(m.header.stamp) in before
+             and (stage != 'goal' or m.status == StrikeGoal.STATUS_OK)]
+        node[name] = _stats_ms(np.array(x))
+    expected = {k for k, c in cams.items() if len(c) >= min_cameras}
+    fused = set(state_rx)
+    by_flight: Dict[int, List[int]] = {}
+    for _, _, m in got['state']:
+        by_flight.setdefault(int(m.trajectory_id), []).append(_key(m.header.stamp))
+    want = {k for ks in by_flight.values() for k in sorted(ks)[PREDICTION_FROM_STATE - 1:]}
+    lost = {'ball/detections': max(0, sent - len(got['detection'])),
+            'ball/state': len(expected - fused)}
+    return {'latency_ms': lat, 'node_ms': node, 'lost': lost,
+            'states_not_predicted': len(want - set(pred_rx)),
+            'messages': {s: len(v) for s, v in got.items()}, 'detections_sent': sent,
+            'instants_expected': len(expected),
+            'goals_ok': sum(1 for _, _, m in got['goal'] if m.status == StrikeGoal.STATUS_OK)}
+
+
+def run_row(dets: Sequence[object], rig: Path, log_dir: Path) -> Dict[str, object]:
+    """Replay the detections into the graph; the row's figures."""
+    specs = [s for s in load_graph(GRAPH, {n: {'use_sim_time': False} for n in NODES},
+                                   GraphOptions(rig=str(rig)))
+             if s.name in NODES]
+    with GraphHarness(log_dir, probe_name='bench_graph') as g:
+        probe = Probe(g)
+        for s in specs:
+            g.start(s)
+        g.wait_for(lambda: g.node.count_subscribers('ball/detections') >= 2,
+                   'the fusion node on ball/detections', 60.0)
+        for topic in ('ball/state', 'ball/prediction', 'strike_goal'):
+            g.wait_for_publishers(topic, 1, timeout=60.0)
+        stop = threading.Event()
+
+        def spin():
+            while not stop.is_set():
+                g.executor.spin_once(timeout_sec=0.01)
+        spinner = threading.Thread(target=spin, daemon=True)
+        spinner.start()
+        cpu0 = {p.spec.name: (_cpu_seconds(p.popen.pid), time.monotonic())
+                for p in g.group.procs}
+        late: List[float] = []
+        try:
+            sent = replay(g, dets, late)
+            time.sleep(TAIL)
+        finally:
+            stop.set()
+            spinner.join(timeout=5.0)
+        cpu = {}
+        for p in g.group.procs:
+            c0, w0 = cpu0.get(p.spec.name, (math.nan, math.nan))
+            cpu[p.spec.name] = (_cpu_seconds(p.popen.pid) - c0) / (time.monotonic() - w0)
+        codes = g.stop()
+    out = figures(probe, sent)
+    out.update(cpu=cpu, exit_codes=codes, replay_late_ms=_stats_ms(np.array(late)))
+    return out
+
+
+def bench_graph(rates: Sequence[float] = RATES, bag: Optional[str] = None,
+                log_dir: Optional[str] = None, progress=None) -> Dict[str, object]:
+    """The rows (module doc) as a JSON-ready dict: ``{"rows": {ROW: {...}}}``."""
+    import tempfile
+    log = Path(log_dir or tempfile.mkdtemp(prefix='pp-bench-graph-'))
+    out: Dict[str, object] = {'rows': {}, 'log_dir': str(log)}
+    for rate in rates:
+        if not rate > 0:
+            raise ValueError(f'rates must be > 0, got {rate}')
+        row = f'detections_{rate:g}'
+        source = Path(bag) if bag else session_bag(rate, progress=progress)
+        dets = load_detections(source)
+        rig = rig_at(rate, log)
+        if progress:
+            progress(f'{row}: replaying {len(dets)} detections from {source}')
+        r = run_row(dets, rig, log / row)
+        r['bag'] = str(source)
+        out['rows'][row] = r
+    out['cpu_count'] = os.cpu_count()
+    return out
+
+
+def format_graph(res: Dict[str, object]) -> str:
+    """The benchmark's tables."""
+    lines = ['| row | stage | p50 [ms] | p99 [ms] | max [ms] | messages |',
+             '|---|---|---|---|---|---|']
+    for row, r in res['rows'].items():
+        for stage, v in r['latency_ms'].items():
+            lines.append(f'| {row} | exposure -> {stage} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
+                         f'{v["max"]:.2f} | {v["n"]} |')
+    lines += ['', '| row | node | own time p50 [ms] | p99 [ms] | CPU [% of a core] |',
+              '|---|---|---|---|---|']
+    for row, r in res['rows'].items():
+        for name in NODES:
+            v = r['node_ms'][name]
+            lines.append(f'| {row} | {name} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
+                         f'{100 * r["cpu"].get(name, math.nan):.0f} |')
+    lines += ['', '| row | detections sent | lost: detections | states | states not '
+              'predicted | OK goals | replay late p50 / p99 [ms] |',
+              '|---|---|---|---|---|---|---|']
+    for row, r in res['rows'].items():
+        lo, late = r['lost'], r['replay_late_ms']
+        lines.append(f'| {row} | {r["detections_sent"]} | {lo["ball/detections"]} | '
+                     f'{lo["ball/state"]} of {r["instants_expected"]} | '
+                     f'{r["states_not_predicted"]} | {r["goals_ok"]} | '
+                     f'{late["p50"]:.2f} / {late["p99"]:.2f} |')
+    return '\n'.join(lines)
