@@ -14,6 +14,11 @@ predictor:
     max_observations: 80
     # a state further than this in time from its flight's last one does not continue it [s]
     max_stamp_jump: 1.0
+    # a state that waited longer than this in the node's queue joins its flight without a
+    # prediction: a node that fell behind catches up on the newest states [s]; 0 (off)
+    # predicts every state, as a replay faster than real time needs (0.03 on a robot:
+    # docs/BENCHMARKS.md, "The graph alone")
+    max_queue_lag: 0.0
     # a flight whose last states move slower than this gets no prediction [m/s]
     min_flight_speed: 0.5
     # where a ball may be (table frame [m]) and how fast [m/s]: states outside are refused

@@ -124,7 +124,7 @@ def cmd_bench(args):
         print(format_calibration(results))
     if args.what == 'graph':
         from pp_bench.graph import bench_graph, format_graph
-        res = bench_graph(rates=args.rates, bag=args.bag, log_dir=args.log_dir,
+        res = bench_graph(rates=args.rates, bag=args.bag, log_dir=args.log_dir, sets=args.set,
                           progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
         results.update(res)
         print(format_graph(res))
@@ -226,7 +226,7 @@ def add_bench_parser(sub):
     bench.add_argument('--path', action='append', choices=['in_camera', 'images'],
                        help='only these detection paths (e2e; repeatable)')
     bench.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
-                       help='override a node parameter of the graph (e2e)')
+                       help='override a node parameter of the graph (e2e, graph)')
     bench.add_argument('--log-dir', default=None,
                        help='node logs (e2e, graph; default: a temp dir)')
     bench.add_argument('--bag', default=None,

@@ -261,10 +261,15 @@ def figures(probe: Probe, sent: int, min_cameras: int = 2) -> Dict[str, object]:
             'goals_ok': sum(1 for _, _, m in got['goal'] if m.status == StrikeGoal.STATUS_OK)}
 
 
-def run_row(dets: Sequence[object], rig: Path, log_dir: Path) -> Dict[str, object]:
-    """Replay the detections into the graph; the row's figures."""
-    specs = [s for s in load_graph(GRAPH, {n: {'use_sim_time': False} for n in NODES},
-                                   GraphOptions(rig=str(rig)))
+def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
+            sets: Sequence[str] = ()) -> Dict[str, object]:
+    """Replay the detections into the graph; the row's figures. ``sets``: parameter
+    overrides `node.param=value` (as `pp launch --set`)."""
+    from pp_bringup.launch import parse_overrides
+    overrides = parse_overrides(list(sets))
+    for n in NODES:
+        overrides.setdefault(n, {})['use_sim_time'] = False
+    specs = [s for s in load_graph(GRAPH, overrides, GraphOptions(rig=str(rig)))
              if s.name in NODES]
     with GraphHarness(log_dir, probe_name='bench_graph') as g:
         probe = Probe(g)
@@ -301,11 +306,12 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path) -> Dict[str, objec
 
 
 def bench_graph(rates: Sequence[float] = RATES, bag: Optional[str] = None,
-                log_dir: Optional[str] = None, progress=None) -> Dict[str, object]:
+                log_dir: Optional[str] = None, progress=None,
+                sets: Sequence[str] = ()) -> Dict[str, object]:
     """The rows (module doc) as a JSON-ready dict: ``{"rows": {ROW: {...}}}``."""
     import tempfile
     log = Path(log_dir or tempfile.mkdtemp(prefix='pp-bench-graph-'))
-    out: Dict[str, object] = {'rows': {}, 'log_dir': str(log)}
+    out: Dict[str, object] = {'rows': {}, 'log_dir': str(log), 'set': list(sets)}
     for rate in rates:
         if not rate > 0:
             raise ValueError(f'rates must be > 0, got {rate}')
@@ -315,7 +321,7 @@ def bench_graph(rates: Sequence[float] = RATES, bag: Optional[str] = None,
         rig = rig_at(rate, log)
         if progress:
             progress(f'{row}: replaying {len(dets)} detections from {source}')
-        r = run_row(dets, rig, log / row)
+        r = run_row(dets, rig, log / row, sets)
         r['bag'] = str(source)
         out['rows'][row] = r
     out['cpu_count'] = os.cpu_count()

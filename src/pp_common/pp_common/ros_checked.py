@@ -21,9 +21,12 @@ from rclpy.serialization import deserialize_message
 
 
 def checked_subscription(node: Node, msg_type, topic: str, callback: Callable,
-                         qos, on_malformed: Callable[[Exception], None]):
+                         qos, on_malformed: Callable[[Exception], None],
+                         with_info: bool = False):
     """``node.create_subscription(msg_type, topic, callback, qos)``, deserialized here:
-    ``on_malformed(exc)`` for a message that is no ``msg_type``."""
+    ``on_malformed(exc)`` for a message that is no ``msg_type``. ``with_info``: the
+    callback takes (msg, info), the middleware's message info (``received_timestamp``,
+    ``source_timestamp`` [ns], ...)."""
     def take(raw: bytes) -> None:
         try:
             msg = deserialize_message(raw, msg_type)
@@ -31,4 +34,13 @@ def checked_subscription(node: Node, msg_type, topic: str, callback: Callable,
             on_malformed(exc)
             return
         callback(msg)
-    return node.create_subscription(msg_type, topic, take, qos, raw=True)
+
+    def take_with_info(raw: bytes, info) -> None:
+        try:
+            msg = deserialize_message(raw, msg_type)
+        except Exception as exc:   # noqa: B902  rclpy raises its own error types here
+            on_malformed(exc)
+            return
+        callback(msg, info)
+    return node.create_subscription(msg_type, topic, take_with_info if with_info else take,
+                                    qos, raw=True)

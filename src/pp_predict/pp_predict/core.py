@@ -100,6 +100,7 @@ class PredictorCore:
         self.failures = 0           #: predictions the predictor refused (ValueError)
         self.declined = 0           #: predictions published without a strike, with a reason
         self.no_hit = 0             #: predictions saying the ball will not enter the volume
+        self.skipped = 0            #: states taken without a prediction (predict false)
 
     def switch(self, predictor: Predictor) -> None:
         """Use ``predictor`` from now on; every kept flight is predicted again."""
@@ -116,8 +117,10 @@ class PredictorCore:
         self.received += 1
         self.faults.add('malformed', f'a message on {topic} is no BallState: {exc}')
 
-    def on_state(self, msg: BallState) -> Optional[PredictedTrajectory]:
-        """The prediction to publish for a ball state, stamped like it, or None."""
+    def on_state(self, msg: BallState, predict: bool = True) -> Optional[PredictedTrajectory]:
+        """The prediction to publish for a ball state, stamped like it, or None.
+        ``predict`` false: the state goes into its flight and nothing is predicted (a node
+        behind its queue catching up, ``skipped``)."""
         self.received += 1
         try:
             traj_id, t, p, velocity = state_from_msg(msg)
@@ -135,6 +138,9 @@ class PredictorCore:
             self.flights.add(traj_id, t, p, cov, velocity)
         except BadInput:
             return None                             # counted by the flight book
+        if not predict:
+            self.skipped += 1
+            return None
         strike_x = self.strike_x
         # the flight is over past the strike plane, or under a volume policy past the box
         done_x = strike_x if self.hit.end_x is None else self.hit.box.x_range[0]
@@ -181,6 +187,8 @@ class PredictorCore:
         """The periodic summary line, or None while nothing went wrong."""
         if self.faults.total or self.failures or self.declined:
             no_hit = f', no hit {self.no_hit}' if self.no_hit else ''
+            skipped = f', skipped behind its queue {self.skipped}' if self.skipped else ''
             return (f'received {self.received} states, bad input {self.faults.counts}, '
-                    f'failed predictions {self.failures}, declined {self.declined}{no_hit}')
+                    f'failed predictions {self.failures}, declined {self.declined}{no_hit}'
+                    f'{skipped}')
         return None

@@ -24,6 +24,13 @@ prediction that is not finite is not published. Each kind
 (`pp_predict.core.PREDICTOR_FAULTS`) is warned about, throttled per kind with its running
 count; the counts are in the report every 5 s.
 
+With `max_queue_lag` > 0, a state that waited in the node's queue longer than that (from
+the middleware receiving it to its callback) joins its flight without a prediction: a node
+that fell behind (a long step, a busy machine) catches up on the newest states instead of
+predicting every stale one; the count is in the report (`skipped behind its queue`). Off
+by default: a replay faster than real time (`pp bag play --rate`, a test's burst) would
+skip most states.
+
 `predictor` picks the predictor by name (see pp_predict.registry) and may change at run
 time: the node switches without restarting; an unknown name is refused with the list of
 known ones and the old predictor stays. `strike_x`, `observations` and `max_observations`
@@ -59,6 +66,9 @@ from pp_predict.registry import make_predictor, predictor_names
 
 #: the parameters the core reads on every state, which may change at run time
 _CORE_PARAMS = ('strike_x', 'observations', 'max_observations')
+#: [s] default of `max_queue_lag`: off (a replay faster than real time, a test's burst,
+#: would otherwise skip most states; docs/BENCHMARKS.md, "The graph alone", measures 0.03)
+MAX_QUEUE_LAG = 0.0
 #: the parameters of the hit choice, which may change at run time
 _HIT_PARAMS = ('hit_policy', 'hit_height', 'no_hit_confidence', 'strike_x')
 
@@ -99,6 +109,12 @@ class PredictorNode(Node):
                 'a state further in time than this from the last state of its flight does not '
                 'continue it (refused; the flight restarts if the next state continues it) [s]',
                 float_range=(0.01, 3600.0), **ro))
+            self.declare_parameter('max_queue_lag', MAX_QUEUE_LAG, descriptor(
+                "a state that waited longer than this in the node's queue (from the "
+                'middleware receiving it to its callback) joins its flight without a '
+                'prediction, so that a node behind its queue catches up on the newest '
+                'states instead of predicting every stale one [s] (0: predict every state)',
+                float_range=(0.0, 10.0)))
             self.declare_parameter('min_flight_speed', MIN_FLIGHT_SPEED, descriptor(
                 'a flight whose latest states spread less than this speed over their span '
                 'stands still and gets no prediction [m/s] (0: never)',
@@ -120,8 +136,10 @@ class PredictorNode(Node):
             on_decline=self._warn_decline, hit=hit)
         self.pub = self.create_publisher(PredictedTrajectory, g('prediction_topic').value,
                                          STREAM_QOS)
+        self.max_queue_lag = float(g('max_queue_lag').value)
         self.sub = checked_subscription(self, BallState, g('state_topic').value,
-                                        self._on_state, STREAM_QOS, self._on_malformed)
+                                        self._on_state, STREAM_QOS, self._on_malformed,
+                                        with_info=True)
         ValidatedParameters(self, self._validate, self._apply)
         self.create_timer(5.0, self._report)
         self.get_logger().info(f'predictor {name}: {self.sub.topic_name} -> '
@@ -140,7 +158,7 @@ class PredictorNode(Node):
         for p in params:
             if p.name == 'predictor':
                 change['predictor'] = p.value, make_predictor(p.value)
-            elif p.name in _CORE_PARAMS:
+            elif p.name in _CORE_PARAMS or p.name == 'max_queue_lag':
                 change[p.name] = p.value
         if any(p.name in _HIT_PARAMS for p in params):
             values = {k: self.get_parameter(k).value for k in _HIT_PARAMS}
@@ -149,6 +167,8 @@ class PredictorNode(Node):
         return change
 
     def _apply(self, change):
+        if 'max_queue_lag' in change:
+            self.max_queue_lag = float(change['max_queue_lag'])
         for key in _CORE_PARAMS:
             if key in change:
                 setattr(self.core, key, change[key])
@@ -178,8 +198,9 @@ class PredictorNode(Node):
         self.core.on_malformed(self.sub.topic_name, exc)
         self._log_faults()
 
-    def _on_state(self, msg: BallState):
-        out = self.core.on_state(msg)
+    def _on_state(self, msg: BallState, info=None):
+        lag = (time.time_ns() - info['received_timestamp']) * 1e-9 if info else 0.0
+        out = self.core.on_state(msg, predict=not (0.0 < self.max_queue_lag < lag))
         if out is not None:
             self.pub.publish(out)
         self._log_faults()

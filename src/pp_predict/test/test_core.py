@@ -279,3 +279,17 @@ def test_the_core_imports_no_rclpy():
     res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 0, res.stderr
+
+
+def test_a_state_taken_without_prediction_joins_its_flight():
+    """A node behind its queue (max_queue_lag) passes predict=False: the state counts in
+    the flight's window of the next prediction, nothing is published for it, and the
+    report says how many were skipped."""
+    core = PredictorCore(make_predictor('physics/paper000'), observations=10)
+    feed(core, range(12))
+    skipped = [core.on_state(state(k), predict=False) for k in range(12, 18)]
+    assert skipped == [None] * 6 and core.skipped == 6
+    nxt = core.on_state(state(18))
+    assert nxt is not None and nxt.observations_used == 19
+    core.faults.add('malformed', 'x')             # the report comes with any fault
+    assert 'skipped behind its queue 6' in core.report()
