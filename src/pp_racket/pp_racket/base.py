@@ -31,7 +31,9 @@ class NoSolution(ValueError):
     """The planner finds no racket orientation (and velocity) that reaches the target."""
 
 
-def _vec3(name: str, value) -> np.ndarray:
+def vec3(name: str, value) -> np.ndarray:
+    """``value`` as a float array of shape (3,); ValueError naming ``name`` unless it is 3
+    finite numbers (the one check of pp_racket's 3-vectors)."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -60,11 +62,11 @@ class StrikeRequest:
     t_hit: float = 0.0                     #: time of the hit [s] (for the node's bookkeeping)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, 'hit_point', _vec3('hit_point', self.hit_point))
-        object.__setattr__(self, 'ball_velocity', _vec3('ball_velocity', self.ball_velocity))
-        object.__setattr__(self, 'target', _vec3('target', self.target))
+        object.__setattr__(self, 'hit_point', vec3('hit_point', self.hit_point))
+        object.__setattr__(self, 'ball_velocity', vec3('ball_velocity', self.ball_velocity))
+        object.__setattr__(self, 'target', vec3('target', self.target))
         if self.ball_spin is not None:
-            object.__setattr__(self, 'ball_spin', _vec3('ball_spin', self.ball_spin))
+            object.__setattr__(self, 'ball_spin', vec3('ball_spin', self.ball_spin))
         if not math.isfinite(self.ball_acceleration_z):
             raise ValueError(f'ball_acceleration_z must be finite, got '
                              f'{self.ball_acceleration_z!r}')
@@ -90,13 +92,13 @@ class RacketPlan:
     apex_height: float = math.nan
 
     def __post_init__(self) -> None:
-        n = _vec3('normal', self.normal)
+        n = vec3('normal', self.normal)
         norm = float(np.linalg.norm(n))
         if not norm > 0.0:
             raise ValueError('normal must be non-zero')
         object.__setattr__(self, 'normal', n / norm)
         object.__setattr__(self, 'racket_velocity',
-                           _vec3('racket_velocity', self.racket_velocity))
+                           vec3('racket_velocity', self.racket_velocity))
 
     @classmethod
     def trusted(cls, normal: np.ndarray, racket_velocity: np.ndarray,
@@ -160,7 +162,7 @@ class PlannerConfig:
         if self.racket_speed > self.max_racket_speed:
             raise ValueError(f'racket_speed {self.racket_speed} exceeds max_racket_speed '
                              f'{self.max_racket_speed}')
-        d = _vec3('swing_direction', self.swing_direction)
+        d = vec3('swing_direction', self.swing_direction)
         if not np.linalg.norm(d) > 0.0:
             raise ValueError('swing_direction must be non-zero')
         object.__setattr__(self, 'swing_direction', tuple(float(x) for x in

@@ -35,7 +35,6 @@ class Identification:
         self.observer = StrikeObserver(self.estimator, config.ball)
         self.enabled = bool(enabled)
         self.path = os.path.expanduser(str(path)) if path else ''
-        self.counts = {'strikes_used': 0, 'strikes_refused': 0}
         self.last: Optional[StrikeOutcome] = None
         #: whether the estimate moved (a strike used, a reset) since it was read
         self.changed = False
@@ -83,7 +82,6 @@ class Identification:
         """The strikes ended by ``now``; the estimate moves with the ones used."""
         out = self.observer.poll(now)
         for o in out:
-            self.counts['strikes_used' if o.used else 'strikes_refused'] += 1
             self.changed |= o.used
             self.last = o
         return out

@@ -42,20 +42,10 @@ import numpy as np
 
 from pp_physics.contacts import racket_rebound
 from pp_physics.params import BallParams, RacketParams, RESTITUTION_REFERENCE_SPEED
-from pp_racket.base import NoSolution, StrikeRequest
+from pp_racket.base import NoSolution, StrikeRequest, vec3
 
 #: Below this |v_x| [m/s] the vertical acceleration says nothing about the spin.
 _MIN_VX_FOR_SPIN = 1.0
-
-
-def _vec3(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be 3 finite numbers, got {value!r}') from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f'{name} must be 3 finite numbers, got {value!r}')
-    return arr
 
 
 @dataclass(frozen=True)
@@ -138,7 +128,7 @@ def invert_free(v0, w0, v1, racket: RacketParams = RacketParams(),
     Raises:
         NoSolution: if the solution would not have the ball approach the face.
     """
-    v0, w0, v1 = _vec3('v0', v0), _vec3('w0', w0), _vec3('v1', v1)
+    v0, w0, v1 = vec3('v0', v0), vec3('w0', w0), vec3('v1', v1)
     kv = racket.k_v
     n, _ = face_direction(v1 - (1.0 - kv) * v0, w0, kv * ball.radius)
     v0n = float(v0 @ n)
@@ -171,8 +161,8 @@ def invert_fixed(v0, w0, v1, racket_velocity, racket: RacketParams = RacketParam
                  ball: BallParams = BallParams()) -> FixedImpact:
     """Normal n for the racket velocity V such that the tangential part of Eq. 2 gives
     v1 exactly, with the mismatch of its normal part (:class:`FixedImpact`)."""
-    v0, w0, v1 = _vec3('v0', v0), _vec3('w0', w0), _vec3('v1', v1)
-    vr = _vec3('racket_velocity', racket_velocity)
+    v0, w0, v1 = vec3('v0', v0), vec3('w0', w0), vec3('v1', v1)
+    vr = vec3('racket_velocity', racket_velocity)
     kv = racket.k_v
     u0 = v0 - vr
     n, lam = face_direction(v1 - vr - (1.0 - kv) * u0, w0, kv * ball.radius)
@@ -183,8 +173,8 @@ def invert_fixed(v0, w0, v1, racket_velocity, racket: RacketParams = RacketParam
 def fixed_mismatch(v0, w0, v1s, racket_velocity, racket: RacketParams = RacketParams(),
                    ball: BallParams = BallParams()) -> np.ndarray:
     """:attr:`FixedImpact.mismatch` for each row of ``v1s`` (N, 3) at once [m/s]."""
-    v0, w0 = _vec3('v0', v0), _vec3('w0', w0)
-    vr = _vec3('racket_velocity', racket_velocity)
+    v0, w0 = vec3('v0', v0), vec3('w0', w0)
+    vr = vec3('racket_velocity', racket_velocity)
     v1s = np.asarray(v1s, dtype=float)
     kv = racket.k_v
     u0 = v0 - vr
@@ -230,7 +220,7 @@ def spin_from_vertical_acceleration(v0, acceleration_z: float,
     so this is all a_z can tell (paper 004's reason for using a_iz); zero when |v_x| is
     below 1 m/s. It amplifies errors: 1 m/s^2 of a_z is 90 rad/s at v_x = 5 m/s.
     """
-    v0 = _vec3('v0', v0)
+    v0 = vec3('v0', v0)
     if not math.isfinite(acceleration_z):
         raise ValueError(f'acceleration_z must be finite, got {acceleration_z!r}')
     if abs(v0[0]) < _MIN_VX_FOR_SPIN or ball.k_m == 0.0:

@@ -54,7 +54,7 @@ import numpy as np
 
 from pp_physics.params import MAX_RESTITUTION_SLOPE, RacketParams, \
     RESTITUTION_REFERENCE_SPEED
-from pp_racket.base import _vec3 as _vec, PlannerConfig
+from pp_racket.base import PlannerConfig, vec3
 
 #: the identified coefficients, in the order of the state
 COEFFICIENTS = ('k_e', 'k_e_slope', 'k_v')
@@ -156,7 +156,6 @@ class RacketModelEstimator:
         self.used = 0
         self.refused = {k: 0 for k in REFUSALS}
         self.last_reason = ''
-        self.last_update = math.nan     # [s] time.time() of the last strike used
 
     @property
     def sd(self) -> np.ndarray:
@@ -210,15 +209,15 @@ class RacketModelEstimator:
         options'. Returns whether the strike was used; :attr:`last_reason` says why not."""
         opt = self.options
         try:
-            v0 = _vec('ball_velocity_in', ball_velocity_in).tolist()
-            n = _vec('normal', normal).tolist()
-            vr = _vec('racket_velocity', racket_velocity).tolist()
-            v1 = _vec('ball_velocity_out', ball_velocity_out).tolist()
+            v0 = vec3('ball_velocity_in', ball_velocity_in).tolist()
+            n = vec3('normal', normal).tolist()
+            vr = vec3('racket_velocity', racket_velocity).tolist()
+            v1 = vec3('ball_velocity_out', ball_velocity_out).tolist()
             if ball_spin_in is None:
                 w0 = [0.0, 0.0, 0.0]
                 s_w = _sd('spin_sd', spin_sd, opt.unknown_spin_sd)
             else:
-                w0 = _vec('ball_spin_in', ball_spin_in).tolist()
+                w0 = vec3('ball_spin_in', ball_spin_in).tolist()
                 s_w = _sd('spin_sd', spin_sd, opt.spin_sd)
             s_out = _sd('velocity_out_sd', velocity_out_sd, opt.velocity_out_sd)
             s_in = _sd('velocity_in_sd', velocity_in_sd, opt.velocity_in_sd)
@@ -304,7 +303,6 @@ class RacketModelEstimator:
         cov = np.array(cov)
         self.covariance = 0.5 * (cov + cov.T)
         self.used += 1
-        self.last_update = time.time()
         self.last_reason = '' if frac == 1.0 else (f'used, its step bounded to '
                                                    f'{opt.max_step_sd:g} SD')
         return True
