@@ -27,20 +27,15 @@ def checked_subscription(node: Node, msg_type, topic: str, callback: Callable,
     ``on_malformed(exc)`` for a message that is no ``msg_type``. ``with_info``: the
     callback takes (msg, info), the middleware's message info (``received_timestamp``,
     ``source_timestamp`` [ns], ...)."""
-    def take(raw: bytes) -> None:
+    def take(raw: bytes, *info) -> None:
         try:
             msg = deserialize_message(raw, msg_type)
         except Exception as exc:   # noqa: B902  rclpy raises its own error types here
             on_malformed(exc)
             return
-        callback(msg)
+        callback(msg, *info)
 
-    def take_with_info(raw: bytes, info) -> None:
-        try:
-            msg = deserialize_message(raw, msg_type)
-        except Exception as exc:   # noqa: B902  rclpy raises its own error types here
-            on_malformed(exc)
-            return
-        callback(msg, info)
-    return node.create_subscription(msg_type, topic, take_with_info if with_info else take,
+    # rclpy passes the message info only to a callback that cannot bind one argument alone
+    return node.create_subscription(msg_type, topic,
+                                    (lambda raw, info: take(raw, info)) if with_info else take,
                                     qos, raw=True)
