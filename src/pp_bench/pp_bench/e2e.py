@@ -89,7 +89,8 @@ class TimedProbe:
         return np.array(out)
 
 
-def _key(stamp) -> int:
+def stamp_key(stamp) -> int:
+    """A builtin Time as integer nanoseconds (exact, unlike seconds as a double)."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
@@ -100,25 +101,26 @@ def hops(probe: 'TimedProbe') -> Dict[str, np.ndarray]:
     last_det: Dict[int, float] = {}
     for wall, m in probe.got['detection']:
         if m.found:
-            k = _key(m.header.stamp)
+            k = stamp_key(m.header.stamp)
             last_det[k] = max(last_det.get(k, wall), wall)
     first = {}
     for stage in ('state', 'prediction'):
         first[stage] = {}
         for wall, m in probe.got[stage]:
-            first[stage].setdefault(_key(m.header.stamp), wall)
+            first[stage].setdefault(stamp_key(m.header.stamp), wall)
     out = {}
     for name, stage, before in [('detection->state', 'state', last_det),
                                 ('state->prediction', 'prediction', first['state']),
                                 ('prediction->goal', 'goal', first['prediction'])]:
-        x = [wall - before[_key(m.header.stamp)] for wall, m in probe.got[stage]
-             if _key(m.header.stamp) in before
+        x = [wall - before[stamp_key(m.header.stamp)] for wall, m in probe.got[stage]
+             if stamp_key(m.header.stamp) in before
              and (stage != 'goal' or m.status == StrikeGoal.STATUS_OK)]
         out[name] = np.array(x)
     return out
 
 
-def _stats_ms(x: np.ndarray) -> Dict[str, float]:
+def stats_ms(x: np.ndarray) -> Dict[str, float]:
+    """p50, p99 and max [ms] of durations x [s], with their count (nan without any)."""
     if not len(x):
         return {'p50': math.nan, 'p99': math.nan, 'max': math.nan, 'n': 0}
     return {'p50': float(np.percentile(x, 50) * 1e3), 'p99': float(np.percentile(x, 99) * 1e3),
@@ -129,19 +131,40 @@ def _lost_states(probe: TimedProbe, min_cameras: int) -> Dict[str, int]:
     found: Dict[int, set] = {}
     for _, m in probe.got['detection']:
         if m.found:
-            found.setdefault(_key(m.header.stamp), set()).add(m.header.frame_id)
-    fused = {_key(m.header.stamp) for _, m in probe.got['state']}
+            found.setdefault(stamp_key(m.header.stamp), set()).add(m.header.frame_id)
+    fused = {stamp_key(m.header.stamp) for _, m in probe.got['state']}
     expected = {k for k, cams in found.items() if len(cams) >= min_cameras}
     return {'expected': len(expected), 'fused': len(expected & fused),
             'lost': len(expected - fused)}
 
 
-def _cpu_seconds(pid: int) -> float:
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of a process so far (nan when it cannot be read)."""
     try:
         fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
         return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
     except (OSError, IndexError, ValueError):
         return math.nan
+
+
+def cpu_start(procs) -> Dict[str, tuple]:
+    """Each graph process's CPU time and the steady time now, for :func:`cpu_since`."""
+    return {p.spec.name: (cpu_seconds(p.popen.pid), time.monotonic()) for p in procs}
+
+
+def cpu_since(procs, start: Dict[str, tuple]) -> Dict[str, float]:
+    """Each process's CPU since :func:`cpu_start` [fraction of one core]."""
+    out = {}
+    for p in procs:
+        c0, w0 = start.get(p.spec.name, (math.nan, math.nan))
+        out[p.spec.name] = (cpu_seconds(p.popen.pid) - c0) / (time.monotonic() - w0)
+    return out
+
+
+def latency_row(label: str, name: str, v: Dict[str, float]) -> str:
+    """One markdown row of a latency table: | label | name | p50 | p99 | max | n |."""
+    return (f'| {label} | {name} | {v["p50"]:.2f} | {v["p99"]:.2f} | {v["max"]:.2f} | '
+            f'{v["n"]} |')
 
 
 def run_path(path: str, balls: int, sets: List[str], log_dir: Path,
@@ -156,17 +179,13 @@ def run_path(path: str, balls: int, sets: List[str], log_dir: Path,
     with GraphHarness(log_dir / path, probe_name='bench_e2e') as g:
         probe = TimedProbe(g)
         wait_for_graph(g, specs, monitors=0)
-        cpu0 = {p.spec.name: (_cpu_seconds(p.popen.pid), time.monotonic())
-                for p in g.group.procs}
+        cpu0 = cpu_start(g.group.procs)
         g.wait_for(lambda: len(probe.verdicts) >= balls, f'{balls} referee results',
                    timeout=timeout)
         t_end = time.monotonic() + 1.0
         while time.monotonic() < t_end:        # the last goals and states arrive
             g.spin_once(0.02)
-        cpu = {}
-        for p in g.group.procs:
-            c0, w0 = cpu0.get(p.spec.name, (math.nan, math.nan))
-            cpu[p.spec.name] = 100.0 * (_cpu_seconds(p.popen.pid) - c0) / (time.monotonic() - w0)
+        cpu = {name: 100.0 * c for name, c in cpu_since(g.group.procs, cpu0).items()}
         world = probe.clock_world[-1] if probe.clock_world else math.nan
         wall = (probe.clock_wall[-1] - probe.clock_wall[0]) if probe.clock_wall else math.nan
         g.stop()
@@ -180,8 +199,8 @@ def run_path(path: str, balls: int, sets: List[str], log_dir: Path,
     shares = cpu_shares(cpu, {s.name: s.module for s in specs})
     returned = sum(1 for r in probe.verdicts if r.outcome == RefereeResult.OUTCOME_RETURNED)
     lost = _lost_states(probe, 2)
-    return {'latency_ms': {s: _stats_ms(probe.latencies(s)) for s in STAGES},
-            'hops_ms': {k: _stats_ms(v) for k, v in hops(probe).items()},
+    return {'latency_ms': {s: stats_ms(probe.latencies(s)) for s in STAGES},
+            'hops_ms': {k: stats_ms(v) for k, v in hops(probe).items()},
             'topics': topics, 'lost_states': lost['lost'], 'states': lost,
             'returned_rate': returned / max(1, len(probe.verdicts)),
             'balls': len(probe.verdicts), 'cpu_percent': cpu, 'cpu_share': shares,
@@ -221,15 +240,12 @@ def format_e2e(res: Dict[str, object]) -> str:
              '|---|---|---|---|---|---|']
     for path, r in res['paths'].items():
         for s in STAGES:
-            v = r['latency_ms'][s]
-            lines.append(f'| {path} | exposure -> {s} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
-                         f'{v["max"]:.2f} | {v["n"]} |')
+            lines.append(latency_row(path, f'exposure -> {s}', r['latency_ms'][s]))
     lines += ['', '| path | hop | p50 [ms] | p99 [ms] | max [ms] | messages |',
               '|---|---|---|---|---|---|']
     for path, r in res['paths'].items():
         for hop, v in r['hops_ms'].items():
-            lines.append(f'| {path} | {hop} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
-                         f'{v["max"]:.2f} | {v["n"]} |')
+            lines.append(latency_row(path, hop, v))
     lines += ['', '| path | balls | returned | states lost / expected | real-time factor | '
               'detections published / received |', '|---|---|---|---|---|---|']
     for path, r in res['paths'].items():

@@ -40,7 +40,7 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from pp_bench.e2e import _cpu_seconds, _key, _stats_ms
+from pp_bench.e2e import cpu_since, cpu_start, latency_row, stamp_key, stats_ms
 from pp_bench.load_run import rig_at
 from pp_bringup.graph_harness import GraphHarness
 from pp_bringup.launch import GraphOptions, load_graph
@@ -139,7 +139,7 @@ def synthetic_detections(rig_path, n_balls: int = 2, rate: float = 169.0,
                 out.append(m)
         frame += len(times)
         t0 += float(tr.t[-1] - tr.t[0]) + 0.5
-    return sorted(out, key=lambda m: _key(m.header.stamp))
+    return sorted(out, key=lambda m: stamp_key(m.header.stamp))
 
 
 def load_detections(bag) -> List[object]:
@@ -155,7 +155,7 @@ def load_detections(bag) -> List[object]:
             close()
     if not msgs:
         raise ValueError(f'{bag}: no ball/detections in the bag')
-    return sorted(msgs, key=lambda m: _key(m.header.stamp))
+    return sorted(msgs, key=lambda m: stamp_key(m.header.stamp))
 
 
 class Probe:
@@ -196,7 +196,7 @@ def replay(g: GraphHarness, dets: Sequence[object], late: Optional[list] = None)
     pub = g.publisher(BallDetection, 'ball/detections', best_effort(1000))
     groups: Dict[int, list] = {}
     for m in dets:
-        groups.setdefault(_key(m.header.stamp), []).append(m)
+        groups.setdefault(stamp_key(m.header.stamp), []).append(m)
     keys = sorted(groups)
     t0_ns = time.time_ns() + int(LEAD_IN * 1e9)
     sent = 0
@@ -222,35 +222,35 @@ def figures(probe: Probe, sent: int, min_cameras: int = 2) -> Dict[str, object]:
     got = probe.got
     lat = {}
     for stage in ('state', 'prediction', 'goal'):
-        x = [(rx - _key(m.header.stamp)) * 1e-9 for rx, _, m in got[stage]
+        x = [(rx - stamp_key(m.header.stamp)) * 1e-9 for rx, _, m in got[stage]
              if stage != 'goal' or m.status == StrikeGoal.STATUS_OK]
-        lat[stage] = _stats_ms(np.array(x))
+        lat[stage] = stats_ms(np.array(x))
     last_det: Dict[int, int] = {}
     cams: Dict[int, set] = {}
     for rx, _, m in got['detection']:
         if m.found:
-            k = _key(m.header.stamp)
+            k = stamp_key(m.header.stamp)
             last_det[k] = max(last_det.get(k, rx), rx)
             cams.setdefault(k, set()).add(m.header.frame_id)
     state_rx = {}
     for rx, _, m in got['state']:
-        state_rx.setdefault(_key(m.header.stamp), rx)
+        state_rx.setdefault(stamp_key(m.header.stamp), rx)
     pred_rx = {}
     for rx, _, m in got['prediction']:
-        pred_rx.setdefault(_key(m.header.stamp), rx)
+        pred_rx.setdefault(stamp_key(m.header.stamp), rx)
     node = {}
     for name, stage, before in (('fusion', 'state', last_det),
                                 ('predictor', 'prediction', state_rx),
                                 ('planner', 'goal', pred_rx)):
-        x = [(src - before[_key(m.header.stamp)]) * 1e-9 for _, src, m in got[stage]
-             if _key(m.header.stamp) in before
+        x = [(src - before[stamp_key(m.header.stamp)]) * 1e-9 for _, src, m in got[stage]
+             if stamp_key(m.header.stamp) in before
              and (stage != 'goal' or m.status == StrikeGoal.STATUS_OK)]
-        node[name] = _stats_ms(np.array(x))
+        node[name] = stats_ms(np.array(x))
     expected = {k for k, c in cams.items() if len(c) >= min_cameras}
     fused = set(state_rx)
     by_flight: Dict[int, List[int]] = {}
     for _, _, m in got['state']:
-        by_flight.setdefault(int(m.trajectory_id), []).append(_key(m.header.stamp))
+        by_flight.setdefault(int(m.trajectory_id), []).append(stamp_key(m.header.stamp))
     want = {k for ks in by_flight.values() for k in sorted(ks)[PREDICTION_FROM_STATE - 1:]}
     lost = {'ball/detections': max(0, sent - len(got['detection'])),
             'ball/state': len(expected - fused)}
@@ -286,8 +286,7 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
                 g.executor.spin_once(timeout_sec=0.01)
         spinner = threading.Thread(target=spin, daemon=True)
         spinner.start()
-        cpu0 = {p.spec.name: (_cpu_seconds(p.popen.pid), time.monotonic())
-                for p in g.group.procs}
+        cpu0 = cpu_start(g.group.procs)
         late: List[float] = []
         try:
             sent = replay(g, dets, late)
@@ -295,13 +294,10 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
         finally:
             stop.set()
             spinner.join(timeout=5.0)
-        cpu = {}
-        for p in g.group.procs:
-            c0, w0 = cpu0.get(p.spec.name, (math.nan, math.nan))
-            cpu[p.spec.name] = (_cpu_seconds(p.popen.pid) - c0) / (time.monotonic() - w0)
+        cpu = cpu_since(g.group.procs, cpu0)
         codes = g.stop()
     out = figures(probe, sent)
-    out.update(cpu=cpu, exit_codes=codes, replay_late_ms=_stats_ms(np.array(late)))
+    out.update(cpu=cpu, exit_codes=codes, replay_late_ms=stats_ms(np.array(late)))
     return out
 
 
@@ -334,8 +330,7 @@ def format_graph(res: Dict[str, object]) -> str:
              '|---|---|---|---|---|---|']
     for row, r in res['rows'].items():
         for stage, v in r['latency_ms'].items():
-            lines.append(f'| {row} | exposure -> {stage} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
-                         f'{v["max"]:.2f} | {v["n"]} |')
+            lines.append(latency_row(row, f'exposure -> {stage}', v))
     lines += ['', '| row | node | own time p50 [ms] | p99 [ms] | CPU [% of a core] |',
               '|---|---|---|---|---|']
     for row, r in res['rows'].items():

@@ -346,8 +346,7 @@ def targets_met(entry: Dict[str, object], block) -> Dict[str, object]:
     """The issue's targets on the last block: worn on <= 1.15 x oracle and <= 0.6 x off;
     nominal on <= 1.05 x off (mean landing error)."""
     key = f'balls_{block[0]}_{block[1]}'
-    on, off, oracle = (entry[r][key]['mean_error_mm'] for r in ROWS[1:2] + ROWS[0:1]
-                       + ROWS[2:3])
+    on, off, oracle = (entry[r][key]['mean_error_mm'] for r in ('on', 'off', 'oracle'))
     return {'on_over_oracle': on / oracle if oracle else math.nan,
             'on_over_off': on / off if off else math.nan}
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pp_bench.e2e import cpu_shares, _lost_states, _stats_ms, format_e2e, hops, TimedProbe
+from pp_bench.e2e import cpu_shares, _lost_states, stats_ms, format_e2e, hops, TimedProbe
 from pp_common.stamps import to_time
 from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, StrikeGoal
 
@@ -54,9 +54,9 @@ def test_hops_and_lost_states():
     assert h['state->prediction'] == pytest.approx([0.003])
     assert h['prediction->goal'] == pytest.approx([0.003])
     assert _lost_states(p, 2) == {'expected': 2, 'fused': 1, 'lost': 1}
-    s = _stats_ms(np.array([0.001, 0.002, 0.003]))
+    s = stats_ms(np.array([0.001, 0.002, 0.003]))
     assert s['p50'] == pytest.approx(2.0) and s['max'] == pytest.approx(3.0) and s['n'] == 3
-    assert math.isnan(_stats_ms(np.array([]))['p99'])
+    assert math.isnan(stats_ms(np.array([]))['p99'])
 
 
 def test_the_table_names_every_stage_and_path():
