@@ -118,7 +118,8 @@ def test_killed_predictor_no_stale_goals(tmp_path):
                   drain=LOST_TIMEOUT + SLACK)
 
         # (a) a ball in flight gets an OK goal, stamped with its prediction's stamp
-        for m in states(traj, t_strike, 1, goals.now()):
+        sent = list(states(traj, t_strike, 1, goals.now()))
+        for m in sent:
             pub.publish(m)
         g.wait_for(lambda: any(m.status == StrikeGoal.STATUS_OK for _, m in goals.of(1)),
                    'an OK goal for ball 1', timeout=5.0)
@@ -129,7 +130,12 @@ def test_killed_predictor_no_stale_goals(tmp_path):
         spin_for(g, planner, LOST_TIMEOUT + MAX_AGE + 2 * SLACK)
         mine = goals.of(1)
         ok = [(t, m) for t, m in mine if m.status == StrikeGoal.STATUS_OK]
-        stamps = {from_time(p.header.stamp) for p in preds if p.trajectory_id == 1}
+        # a prediction carries its latest state's stamp; the states sent are the reference,
+        # not the probe's copies of the predictions: the last prediction the killed
+        # predictor wrote may reach the planner and never the probe (no resend from a
+        # dead writer)
+        stamps = {from_time(m.header.stamp) for m in sent}
+        assert {from_time(p.header.stamp) for p in preds if p.trajectory_id == 1} <= stamps
         for t, m in ok:       # every OK goal fresh: from a prediction, inside the max age
             assert from_time(m.header.stamp) in stamps
             assert t - from_time(m.header.stamp) <= MAX_AGE + SLACK, (t, m.header.stamp)
