@@ -11,6 +11,8 @@ predictor:
     no_hit_confidence: 0.95
     strike_x: 0.4
     observations: 10
+    # the latest states a window predictor reads (a recursive filter, physics/ekf, takes
+    # the whole flight, each state once)
     max_observations: 80
     # a state further than this in time from its flight's last one does not continue it [s]
     max_stamp_jump: 1.0

@@ -80,6 +80,11 @@ class Predictor:
     #: through the hit volume, until the ball is past x = end_x after its bounce (set by
     #: pp_predict.hit.HitChooser from the box)
     end_x: Optional[float] = None
+    #: True: a recursive filter that keeps its state between calls and takes each new
+    #: observation once (``physics/ekf``, ``physics/ekf_mm``); the node then passes it the
+    #: whole flight so far instead of a sliding window of the latest states, which would
+    #: restart its filter on every call once the flight is longer than the window
+    recursive: bool = False
 
     def predict(self, t: np.ndarray, p: np.ndarray, strike_x: float = 0.4) -> Prediction:
         """Predict the rest of the flight from observations `t` (K,), `p` (K, 3)."""

@@ -12,7 +12,9 @@ can drive it with any sequence of states:
    there and counted by kind; a new trajectory id starts a new flight;
 3. the window to predict from: none while the flight has fewer than ``observations``
    states, stands still or is over (past the strike plane, or struck, after its bounce);
-   else its last ``max_observations`` states with their covariances;
+   else its last ``max_observations`` states with their covariances (a recursive
+   predictor, ``Predictor.recursive``: every state of the flight, each filtered once; the
+   stand-still check still reads the last ``max_observations``);
 4. the prediction (``Predictor.predict_with_covariance``), numpy's floating-point
    warnings counted (``numeric``) instead of printed. Declined:
 
@@ -145,7 +147,8 @@ class PredictorCore:
         # the flight is over past the strike plane, or under a volume policy past the box
         done_x = strike_x if self.hit.end_x is None else self.hit.box.x_range[0]
         window = self.flights.window(traj_id, done_x, self.observations,
-                                     self.max_observations, with_covariances=True)
+                                     self.max_observations, with_covariances=True,
+                                     whole=self.predictor.recursive)
         if window is None:
             return None
         t_arr, p_arr, cov_arr = window

@@ -173,11 +173,13 @@ class FlightBook:
         return flight
 
     def window(self, traj_id: int, strike_x: float, observations: int,
-               max_observations: int, with_covariances: bool = False
-               ) -> Optional[Tuple[np.ndarray, ...]]:
-        """What to predict from now: the last ``max_observations`` (t (K,), p (K, 3)), and
-        with ``with_covariances`` their covariances (K, 3, 3) [m^2] as a third item, an
-        all-NaN block where unknown (what ``Predictor.predict_with_covariance`` takes).
+               max_observations: int, with_covariances: bool = False,
+               whole: bool = False) -> Optional[Tuple[np.ndarray, ...]]:
+        """What to predict from now: the last ``max_observations`` (t (K,), p (K, 3)), or
+        with ``whole`` every state of the flight (for a recursive filter, which takes each
+        state once), and with ``with_covariances`` their covariances (K, 3, 3) [m^2] as a
+        third item, an all-NaN block where unknown (what
+        ``Predictor.predict_with_covariance`` takes).
 
         None while the flight has fewer than ``observations`` states, while the window
         stands still (its states spread less than ``min_speed`` times its span: counted as
@@ -202,6 +204,9 @@ class FlightBook:
                             f'spread {spread:.3g} m over {t[-1] - t[0]:.3g} s (below '
                             f'{self.min_speed:g} m/s); no prediction')
             return None
+        if whole and len(f.t) > k:
+            k = len(f.t)
+            t, p = np.asarray(f.t), np.asarray(f.p)
         if not with_covariances:
             return t, p
         cov = np.array([_UNKNOWN if c is None else c for c in f.cov[-k:]])

@@ -88,7 +88,9 @@ class PredictorNode(Node):
             self.declare_parameter('observations', OBSERVATIONS, descriptor(
                 'states of a flight before its first prediction', int_range=(3, 200)))
             self.declare_parameter('max_observations', MAX_OBSERVATIONS, descriptor(
-                'most recent states passed to the predictor', int_range=(3, 1000)))
+                'most recent states passed to a window predictor (the networks, the fits); '
+                'a recursive filter (physics/ekf, physics/ekf_mm) takes every state of the '
+                'flight once; both read it for the stand-still check', int_range=(3, 1000)))
             self.declare_parameter('hit_policy', DEFAULT_POLICY, descriptor(
                 f'how the hit is chosen on the flight through the hit volume, one of '
                 f'{list(POLICIES)} (pp_physics.hit; plane: the crossing of x = strike_x)'))

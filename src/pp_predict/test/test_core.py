@@ -86,6 +86,37 @@ def test_the_window_holds_at_most_max_observations_of_the_latest_states():
     assert out[-1].strike_plane_x == pytest.approx(0.3)
 
 
+def test_a_recursive_predictor_gets_the_whole_flight_and_the_stand_still_check_its_window():
+    stub = Recorder()
+    stub.recursive = True
+    core = PredictorCore(stub, observations=5, max_observations=7)
+    feed(core, range(12))
+    t, p, cov, _ = stub.calls[-1]
+    assert np.allclose(t, T0 + PERIOD * np.arange(12)) and p.shape == (12, 3)
+    assert cov.shape == (12, 3, 3)
+    # the ball comes to rest: its last 7 states stand still, the whole flight would not
+    n = len(stub.calls)
+    rest = position(11)
+    for k in range(12, 20):
+        core.on_state(state(k, p=rest))
+    assert len(stub.calls) < n + 8 and core.faults.counts.get('standing_still', 0) > 0
+
+
+def test_the_ekf_filters_each_state_of_a_long_flight_once_as_a_fresh_call_would():
+    ekf = make_predictor('physics/ekf')
+    core = PredictorCore(ekf, observations=10, max_observations=20)
+    added = []
+    real_add = ekf._filter.add
+    ekf._filter.add = lambda *a: (added.append(a[0]), real_add(*a))[1]
+    out = feed(core, range(60))
+    assert len(added) == 60 and sorted(set(added)) == added    # each state once, in order
+    fresh = make_predictor('physics/ekf').predict(T0 + PERIOD * np.arange(60),
+                                                  np.array([position(k) for k in range(60)]))
+    assert out[-1].observations_used == 60
+    got = np.array(out[-1].positions).reshape(-1, 3)
+    assert got.shape == fresh.points.shape and np.allclose(got, fresh.points, atol=1e-9)
+
+
 def test_a_new_trajectory_id_starts_its_own_window():
     stub = Recorder()
     core = PredictorCore(stub, observations=10)

@@ -259,3 +259,19 @@ def test_duplicate_stamps_merge_their_covariances_by_the_mean(flight):
     assert np.isnan(observation_covariances(cov, td, 12)[5]).all()
     pred = physics.make_ekf().predict_with_covariance(td, pd, cov)
     assert pred.observations_used == 12
+
+
+def test_the_carried_covariance_is_the_same_whatever_was_asked_before(flight):
+    """The prediction's covariance questions share one carrier (the hit's, the strike
+    plane's): each answer equals a fresh carrier's, in any order, across the bounce."""
+    t, p, _ = flight
+    pred = ekf().predict(t[:20], p[:20])
+    assert pred.strike is not None and pred.bounce is not None
+    times = [pred.strike.t, pred.t_ref + 0.01, float(pred.bounce.t) + 1e-4,
+             float(pred.bounce.t) - 1e-4, pred.strike.t - 0.05]
+    asked = [pred.covariance_at(x) for x in times]
+    for x, cov in zip(times, asked):
+        alone = ekf().predict(t[:20], p[:20]).covariance_at(x)
+        assert np.array_equal(cov, alone)
+    # the bounce adds its noise: the spread just after it exceeds the spread just before
+    assert np.trace(asked[2]) > np.trace(asked[3])

@@ -15,6 +15,7 @@ not. Observations merged for a duplicate stamp get the mean of their known covar
 (the same frame reported twice: its noise, not less).
 """
 
+from bisect import bisect_left
 from dataclasses import dataclass, field
 from typing import List, Optional, Tuple
 
@@ -56,6 +57,7 @@ class EkfPredictor(Predictor):
 
     name = 'physics/ekf'
     min_observations = 3
+    recursive = True
 
     def __init__(self, config: EkfPredictorConfig = EkfPredictorConfig()):
         self.config = config
@@ -139,68 +141,77 @@ class EkfPredictor(Predictor):
         pred = prediction_from_rollout(self.name, ekf.t, ekf.n, ro, bounce)
         pred.spin_at = lambda t_s: spin_at(ro, step, t_s)
         if c.covariance:
-            P0, t0, x0 = ekf.P.copy(), ekf.t, tuple(ekf.x.tolist())
-            pred.covariance_at = lambda t_s: self._covariance_at(P0, t0, x0, ro, k_d,
-                                                                 t_s)[0:3, 0:3].copy()
+            carrier = CovarianceCarrier(ekf.P, ekf.t, tuple(ekf.x.tolist()), ro, k_d, f,
+                                        c.covariance_every)
+            pred.covariance_at = lambda t_s: carrier.at(t_s)[0:3, 0:3].copy()
         if ro.strike is not None:
             pred.strike_spin = strike_spin(ro, step)
             if c.covariance:
                 pred.strike_covariance, pred.strike_spin_covariance = \
-                    self._strike_covariance(ekf, ro, k_d)
+                    strike_covariance(carrier, ro)
         return pred
 
-    def _strike_covariance(self, ekf: BallEkf, ro: Rollout, k_d: float
-                           ) -> Tuple[np.ndarray, np.ndarray]:
-        """Filter covariance carried along the rollout (at its drag ``k_d`` [1/m]) to the
-        strike: (position block projected on the strike plane [m^2], spin block
-        [rad^2/s^2])."""
-        cov = self._covariance_at(ekf.P, ekf.t, tuple(ekf.x.tolist()), ro, k_d, ro.strike.t)
-        v = ro.strike.velocity
-        j = np.eye(3)
-        if abs(v[0]) > 1e-6:
-            j[:, 0] -= v / v[0]          # slide each perturbed point along v to the plane
-        return j @ cov[0:3, 0:3] @ j.T, cov[6:9, 6:9].copy()
 
-    def _covariance_at(self, P: np.ndarray, t_ekf: float, x_ekf: Tuple[float, ...],
-                       ro: Rollout, k_d: float, t_s: float) -> np.ndarray:
-        """The filter covariance ``P`` of state ``x_ekf`` at time ``t_ekf`` carried along
-        the rollout (at its drag ``k_d`` [1/m], through its table contacts) to ``t_s``
-        [s]: the full state covariance there."""
-        f = self.config.filter
-        ball = f.ball
-        cov = P.copy()
-        # knots: every n-th sample, the contacts (before/after) and the strike time
-        knots: List[Tuple[float, TableState, Optional[TableState]]] = []
-        every = max(1, self.config.covariance_every)
+def strike_covariance(carrier: 'CovarianceCarrier', ro: Rollout
+                      ) -> Tuple[np.ndarray, np.ndarray]:
+    """The filter covariance carried to the rollout's strike: (position block projected on
+    the strike plane [m^2], spin block [rad^2/s^2])."""
+    cov = carrier.at(ro.strike.t)
+    v = ro.strike.velocity
+    j = np.eye(3)
+    if abs(v[0]) > 1e-6:
+        j[:, 0] -= v / v[0]          # slide each perturbed point along v to the plane
+    return j @ cov[0:3, 0:3] @ j.T, cov[6:9, 6:9].copy()
+
+
+class CovarianceCarrier:
+    """The filter covariance ``P`` of state ``x_ekf`` at ``t_ekf`` carried along a rollout
+    (at its drag ``k_d`` [1/m], through its table contacts) to any later time.
+
+    The knots are every ``every``-th rollout sample, and each contact (before, after).
+    The covariance at each knot is kept once computed, so that the prediction's several
+    questions (the hit's, the strike plane's) share the propagation up to the earlier of
+    their times; each answer equals a fresh carry from ``t_ekf``.
+    """
+
+    def __init__(self, P: np.ndarray, t_ekf: float, x_ekf: Tuple[float, ...], ro: Rollout,
+                 k_d: float, config: EkfConfig, every: int = 8):
+        self.k_d, self.config = k_d, config
+        every = max(1, every)
         contact_times = {ct for ct, _, _ in ro.contacts}
-        for k, (tk, sk) in enumerate(zip(ro.times, ro.states)):
-            if tk >= t_s:
-                break
-            if k % every == 0 and tk not in contact_times:
-                knots.append((tk, sk, None))
-        for ct, before, after in ro.contacts:
-            if t_ekf <= ct < t_s:
-                knots.append((ct, before, after))
+        knots: List[Tuple[float, TableState, Optional[TableState]]] = [
+            (tk, sk, None) for k, (tk, sk) in enumerate(zip(ro.times, ro.states))
+            if k % every == 0 and tk not in contact_times]
+        knots += [(ct, before, after) for ct, before, after in ro.contacts if t_ekf <= ct]
         knots.sort(key=lambda x: x[0])
-        t_prev, s_prev = t_ekf, x_ekf
-        for tk, sk, after in knots:
-            h = tk - t_prev
-            if h > 0.0:
-                fm = transition_matrix(np.array(s_prev[3:6]), np.array(s_prev[6:9]), h, ball,
-                                       k_d)
-                cov = fm @ cov @ fm.T
+        self.knots = knots
+        self.times = [k[0] for k in knots]
+        #: (time, state, covariance) after the first i knots, for i = 0, 1, ...
+        self.done: List[Tuple[float, TableState, np.ndarray]] = [(t_ekf, x_ekf, P.copy())]
+
+    def _carry(self, cov: np.ndarray, s: TableState, h: float) -> np.ndarray:
+        if h <= 0.0:
+            return cov
+        fm = transition_matrix(np.array(s[3:6]), np.array(s[6:9]), h, self.config.ball,
+                               self.k_d)
+        return fm @ cov @ fm.T
+
+    def at(self, t_s: float) -> np.ndarray:
+        """The full state covariance at ``t_s`` [s] (a new array)."""
+        f = self.config
+        need = bisect_left(self.times, t_s)        # the knots before t_s
+        while len(self.done) <= need:
+            t_prev, s_prev, cov = self.done[-1]
+            tk, sk, after = self.knots[len(self.done) - 1]
+            cov = self._carry(cov, s_prev, tk - t_prev)
             if after is not None:
-                _, g, qb = rebound_jacobian(sk, ball, f.table, f.restitution_sd,
+                _, g, qb = rebound_jacobian(sk, f.ball, f.table, f.restitution_sd,
                                             f.friction_sd)
-                cov = g @ cov @ g.T + qb
-                t_prev, s_prev = tk, after
+                self.done.append((tk, after, g @ cov @ g.T + qb))
             else:
-                t_prev, s_prev = tk, sk
-        h = t_s - t_prev
-        if h > 0.0:
-            fm = transition_matrix(np.array(s_prev[3:6]), np.array(s_prev[6:9]), h, ball, k_d)
-            cov = fm @ cov @ fm.T
-        return cov
+                self.done.append((tk, sk, cov))
+        t_prev, s_prev, cov = self.done[need]
+        return self._carry(cov, s_prev, t_s - t_prev).copy()
 
 
 def spin_at(ro: Rollout, step, t_s: float) -> np.ndarray:

@@ -201,6 +201,7 @@ class MultiModelEkfPredictor(Predictor):
     """``physics/ekf_mm``: one EKF per spin class (see the module doc)."""
 
     name = 'physics/ekf_mm'
+    recursive = True           #: its members keep their filters between calls
     min_observations = 3
 
     def __init__(self, config: Optional[MultiModelConfig] = None,
