@@ -10,6 +10,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BallDetection.msg"
   "msg/BallState.msg"
+  "msg/BallTruthBatch.msg"
   "msg/PredictedTrajectory.msg"
   "msg/StrikeGoal.msg"
   "msg/RefereeResult.msg"
