@@ -4,7 +4,7 @@ carry the frame's exposure stamp and the camera's frame id.
 
 The probe plays the world: /clock before the ball (empty frames, so the graph is connected
 before it flies), then a short straight flight as 1 kHz truth in front of cam_left, paced at
-about real time.
+about real time, in batches (ball/truth_batch) as the sim node sends them.
 """
 
 import re
@@ -16,10 +16,12 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from pp_bringup.processes import NodeSpec
-from pp_bringup.graph_harness import GraphHarness
+from pp_bringup.graph_harness import GraphHarness, WorldClock
 from pp_common.config import config_path
-from pp_common.stamps import from_time, to_time
-from pp_msgs.msg import BallDetection, BallState
+from pp_common.stamps import from_time
+from pp_msgs.msg import BallDetection, BallTruthBatch
+from pp_sim.adapters import truth_batch_to_msg
+from pp_sim.world import TruthSample
 from pp_vision.rig import load_rig
 
 CAMERA = 'cam_left'
@@ -30,12 +32,7 @@ DEEP_SENSOR = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def truth(t):
-    msg = BallState(trajectory_id=0)
-    msg.header.stamp, msg.header.frame_id = to_time(t), 'table'
-    p = P0 + V * (t - T0)
-    msg.position.x, msg.position.y, msg.position.z = map(float, p)
-    msg.velocity.x, msg.velocity.y, msg.velocity.z = map(float, V)
-    return msg
+    return TruthSample(t, 0, P0 + V * (t - T0), V, np.zeros(3))
 
 
 def run_images_graph(tmp_path, encoding):
@@ -48,18 +45,15 @@ def run_images_graph(tmp_path, encoding):
                                      'image_reliable': True}))
         g.start(NodeSpec(CAMERA, 'pp_sim.camera_node', params_files=cams, parameters={
             'camera': CAMERA, 'seed': 1, 'output': 'images', 'image_encoding': encoding}))
-        clock = g.publisher(Clock, '/clock', qos=10)
-        pub = g.publisher(BallState, 'ball/truth', qos=QoSProfile(depth=1000))
-        g.wait_for_subscribers('ball/truth', 1, timeout=60)
+        clock = WorldClock(g.publisher(Clock, '/clock', qos=10), T0 - 1.0)
+        pub = g.publisher(BallTruthBatch, 'ball/truth_batch', qos=QoSProfile(depth=1000))
+        g.wait_for_subscribers('ball/truth_batch', 1, timeout=60)
         g.wait_for_publishers('ball/detections', 1, timeout=60)
         dets = g.received['ball/detections']
-        t = T0 - 1.0
 
         def ticking():
             """A /clock tick 10 ms further; true once detections of empty frames flow."""
-            nonlocal t
-            t = min(t + 0.01, T0 - 0.01)
-            clock.publish(Clock(clock=to_time(t)))
+            clock.tick(0.01, T0 - 0.01)
             return len(dets) >= 3
         g.wait_for(ticking, 'detections of the empty frames before the ball', timeout=60)
         assert not any(d.found for d in dets)
@@ -70,12 +64,13 @@ def run_images_graph(tmp_path, encoding):
         def flown():
             nonlocal sent
             due = min(n, int((time.monotonic() - start) * 1000) + 1)
-            for i in range(sent, due):
-                pub.publish(truth(T0 + i * 0.001))
+            for k in range(sent, due, 10):          # the samples due, at most 10 a batch
+                pub.publish(truth_batch_to_msg([truth(T0 + i * 0.001)
+                                                for i in range(k, min(due, k + 10))], 'table'))
             sent = due
             return sent == n
         g.wait_for(flown, 'the flight published', timeout=30)
-        t = t_end = T0 + FLIGHT
+        clock.t = t_end = T0 + FLIGHT
         # the truth alone advances the camera's time to the end of the flight; a /clock
         # now could overtake truth still queued and turn its frames ball-less
         g.wait_for(lambda: bool(dets) and from_time(dets[-1].header.stamp) > t_end - 0.015,
@@ -83,9 +78,7 @@ def run_images_graph(tmp_path, encoding):
 
         def after():
             """World time goes on without a ball; true once its frames are detected."""
-            nonlocal t
-            t = min(t + 0.005, t_end + 2.0)
-            clock.publish(Clock(clock=to_time(t)))
+            clock.tick(0.005, t_end + 2.0)
             return bool(dets) and from_time(dets[-1].header.stamp) > t_end + 0.05
         g.wait_for(after, 'the detections past the end of the flight', timeout=30)
         dets = list(dets)

@@ -88,7 +88,7 @@ def session(tmp_path_factory):
         g.wait_for_subscribers('ball/detections', 3, timeout=60.0)
         g.wait_for_subscribers('ball/state', 3, timeout=60.0)
         g.wait_for_subscribers('ball/prediction', 1, timeout=60.0)
-        g.wait_for_subscribers('ball/truth', len(cameras), timeout=60.0)
+        g.wait_for_subscribers('ball/truth_batch', len(cameras), timeout=60.0)
         g.start(_node(specs, 'pp_sim.sim_node'))
         g.wait_for(lambda: len(verdicts) >= N_BALLS, f'{N_BALLS} referee results',
                    timeout=180.0)

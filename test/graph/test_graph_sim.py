@@ -1,5 +1,6 @@
-"""The sim node in its own process: 1 kHz truth, world clock, referee, strike goals over DDS
-(an OK goal kept through a rejected re-plan and dropped on a cancel)."""
+"""The sim node in its own process: 1 kHz truth (per sample and in the cameras' batches),
+world clock, referee, strike goals over DDS (an OK goal kept through a rejected re-plan and
+dropped on a cancel)."""
 
 import dataclasses
 import re
@@ -10,8 +11,9 @@ from rosgraph_msgs.msg import Clock
 
 from pp_bringup.processes import NodeSpec
 from pp_bringup.graph_harness import GraphHarness
-from pp_msgs.msg import BallState, RefereeResult, StrikeGoal
+from pp_msgs.msg import BallState, BallTruthBatch, RefereeResult, StrikeGoal
 from pp_common.stamps import from_time, to_time
+from pp_sim.adapters import truth_batch_from_msg, truth_from_msg
 from pp_physics.contacts import racket_normal_from_angles
 from pp_physics.params import BallParams
 from pp_physics.racket_pose import racket_centre, racket_quaternion
@@ -183,3 +185,37 @@ def test_the_world_waits_until_its_clock_reaches_every_node_on_sim_time(tmp_path
         g.wait_for(lambda: second and from_time(second[-1].clock) > 1.0,
                    'world time past the first serve', timeout=30)
         assert g.stop() == {'sim': 0}
+
+
+def test_the_truth_batches_carry_every_truth_sample_once_in_order(tmp_path):
+    """ball/truth_batch holds exactly the samples of ball/truth (as the camera reads them),
+    at most `truth_batch` a message, stamped with the last; at 4 x real time a 2 ms tick
+    makes 8 samples, so full batches of 5 go out and the rest before the tick's /clock."""
+    with GraphHarness(tmp_path) as g:
+        g.subscribe(BallState, 'ball/truth', qos=QoSProfile(depth=5000))
+        g.subscribe(BallTruthBatch, 'ball/truth_batch', qos=QoSProfile(depth=5000))
+        g.subscribe(RefereeResult, 'referee/result')
+        g.start(NodeSpec('sim', 'pp_sim.sim_node', parameters={
+            'seed': SEED, 'n_balls': 2, 'first_serve': 1.0, 'rate': 4.0, 'pause': 0.2,
+            'truth_batch': 5}))
+        g.wait_for_messages('referee/result', 2, timeout=60)
+        truth, batches = g.received['ball/truth'], g.received['ball/truth_batch']
+        g.wait_for(lambda: batches and truth and
+                   batches[-1].header.stamp == truth[-1].header.stamp,
+                   'the last batch', timeout=30)
+        truth, batches = list(truth), list(batches)
+        codes = g.stop()
+    assert codes == {'sim': 0}
+    singles = [truth_from_msg(m) for m in truth]
+    got = [truth_batch_from_msg(b) for b in batches]
+    assert len(singles) > 500 and {s.traj_id for s in singles} == {0, 1}
+    np.testing.assert_array_equal(np.concatenate([b.t for b in got]), [s.t for s in singles])
+    np.testing.assert_array_equal(np.concatenate([b.traj_id for b in got]),
+                                  [s.traj_id for s in singles])
+    np.testing.assert_array_equal(np.concatenate([b.p for b in got]), [s.p for s in singles])
+    np.testing.assert_array_equal(np.concatenate([b.v for b in got]), [s.v for s in singles])
+    sizes = [len(b) for b in got]
+    assert max(sizes) == 5 and min(sizes) >= 1
+    assert sum(n == 5 for n in sizes) > len(sizes) / 3, sizes
+    assert all(m.header.frame_id == 'table' for m in batches)
+    assert all(from_time(m.header.stamp) == b.t[-1] for m, b in zip(batches, got))

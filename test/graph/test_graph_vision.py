@@ -26,7 +26,8 @@ def test_cameras_and_fusion_track_the_true_ball(tmp_path):
                              params_files=[str(config_path('sim_cameras.yaml'))]))
         g.start(NodeSpec('fusion', 'pp_vision.fusion_node',
                          params_files=[str(config_path('vision.yaml'))]))
-        g.wait_for_subscribers('ball/truth', len(CAMERAS) + 1, timeout=60)
+        g.wait_for_subscribers('ball/truth_batch', len(CAMERAS), timeout=60)
+        g.wait_for_subscribers('ball/truth', 1, timeout=60)
         g.wait_for_subscribers('ball/detections', 2, timeout=60)
         # the world's clock runs for a while before the serve: empty frames flow from
         # every camera, so the whole graph has matched before the ball flies

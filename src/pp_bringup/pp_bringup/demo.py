@@ -260,8 +260,11 @@ def wait_for_graph(g: GraphHarness, specs: List[NodeSpec], monitors: int = 1,
         'pp_sim.camera_node', 'pp_vision.fusion_node', 'pp_vision.detector_node',
         'pp_bag.recorder_node', 'pp_predict.predictor_node', 'pp_racket.planner_node')}
     subs, pubs = g.node.count_subscribers, g.node.count_publishers
-    n_truth = count['pp_sim.camera_node'] + monitors
-    _wait(g, lambda: subs('ball/truth') >= n_truth, f'{n_truth} subscriber(s) on ball/truth',
+    # the cameras read the truth in batches (ball/truth_batch), the monitors per sample
+    n_cams = count['pp_sim.camera_node']
+    _wait(g, lambda: subs('ball/truth_batch') >= n_cams,
+          f'{n_cams} subscriber(s) on ball/truth_batch', 60.0, stop)
+    _wait(g, lambda: subs('ball/truth') >= monitors, f'{monitors} subscriber(s) on ball/truth',
           60.0, stop)
     # ball/state's readers: the predictor, the planner (its racket identification), the
     # monitors

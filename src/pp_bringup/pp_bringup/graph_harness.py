@@ -18,6 +18,7 @@ from typing import Callable, Dict, Iterator, List, Optional
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
 
 from pp_bringup.processes import NodeSpec, ProcessGroup
 from pp_common.domains import ensure_private_domain
@@ -37,6 +38,20 @@ def position_states(trajectory_id: int, stamps, positions,
         msg.header.frame_id = frame_id
         msg.position.x, msg.position.y, msg.position.z = map(float, p)
         yield msg
+
+
+class WorldClock:
+    """The probe playing the world's /clock: each :meth:`tick` publishes world time a step
+    further, never past a limit (a test waits on the graph while the clock ticks)."""
+
+    def __init__(self, publisher, t: float):
+        self.publisher = publisher
+        self.t = float(t)
+
+    def tick(self, step: float, limit: float) -> None:
+        """Publish world time `step` [s] further, at most `limit` [s]."""
+        self.t = min(self.t + step, limit)
+        self.publisher.publish(Clock(clock=to_time(self.t)))
 
 
 class GraphTimeout(AssertionError):

@@ -4,19 +4,23 @@ Statuses and outcomes are mapped by the names of the messages' constants, never 
 numbers: :data:`GOAL_STATUS` (StrikeGoal STATUS_* -> the world's status names; STATUS_UNSET
 is no status: such a goal is refused) and :data:`OUTCOME_CODES` (the referee's outcomes ->
 RefereeResult OUTCOME_*). A verdict's unknown numbers (NaN in the core) go out as unset
-fields with their *_valid flag false.
+fields with their *_valid flag false. The truth goes out both per sample (BallState) and
+in batches for the cameras (pp_msgs/BallTruthBatch, flat arrays: :func:`truth_batch_to_msg`,
+:func:`truth_batch_from_msg`).
 """
 
 import math
+from typing import Sequence
 
 import numpy as np
 from geometry_msgs.msg import Point, Vector3
 
 from pp_common.stamps import from_time, to_time
-from pp_msgs.msg import BallState, RefereeResult, StrikeGoal
+from pp_msgs.msg import BallState, BallTruthBatch, RefereeResult, StrikeGoal
 from pp_physics.params import BallParams
 from pp_physics.racket_pose import hit_point_of, racket_normal_from_quaternion
 from pp_sim.referee import OUTCOME_NAMES, StrikeCommand, Verdict
+from pp_sim.truth_batch import TruthBatch
 from pp_sim.world import Goal, GOAL_CANCELLED, GOAL_OK, TruthSample
 
 #: pp_msgs/StrikeGoal status codes as the world's status names
@@ -59,6 +63,41 @@ def truth_to_msg(s: TruthSample, frame_id: str) -> BallState:
     msg.spin = vector(s.w)
     msg.spin_valid = True
     return msg
+
+
+def stamp_seconds(t: float) -> float:
+    """`t` [s] rounded to the nanosecond, as a header stamp carries it."""
+    return from_time(to_time(t))
+
+
+def truth_batch_to_msg(samples: Sequence[TruthSample], frame_id: str) -> BallTruthBatch:
+    """Consecutive true ball states (at least one) as one BallTruthBatch: stamp = the last
+    sample's, each sample time to the nanosecond as its BallState stamp, no spin."""
+    if not samples:
+        raise ValueError('samples: a batch holds at least one sample')
+    msg = BallTruthBatch()
+    msg.header.stamp = to_time(samples[-1].t)
+    msg.header.frame_id = frame_id
+    msg.sample_times = np.array([stamp_seconds(s.t) for s in samples], dtype=np.float64)
+    msg.trajectory_id = np.array([s.traj_id for s in samples], dtype=np.uint32)
+    msg.positions = np.ascontiguousarray(np.ravel([s.p for s in samples]), dtype=np.float64)
+    msg.velocities = np.ascontiguousarray(np.ravel([s.v for s in samples]), dtype=np.float64)
+    return msg
+
+
+def truth_batch_from_msg(msg: BallTruthBatch) -> TruthBatch:
+    """A BallTruthBatch as the camera's TruthBatch; ValueError names a field that is empty,
+    of the wrong length, not finite, or whose times go back."""
+    n = len(msg.sample_times)
+    for name in ('trajectory_id', 'positions', 'velocities'):
+        want = n if name == 'trajectory_id' else 3 * n
+        got = len(getattr(msg, name))
+        if got != want:
+            raise ValueError(f'{name}: {got} values for {n} samples (expected {want})')
+    return TruthBatch(t=np.asarray(msg.sample_times, dtype=float),
+                      traj_id=np.asarray(msg.trajectory_id, dtype=np.int64),
+                      p=np.asarray(msg.positions, dtype=float).reshape(-1, 3),
+                      v=np.asarray(msg.velocities, dtype=float).reshape(-1, 3))
 
 
 def verdict_to_msg(v: Verdict, frame_id: str) -> RefereeResult:

@@ -1,7 +1,8 @@
 """Simulated camera node: one process per camera of the rig.
 
-Renders the camera's frames from the true ball state (`ball/truth`, world time from
-`/clock` between balls). Parameter `output`:
+Renders the camera's frames from the true ball state (`ball/truth_batch`: the sim node's
+1 kHz truth, several samples a message, pp_msgs/BallTruthBatch; world time from `/clock`
+between balls). Parameter `output`:
 
   detections  run pp_vision's detector core on each frame in this process and publish the
               same pp_msgs/BallDetection a real camera's detector node publishes, so no
@@ -14,9 +15,10 @@ Renders the camera's frames from the true ball state (`ball/truth`, world time f
 Images are rendered in colour and sent in `image_encoding` (bgr8, rgb8, mono8 or a Bayer
 mosaic such as bayer_rggb8: pp_vision.images.from_bgr), reliable, keep last `image_depth`.
 
-Truth messages come in through pp_sim.adapters.truth_from_msg; a truth sample that is not
-finite or goes back in time is dropped and counted (pp_common.faults.FaultLog, warned about
-throttled, with its count).
+Truth batches come in through pp_sim.adapters.truth_batch_from_msg; a batch that is
+malformed (no samples, arrays of the wrong length), not finite, or goes back in time (within
+itself or before the truth already held) is dropped whole and counted (`bad_truth_batch`,
+pp_common.faults.FaultLog, warned about throttled, with its count).
 """
 
 import time
@@ -31,8 +33,8 @@ from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor
 from pp_common.ros_qos import reliable, SENSOR_QOS
 from pp_common.stamps import from_time, to_time
-from pp_msgs.msg import BallDetection, BallState
-from pp_sim.adapters import truth_from_msg
+from pp_msgs.msg import BallDetection, BallTruthBatch
+from pp_sim.adapters import truth_batch_from_msg
 from pp_sim.camera_sim import SimCamera
 from pp_sim.render import RenderConfig
 from pp_vision.adapters import bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg
@@ -40,7 +42,8 @@ from pp_vision.detector_config import DetectorConfig
 from pp_vision.images import ENCODINGS
 from pp_vision.rig import load_rig
 
-#: the 1 kHz truth stream, deep enough for a burst of a whole second
+#: the truth batches (pp_sim.truth_batch), deep enough for a second of 1 kHz truth even at
+#: one sample a batch
 TRUTH_QOS = reliable(1000)
 #: the image stream: reliable, keep last `image_depth` (docs/CAMERAS.md, "Image stream").
 #: A 640x512 bgr8 frame (983 KB) is larger than Fast DDS's 512 KB shared-memory segment and
@@ -55,8 +58,8 @@ OUTPUTS = ('detections', 'images')
 CLOCK_DEPTH = 10
 #: [s] between two reports of the frames rendered
 REPORT_PERIOD = 5.0
-#: the kinds of bad input counted: a truth sample not finite or back in time
-CAMERA_FAULTS = ('bad_truth',)
+#: the kinds of bad input counted: a truth batch malformed, not finite or back in time
+CAMERA_FAULTS = ('bad_truth_batch',)
 
 
 class CameraNode(Node):
@@ -76,6 +79,8 @@ class CameraNode(Node):
             ('phase', 0.0, 'exposure time offset of frame 0 [s] (0: cameras in sync)'),
             ('seed', 0, 'seed of the sensor noise'),
             ('detection_topic', 'ball/detections', 'where BallDetection goes'),
+            ('truth_topic', 'ball/truth_batch', 'the true ball state in batches '
+             '(pp_msgs/BallTruthBatch, from the sim node)'),
             ('output', 'detections', 'detections (detector core in this process) or images '
              '(every frame as sensor_msgs/Image on <camera>/image_raw, no detection)'),
             ('image_encoding', 'bgr8', 'encoding of the published images: ' +
@@ -128,7 +133,8 @@ class CameraNode(Node):
         self.visible = 0
         self.faults = FaultLog(CAMERA_FAULTS)
         self.create_timer(REPORT_PERIOD, self._report)
-        self.create_subscription(BallState, 'ball/truth', self._on_truth, TRUTH_QOS)
+        self.create_subscription(BallTruthBatch, g('truth_topic').value, self._on_truth,
+                                 TRUTH_QOS)
         self.create_subscription(Clock, '/clock', self._on_clock, CLOCK_DEPTH)
         out = (f'{self.image_pub.topic_name} ({self.encoding})' if images else
                self.pub.topic_name)
@@ -152,16 +158,19 @@ class CameraNode(Node):
             self.sim.skip_to(t)
         self.now = t if self.now is None else max(self.now, t)
 
-    def _on_truth(self, msg: BallState):
+    def _on_truth(self, msg: BallTruthBatch):
         try:
-            truth = truth_from_msg(msg)
-            self._start(truth.t)
-            self.sim.add_truth(truth.t, truth.traj_id, truth.p, truth.v)
+            batch = truth_batch_from_msg(msg)
+            self._start(float(batch.t[0]))
+            self.sim.add_truth_batch(batch)
         except ValueError as exc:
-            self.faults.add('bad_truth', f'truth of ball {msg.trajectory_id} dropped: {exc}')
+            ids = sorted(set(msg.trajectory_id))[:3]
+            self.faults.add('bad_truth_batch', f'truth batch of {len(msg.sample_times)} '
+                            f'samples (ball {ids}) dropped: {exc}')
             for line in self.faults.due(time.monotonic()):
                 self.get_logger().warning(line)
             return
+        self.now = max(self.now, float(batch.t[-1]))
         self._emit()
 
     def _on_clock(self, msg: Clock):

@@ -2,6 +2,9 @@
 
 Publishes
   ball/truth (pp_msgs/BallState, reliable): the true ball state at `truth_rate` (1 kHz)
+  ball/truth_batch (pp_msgs/BallTruthBatch, reliable): the same samples in batches of at
+    most `truth_batch`, for the camera processes (one callback per batch); a batch goes
+    out early whenever a camera could wait on it (pp_sim.truth_batch)
   referee/result (pp_msgs/RefereeResult, reliable): one verdict per ball
   /clock (rosgraph_msgs/Clock): world time, when `publish_clock` is true
 Subscribes
@@ -29,9 +32,10 @@ from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
 from pp_common.ros_qos import best_effort, reliable, STREAM_QOS
 from pp_common.stamps import from_time, to_time
-from pp_msgs.msg import BallDetection, BallState, RefereeResult, StrikeGoal
-from pp_sim.adapters import goal_from_msg, truth_to_msg, verdict_to_msg
+from pp_msgs.msg import BallDetection, BallState, BallTruthBatch, RefereeResult, StrikeGoal
+from pp_sim.adapters import goal_from_msg, truth_batch_to_msg, truth_to_msg, verdict_to_msg
 from pp_sim.sim_settings import checked_rate, SimSettings
+from pp_sim.truth_batch import TruthBatcher
 from pp_sim.world import KEPT, LATE, World, WITHDRAWN
 
 
@@ -39,6 +43,8 @@ from pp_sim.world import KEPT, LATE, World, WITHDRAWN
 #: that falls behind still gets every sample (a reliable keep-last writer drops what its
 #: history no longer holds, whether or not the reader has it)
 TRUTH_QOS = reliable(2000)
+#: the cameras' truth batches: as deep, in messages (a batch holds one sample or more)
+TRUTH_BATCH_QOS = reliable(2000)
 #: the cameras' detections, whose stamps pace the world: best effort, a burst deep
 DETECTION_QOS = best_effort(200)
 #: history of the /clock publisher [messages]
@@ -78,6 +84,9 @@ class SimNode(Node):
             self.create_subscription(BallDetection, self.camera_topic,
                                      self._on_detection, DETECTION_QOS)
         self.truth_pub = self.create_publisher(BallState, 'ball/truth', TRUTH_QOS)
+        self.batcher = TruthBatcher(self.settings.truth_batch)
+        self.batch_pub = self.create_publisher(BallTruthBatch, 'ball/truth_batch',
+                                               TRUTH_BATCH_QOS)
         self.result_pub = self.create_publisher(RefereeResult, 'referee/result', STREAM_QOS)
         self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_DEPTH)
                           if g('publish_clock').value else None)
@@ -152,6 +161,7 @@ class SimNode(Node):
         if not self.pacer.gate and (self.clock_pub.get_subscription_count()
                                     >= self.settings.clock_subscribers):
             self.pacer.gate = True           # every node on sim time hears the world's clock
+        held = self.pacer.held
         target = self.pacer.now(time.monotonic())
         served = self.world.served
         samples, verdicts = self.world.advance(max(target, self.world.t))
@@ -162,11 +172,27 @@ class SimNode(Node):
                                    f'{info["spin_rate"]:.0f} rad/s')
         for s in samples:
             self.truth_pub.publish(truth_to_msg(s, self.frame_id))
+        self._publish_batches(self.batcher.tick(
+            samples, self.world.t if self.clock_pub is not None else None,
+            ball_ended=bool(verdicts), held=self.pacer.held != held))
         for v in verdicts:
             self.get_logger().info(f'ball {v.traj_id}: {v.outcome_name} ({v.detail})')
             self.result_pub.publish(verdict_to_msg(v, self.frame_id))
         if self.clock_pub is not None:
             self.clock_pub.publish(Clock(clock=to_time(self.world.t)))
+
+    def _publish_batches(self, batches):
+        for batch in batches:
+            self.batch_pub.publish(truth_batch_to_msg(batch, self.frame_id))
+
+    def destroy_node(self):
+        """Send the truth samples still held in a batch, then destroy the node."""
+        batcher = getattr(self, 'batcher', None)     # None: the node failed to start
+        try:
+            self._publish_batches(batcher.flush() if batcher else [])
+        except RuntimeError as exc:     # rclpy shut down already (an external shutdown)
+            self.get_logger().debug(f'the last truth batch was not sent: {exc}')
+        return super().destroy_node()
 
 
 def main(args=None):

@@ -58,6 +58,11 @@ class SimSettings:
     truth_rate: float = _field(_WORLD.truth_rate, 'truth samples per second [Hz]',
                                (10.0, 10000.0))
     n_balls: int = _field(_WORLD.n_balls, 'balls to serve, 0 = no limit', (0, 1000000))
+    truth_batch: int = _field(
+        10, 'most truth samples in one ball/truth_batch message, the truth the cameras '
+        'read (pp_sim.truth_batch: a batch also goes out before each /clock that would pass '
+        'its samples, at the end of a ball, while the world waits for a camera, at shutdown)',
+        (1, 1000))
     tick: float = _field(
         0.002, 'steady-clock period of the world updates and of /clock [s]: a frame exists '
         'up to one tick after its exposure ends', (0.0005, 0.05))

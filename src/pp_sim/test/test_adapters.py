@@ -1,18 +1,21 @@
 """StrikeGoal messages into the world's goals and the referee's commands, truth messages
-both ways (no rclpy.init)."""
+and truth batches both ways (no rclpy.init)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from pp_common.stamps import to_time
-from pp_msgs.msg import RefereeResult, StrikeGoal
+from rclpy.serialization import deserialize_message, serialize_message
+
+from pp_common.stamps import from_time, to_time
+from pp_msgs.msg import BallTruthBatch, RefereeResult, StrikeGoal
 from pp_physics.contacts import racket_normal_from_angles
 from pp_physics.params import BallParams
 from pp_physics.racket_pose import racket_centre, racket_quaternion
 from pp_sim.adapters import (goal_from_msg, goal_to_command, GOAL_STATUS, OUTCOME_CODES,
-                             truth_from_msg, truth_to_msg, verdict_to_msg)
+                             truth_batch_from_msg, truth_batch_to_msg, truth_from_msg,
+                             truth_to_msg, verdict_to_msg)
 from pp_sim.referee import OUTCOME_NAMES, OUTCOME_NO_GOAL, OUTCOME_RETURNED, Verdict
 from pp_sim.world import GOAL_CANCELLED, GOAL_OK, TruthSample
 
@@ -116,6 +119,52 @@ def test_truth_round_trip_and_bad_truth_named():
     msg.velocity.z = math.inf
     with pytest.raises(ValueError, match='velocity is not finite'):
         truth_from_msg(msg)
+
+
+def flight(n=10, t0=12.3456789, traj_id=3):
+    return [TruthSample(t=t0 + 0.001 * i, traj_id=traj_id + i // 7,
+                        p=np.array([0.5 - 0.005 * i, -0.2, 0.3 + 1e-4 * i * i]),
+                        v=np.array([-5.0, 0.1, 0.2 * i]), w=np.array([0.0, 150.0, 0.0]))
+            for i in range(n)]
+
+
+def test_a_truth_batch_round_trips_through_its_bytes_as_the_per_sample_states_do():
+    samples = flight()
+    msg = truth_batch_to_msg(samples, 'table')
+    assert msg.header.frame_id == 'table'
+    assert msg.header.stamp == to_time(samples[-1].t)        # the last sample's instant
+    back = truth_batch_from_msg(deserialize_message(serialize_message(msg), BallTruthBatch))
+    # every sample as the camera read it from its own BallState before: the stamp to the
+    # nanosecond, position and velocity exactly
+    singles = [truth_from_msg(truth_to_msg(s, 'table')) for s in samples]
+    np.testing.assert_array_equal(back.t, [s.t for s in singles])
+    np.testing.assert_array_equal(back.traj_id, [s.traj_id for s in samples])
+    assert list(back.traj_id) == [3] * 7 + [4] * 3
+    np.testing.assert_array_equal(back.p, [s.p for s in singles])
+    np.testing.assert_array_equal(back.v, [s.v for s in singles])
+    assert from_time(msg.header.stamp) == back.t[-1]
+
+
+def test_a_malformed_truth_batch_is_refused_by_field():
+    def bad(**fields):
+        msg = truth_batch_to_msg(flight(4), 'table')
+        for k, v in fields.items():
+            setattr(msg, k, v)
+        return msg
+    cases = [
+        (BallTruthBatch(), 'at least one'),
+        (bad(positions=[0.0] * 11), r'positions: 11 values for 4 samples \(expected 12\)'),
+        (bad(velocities=[0.0] * 3), 'velocities: 3 values for 4 samples'),
+        (bad(trajectory_id=[1, 1]), 'trajectory_id: 2 values for 4 samples'),
+        (bad(positions=[0.0] * 5 + [math.nan] + [0.0] * 6), 'positions is not finite'),
+        (bad(sample_times=[1.0, 1.001, math.inf, 1.003]), 'sample_times is not finite'),
+        (bad(sample_times=[1.0, 1.002, 1.001, 1.003]), 'back in time'),
+    ]
+    for msg, match in cases:
+        with pytest.raises(ValueError, match=match):
+            truth_batch_from_msg(msg)
+    with pytest.raises(ValueError, match='at least one'):
+        truth_batch_to_msg([], 'table')
 
 
 def test_a_default_goal_is_never_executed():
