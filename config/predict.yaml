@@ -18,8 +18,8 @@ predictor:
     max_stamp_jump: 1.0
     # a state that waited longer than this in the node's queue joins its flight without a
     # prediction: a node that fell behind catches up on the newest states [s]; 0 (off)
-    # predicts every state, as a replay faster than real time needs (0.03 on a robot:
-    # docs/BENCHMARKS.md, "The graph alone")
+    # predicts every state, as a replay faster than real time needs (0.03 on a robot, with
+    # executor single: docs/BENCHMARKS.md, "The graph alone")
     max_queue_lag: 0.0
     # a flight whose last states move slower than this gets no prediction [m/s]
     min_flight_speed: 0.5
@@ -33,3 +33,6 @@ predictor:
       max_speed: 40.0
     state_topic: ball/state
     prediction_topic: ball/prediction
+    # rclpy's EventsExecutor: less CPU per state (docs/LAUNCH.md, "The executor of a
+    # node"); it passes no message info, so max_queue_lag must stay 0 with it
+    executor: events

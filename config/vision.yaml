@@ -26,3 +26,6 @@ fusion:
       max_speed: 40.0
     velocity_window: 7
     frame_id: table
+    # rclpy's EventsExecutor: less CPU per detection (docs/LAUNCH.md, "The executor of
+    # a node"); the fusion runs on its detections' stamps (use_sim_time false)
+    executor: events

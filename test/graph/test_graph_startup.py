@@ -24,6 +24,13 @@ CASES = [
     ('pp_vision.detector_node', ['ball:=no_such_ball.yaml'], 'no_such_ball.yaml'),
     ('pp_vision.fusion_node', ['method:=best'], "method: 'best'"),
     ('pp_vision.fusion_node', ['rig:=rigs/no_such_rig.yaml'], 'no_such_rig.yaml'),
+    # the EventsExecutor runs no timer on the simulated clock
+    ('pp_vision.fusion_node', ['executor:=events', 'use_sim_time:=true'],
+     'use_sim_time is true'),
+    ('pp_vision.fusion_node', ['executor:=threads'], "'threads' is not one of single, events"),
+    # the queue lag needs the message info, which the EventsExecutor does not pass
+    ('pp_predict.predictor_node', ['executor:=events', 'max_queue_lag:=0.03'],
+     'max_queue_lag: 0.03 s needs the message info'),
     ('pp_predict.predictor_node', ['predictor:=no_such_predictor'], 'no_such_predictor'),
     ('pp_racket.planner_node', ['speed_mode:=fastest'], 'fastest'),
     # an identification file that is no racket model (a YAML file)

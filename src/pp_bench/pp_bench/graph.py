@@ -21,7 +21,10 @@ receives detections from its cameras does.
   it) minus the probe's receive time of its input (the instant's last detection, the
   state, the prediction of the same stamp): its own processing and queueing, plus the
   difference of the two deliveries.
-* **CPU** per node over the replay (user + system time, fraction of one core), and
+* **Executor**: every node on rclpy's EventsExecutor (`executor` events, as a graph on the
+  system clock may run), unless `--set NODE.executor=single`.
+* **CPU** per node over the replay (user + system time, fraction of one core), with this
+  process's own (`bench`: the replay and the probe share the machine with the graph), and
   **lost**: detections published but not received here (best effort), instants that two or
   more cameras saw with the ball and no fused state came for (`ball/state`); beside them
   ``states_not_predicted``: states from each flight's 10th on with no prediction of their
@@ -40,7 +43,8 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from pp_bench.e2e import cpu_since, cpu_start, latency_row, stamp_key, stats_ms
+from pp_bench.e2e import (cpu_seconds, cpu_since, cpu_start, latency_row, stamp_key,
+                          stats_ms)
 from pp_bench.load_run import rig_at
 from pp_bringup.graph_harness import GraphHarness
 from pp_bringup.launch import GraphOptions, load_graph
@@ -254,7 +258,9 @@ def figures(probe: Probe, sent: int, min_cameras: int = 2) -> Dict[str, object]:
     want = {k for ks in by_flight.values() for k in sorted(ks)[PREDICTION_FROM_STATE - 1:]}
     lost = {'ball/detections': max(0, sent - len(got['detection'])),
             'ball/state': len(expected - fused)}
-    return {'latency_ms': lat, 'node_ms': node, 'lost': lost,
+    # the predictor's own compute per prediction (its message's processing_time)
+    compute = stats_ms(np.array([m.processing_time for _, _, m in got['prediction']]))
+    return {'latency_ms': lat, 'node_ms': node, 'lost': lost, 'predictor_compute_ms': compute,
             'states_not_predicted': len(want - set(pred_rx)),
             'messages': {s: len(v) for s, v in got.items()}, 'detections_sent': sent,
             'instants_expected': len(expected),
@@ -269,6 +275,9 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
     overrides = parse_overrides(list(sets))
     for n in NODES:
         overrides.setdefault(n, {})['use_sim_time'] = False
+        # a robot's graph on the system clock: every node on the EventsExecutor unless
+        # `--set NODE.executor=single` (docs/LAUNCH.md, "The executor of a node")
+        overrides[n].setdefault('executor', 'events')
     specs = [s for s in load_graph(GRAPH, overrides, GraphOptions(rig=str(rig)))
              if s.name in NODES]
     with GraphHarness(log_dir, probe_name='bench_graph') as g:
@@ -287,6 +296,7 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
         spinner = threading.Thread(target=spin, daemon=True)
         spinner.start()
         cpu0 = cpu_start(g.group.procs)
+        own0 = (cpu_seconds(os.getpid()), time.monotonic())
         late: List[float] = []
         try:
             sent = replay(g, dets, late)
@@ -295,6 +305,8 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
             stop.set()
             spinner.join(timeout=5.0)
         cpu = cpu_since(g.group.procs, cpu0)
+        # this process: the replay and the probe, which share the machine with the graph
+        cpu['bench'] = (cpu_seconds(os.getpid()) - own0[0]) / (time.monotonic() - own0[1])
         codes = g.stop()
     out = figures(probe, sent)
     out.update(cpu=cpu, exit_codes=codes, replay_late_ms=stats_ms(np.array(late)))
@@ -338,6 +350,8 @@ def format_graph(res: Dict[str, object]) -> str:
             v = r['node_ms'][name]
             lines.append(f'| {row} | {name} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
                          f'{100 * r["cpu"].get(name, math.nan):.0f} |')
+    lines += [f'| {row} | bench (replay, probe) | - | - | '
+              f'{100 * r["cpu"].get("bench", math.nan):.0f} |' for row, r in res['rows'].items()]
     lines += ['', '| row | detections sent | lost: detections | states | states not '
               'predicted | OK goals | replay late p50 / p99 [ms] |',
               '|---|---|---|---|---|---|---|']

@@ -3,6 +3,8 @@ own time, losses) on known times, and a short replay of synthetic detections thr
 real fusion, predictor and planner processes."""
 
 import math
+
+import pytest
 from types import SimpleNamespace
 
 from pp_bench.graph import figures, format_graph, run_row, synthetic_detections
@@ -50,12 +52,17 @@ def test_figures_on_known_times():
     assert f['instants_expected'] == 2 and f['goals_ok'] == 1
 
 
-def test_a_short_replay_through_the_graph(tmp_path):
+#: every node of the row on rclpy's SingleThreadedExecutor (the row's default: events)
+SINGLE = ['fusion.executor=single', 'predictor.executor=single', 'planner.executor=single']
+
+
+@pytest.mark.parametrize('sets', [[], SINGLE], ids=['events', 'single'])
+def test_a_short_replay_through_the_graph(tmp_path, sets):
     rig = config_path('rigs/paper000.yaml')
     dets = synthetic_detections(rig, n_balls=2)
     assert {m.header.frame_id for m in dets} == {'cam_left_optical', 'cam_right_optical',
                                                  'cam_aux_optical'}
-    r = run_row(dets, rig, tmp_path)
+    r = run_row(dets, rig, tmp_path, sets)
     assert r['exit_codes'] == {'fusion': 0, 'predictor': 0, 'planner': 0}
     assert r['detections_sent'] == len(dets)
     # every instant two cameras saw was fused (the lost states are the graph's losses)
@@ -68,5 +75,9 @@ def test_a_short_replay_through_the_graph(tmp_path):
         v = r['latency_ms'][stage]
         assert v['n'] > 50 and 0.0 < v['p50'] <= v['p99'] <= v['max'] < 5000.0, (stage, v)
     assert math.isfinite(r['node_ms']['fusion']['p50']) and r['cpu']['fusion'] > 0.0
+    assert r['cpu']['bench'] > 0.0 and r['predictor_compute_ms']['n'] > 50
+    assert r['goals_ok'] >= 1, r
+    # the nodes' timers ran: the fusion's periodic report (every 5 s) is in its log
+    assert 'received ' in (tmp_path / 'fusion.log').read_text()
     text = format_graph({'rows': {'detections_169': r}})
     assert '| detections_169 | exposure -> state |' in text and '| fusion |' in text

@@ -12,11 +12,25 @@ from typing import Callable, Optional, Sequence
 import rclpy
 import rclpy.logging
 from rclpy.exceptions import ParameterException
+import rclpy.executors
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from pp_common.ros_params import descriptor
+
 #: set once SIGINT or SIGTERM arrived: a take it interrupts is no error then
 _interrupted = threading.Event()
+
+#: the node parameter `executor`: how `run_node` spins the node
+EXECUTOR_PARAMETER = 'executor'
+#: single: rclpy's SingleThreadedExecutor (a wait set rebuilt for every callback); events:
+#: rclpy.experimental.EventsExecutor (a C++ event queue: far less CPU per callback), whose
+#: timers run on the system or steady clock only, never on a simulated /clock
+#: (rclcpp#2457: its TimersManager has no ROS-time support), so it is refused with
+#: use_sim_time true: a node's timers would then never fire; and a subscription callback
+#: that takes the message info raises SystemError("null argument to internal routine")
+#: in its spin (rclpy 7.1, this build: measured), so a node needing the info must not use it
+EXECUTORS = ('single', 'events')
 
 
 class BadConfiguration(ValueError):
@@ -44,13 +58,65 @@ def start_up_checks(node: Node):
     block (where the node declares its parameters, reads its files and builds its core)
     is logged as one FATAL line under the node's name and becomes BadConfiguration (exit
     2 through `run_node`, which applies the same check to the whole building of the node,
-    so that an error outside a node's own block ends the same way)."""
+    so that an error outside a node's own block ends the same way). The node's `executor`
+    parameter is declared and checked first (:func:`declare_executor`)."""
     try:
+        declare_executor(node)
         yield
     except BadConfiguration:
         raise
     except START_UP_ERRORS as exc:
         raise _fatal(node.get_logger(), exc) from exc
+
+
+def declare_executor(node: Node) -> str:
+    """The node's `executor` parameter (declared here, read-only, unless declared
+    already): `single` or `events`. ValueError names a bad value, and `events` with
+    use_sim_time true (see EXECUTORS). A node that needs to know before it subscribes
+    (an EventsExecutor passes no message info) calls it in its start-up."""
+    if not node.has_parameter(EXECUTOR_PARAMETER):
+        node.declare_parameter(EXECUTOR_PARAMETER, EXECUTORS[0], descriptor(
+            'how the node is spun: single (rclpy SingleThreadedExecutor) or events '
+            '(rclpy.experimental.EventsExecutor: less CPU per callback; its timers run on '
+            'the system clock only, so use_sim_time must be false, and it passes no '
+            'message info to a callback)', read_only=True))
+    kind = node.get_parameter(EXECUTOR_PARAMETER).value
+    if kind not in EXECUTORS:
+        raise ValueError(f'parameter {EXECUTOR_PARAMETER}: {kind!r} is not one of '
+                         f'{", ".join(EXECUTORS)}')
+    if kind == 'events' and node.get_parameter('use_sim_time').value:
+        raise ValueError(f'parameter {EXECUTOR_PARAMETER}: events runs no timer on the '
+                         'simulated clock (use_sim_time is true; rclcpp#2457): use single')
+    return kind
+
+
+def make_executor(node: Node):
+    """The executor the node's `executor` parameter names (:func:`declare_executor`),
+    the node added."""
+    if declare_executor(node) == 'events':
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    else:
+        executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    return executor
+
+
+#: [s] the longest wait of one EventsExecutor.spin_once (a stop is noticed within it)
+EVENTS_WAIT = 0.5
+
+
+def spin(executor, node: Node) -> None:
+    """Spin ``executor`` until the node's context shuts down. An EventsExecutor is spun
+    by ``spin_once`` in a loop: its own ``spin()`` (rclpy 7.1, this build) busy-waits at a
+    full core and never runs a timer, while ``spin_once`` waits for events without CPU
+    and runs timers (measured; tested)."""
+    if isinstance(executor, rclpy.executors.Executor):
+        executor.spin()
+        return
+    context = node.context
+    while context.ok():
+        executor.spin_once(timeout_sec=EVENTS_WAIT)
 
 
 def _logger_name(make_node: Callable[[], Node]) -> str:
@@ -160,11 +226,13 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     """
     if not _prepared.is_set():
         prepare(args)
-    node = None
+    node = executor = None
     bad = False
     try:
         node = build_node(make_node)
-        rclpy.spin(node)
+        with start_up_checks(node):
+            executor = make_executor(node)
+        spin(executor, node)
     except BadConfiguration:
         bad = True             # the node has logged the one line saying why
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -176,6 +244,8 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
         # a second SIGINT/SIGTERM (a launcher's escalation, a parent's death signal after
         # its SIGINT) must not interrupt the clean-up (a bag being closed); SIGKILL remains
         _cleaning.set()
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

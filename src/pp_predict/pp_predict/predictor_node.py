@@ -52,7 +52,7 @@ import time
 from rclpy.node import Node
 
 from pp_common.ros_checked import checked_subscription
-from pp_common.ros_node import run_node, start_up_checks
+from pp_common.ros_node import declare_executor, run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
 from pp_common.ros_qos import STREAM_QOS
 from pp_msgs.msg import BallState, PredictedTrajectory
@@ -138,14 +138,25 @@ class PredictorNode(Node):
             on_decline=self._warn_decline, hit=hit)
         self.pub = self.create_publisher(PredictedTrajectory, g('prediction_topic').value,
                                          STREAM_QOS)
-        self.max_queue_lag = float(g('max_queue_lag').value)
+        # the message info (the queue lag) cannot come through an EventsExecutor
+        self.info = declare_executor(self) == 'single'
+        self.max_queue_lag = self._queue_lag(g('max_queue_lag').value)
         self.sub = checked_subscription(self, BallState, g('state_topic').value,
                                         self._on_state, STREAM_QOS, self._on_malformed,
-                                        with_info=True)
+                                        with_info=self.info)
         ValidatedParameters(self, self._validate, self._apply)
         self.create_timer(5.0, self._report)
         self.get_logger().info(f'predictor {name}: {self.sub.topic_name} -> '
                                f'{self.pub.topic_name}, hit policy {hit.policy.name}')
+
+    def _queue_lag(self, value) -> float:
+        """``max_queue_lag`` [s], checked: ValueError for a lag under the events executor,
+        which passes no message info to measure it by."""
+        if value > 0.0 and not self.info:
+            raise ValueError(f'parameter max_queue_lag: {value:g} s needs the message info, '
+                             'which the events executor does not pass: 0 with executor '
+                             'events')
+        return float(value)
 
     def _chooser(self, values) -> HitChooser:
         """The hit choice of parameter values (ValueError names a bad one)."""
@@ -160,7 +171,9 @@ class PredictorNode(Node):
         for p in params:
             if p.name == 'predictor':
                 change['predictor'] = p.value, make_predictor(p.value)
-            elif p.name in _CORE_PARAMS or p.name == 'max_queue_lag':
+            elif p.name == 'max_queue_lag':
+                change[p.name] = self._queue_lag(p.value)
+            elif p.name in _CORE_PARAMS:
                 change[p.name] = p.value
         if any(p.name in _HIT_PARAMS for p in params):
             values = {k: self.get_parameter(k).value for k in _HIT_PARAMS}
@@ -170,7 +183,7 @@ class PredictorNode(Node):
 
     def _apply(self, change):
         if 'max_queue_lag' in change:
-            self.max_queue_lag = float(change['max_queue_lag'])
+            self.max_queue_lag = change['max_queue_lag']
         for key in _CORE_PARAMS:
             if key in change:
                 setattr(self.core, key, change[key])
