@@ -125,7 +125,8 @@ def cmd_bench(args):
     if args.what == 'graph':
         from pp_bench.graph import bench_graph, format_graph
         res = bench_graph(rates=args.rates, bag=args.bag, log_dir=args.log_dir, sets=args.set,
-                          progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True))
+                          progress=lambda m: print(f'  {m}', file=sys.stderr, flush=True),
+                          images=not args.no_images)
         results.update(res)
         print(format_graph(res))
     if args.what == 'identification':
@@ -235,6 +236,9 @@ def add_bench_parser(sub):
     bench.add_argument('--rates', default=None,
                        help='graph: camera rates of the rows [Hz], comma-separated '
                             '(default 169,400)')
+    bench.add_argument('--no-images', action='store_true',
+                       help='graph: leave out the images row (bayer frames into the '
+                            'detector nodes)')
     bench.add_argument('--reps', type=int, default=2000,
                        help='msgs: timed serialize + deserialize round trips per message')
     bench.add_argument('--samples', type=int, default=120,

@@ -31,7 +31,15 @@ receives detections from its cameras does.
   stamp (the predictor's declines included: a ball past the hit volume, say).
 
 Rows: `detections_RATE` for each rate of `--rates` (default 169, the paper 000 rig, and
-400 as a stress row).
+400 as a stress row), and `images_169` (unless `--no-images`): two launcher flights
+rendered by the rig's three cameras before the run (640x512 `bayer_rggb8`, every frame
+at 169 fps, the ball-less ones between flights too: `rendered_frames`), published by
+the replay on `CAMERA/image_raw` (reliable, keep last 20, as the simulated cameras
+publish) into the image graph's three `pp_vision.detector_node` processes
+(`graphs/demo_images.yaml`) and on through fusion, predictor and planner. Its extra
+stage `detection` (exposure -> the detection's receipt here) and node `detector` (the
+detection's source time minus the time its instant's frames were out of the replay; CPU:
+the three detector processes together).
 """
 
 import math
@@ -64,6 +72,13 @@ LEAD_IN = 1.0
 TAIL = 1.5
 #: the first states of each flight a prediction is not counted missing for
 PREDICTION_FROM_STATE = 10
+#: the images row: the demo's image graph (detector nodes), its cameras' rate [Hz] and
+#: encoding, the flights rendered, the image queue (as the cameras publish, CAMERAS.md)
+IMAGE_GRAPH = 'graphs/demo_images.yaml'
+IMAGE_RATE = 169.0
+IMAGE_ENCODING = 'bayer_rggb8'
+IMAGE_BALLS = 2
+IMAGE_DEPTH = 20
 
 
 def session_bag(rate: float, balls: int = SESSION_BALLS, folder: Optional[Path] = None,
@@ -200,7 +215,17 @@ def replay(g: GraphHarness, dets: Sequence[object], late: Optional[list] = None)
     pub = g.publisher(BallDetection, 'ball/detections', best_effort(1000))
     groups: Dict[int, list] = {}
     for m in dets:
-        groups.setdefault(stamp_key(m.header.stamp), []).append(m)
+        groups.setdefault(stamp_key(m.header.stamp), []).append((pub, m))
+    return replay_groups(groups, late)
+
+
+def replay_groups(groups: Dict[int, list], late: Optional[list] = None,
+                  out: Optional[Dict[int, int]] = None) -> int:
+    """Publish each instant's (publisher, message) pairs (keyed by their stamp [ns]) when
+    the system clock reaches it, the first `LEAD_IN` from now, the others at the recorded
+    intervals, each stamped with that time; returns how many. ``late`` gets each
+    instant's publishing delay after its time [s]; ``out`` maps each new stamp [ns] to
+    the system time its last message was out [ns]."""
     keys = sorted(groups)
     t0_ns = time.time_ns() + int(LEAD_IN * 1e9)
     sent = 0
@@ -211,20 +236,32 @@ def replay(g: GraphHarness, dets: Sequence[object], late: Optional[list] = None)
             if left <= 0.0:
                 break
             time.sleep(left - 0.0005 if left > 0.001 else 0.0)
-        for m in groups[k]:
+        for pub, m in groups[k]:
             m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
             pub.publish(m)
             sent += 1
+        done = time.time_ns()
         if late is not None:
-            late.append((time.time_ns() - ns) * 1e-9)
+            late.append((done - ns) * 1e-9)
+        if out is not None:
+            out[ns] = done
     return sent
 
 
-def figures(probe: Probe, sent: int, min_cameras: int = 2) -> Dict[str, object]:
-    """The row's latency, node time and losses (module doc)."""
+def figures(probe: Probe, sent: int, min_cameras: int = 2,
+            images_out: Optional[Dict[int, int]] = None) -> Dict[str, object]:
+    """The row's latency, node time and losses (module doc). ``images_out``: an images
+    row's time each instant's frames were out [ns] by stamp, for the detectors' stage."""
     from pp_msgs.msg import StrikeGoal
     got = probe.got
     lat = {}
+    node = {}
+    if images_out is not None:
+        lat['detection'] = stats_ms(np.array(
+            [(rx - stamp_key(m.header.stamp)) * 1e-9 for rx, _, m in got['detection']]))
+        node['detector'] = stats_ms(np.array(
+            [(src - images_out[stamp_key(m.header.stamp)]) * 1e-9
+             for _, src, m in got['detection'] if stamp_key(m.header.stamp) in images_out]))
     for stage in ('state', 'prediction', 'goal'):
         x = [(rx - stamp_key(m.header.stamp)) * 1e-9 for rx, _, m in got[stage]
              if stage != 'goal' or m.status == StrikeGoal.STATUS_OK]
@@ -242,7 +279,6 @@ def figures(probe: Probe, sent: int, min_cameras: int = 2) -> Dict[str, object]:
     pred_rx = {}
     for rx, _, m in got['prediction']:
         pred_rx.setdefault(stamp_key(m.header.stamp), rx)
-    node = {}
     for name, stage, before in (('fusion', 'state', last_det),
                                 ('predictor', 'prediction', state_rx),
                                 ('planner', 'goal', pred_rx)):
@@ -268,18 +304,24 @@ def figures(probe: Probe, sent: int, min_cameras: int = 2) -> Dict[str, object]:
 
 
 def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
-            sets: Sequence[str] = ()) -> Dict[str, object]:
-    """Replay the detections into the graph; the row's figures. ``sets``: parameter
-    overrides `node.param=value` (as `pp launch --set`)."""
+            sets: Sequence[str] = (), frames: Optional[Sequence[tuple]] = None
+            ) -> Dict[str, object]:
+    """Replay the detections into the graph, or with ``frames`` (:func:`rendered_frames`)
+    the images into the image graph's detector nodes; the row's figures. ``sets``:
+    parameter overrides `node.param=value` (as `pp launch --set`)."""
     from pp_bringup.launch import parse_overrides
+    from pp_vision.rig import load_rig
     overrides = parse_overrides(list(sets))
-    for n in NODES:
+    cameras = list(load_rig(rig).cameras)
+    detectors = [f'{c}_detector' for c in cameras] if frames is not None else []
+    for n in list(NODES) + detectors:
         overrides.setdefault(n, {})['use_sim_time'] = False
         # a robot's graph on the system clock: every node on the EventsExecutor unless
         # `--set NODE.executor=single` (docs/LAUNCH.md, "The executor of a node")
         overrides[n].setdefault('executor', 'events')
-    specs = [s for s in load_graph(GRAPH, overrides, GraphOptions(rig=str(rig)))
-             if s.name in NODES]
+    graph = GRAPH if frames is None else IMAGE_GRAPH
+    specs = [s for s in load_graph(graph, overrides, GraphOptions(rig=str(rig)))
+             if s.name in NODES or s.name in detectors]
     with GraphHarness(log_dir, probe_name='bench_graph') as g:
         probe = Probe(g)
         for s in specs:
@@ -288,6 +330,17 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
                    'the fusion node on ball/detections', 60.0)
         for topic in ('ball/state', 'ball/prediction', 'strike_goal'):
             g.wait_for_publishers(topic, 1, timeout=60.0)
+        groups: Dict[int, list] = {}
+        if frames is not None:
+            from sensor_msgs.msg import Image
+            pubs = {c: g.publisher(Image, f'{c}/image_raw', reliable(IMAGE_DEPTH))
+                    for c in cameras}
+            for c in cameras:
+                g.wait_for(lambda c=c: pubs[c].get_subscription_count() >= 1,
+                           f'the detector node on {c}/image_raw', 60.0)
+            g.wait_for_publishers('ball/detections', len(cameras), timeout=60.0)
+            for k, c, m in frames:
+                groups.setdefault(k, []).append((pubs[c], m))
         stop = threading.Event()
 
         def spin():
@@ -298,8 +351,10 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
         cpu0 = cpu_start(g.group.procs)
         own0 = (cpu_seconds(os.getpid()), time.monotonic())
         late: List[float] = []
+        images_out: Optional[Dict[int, int]] = {} if frames is not None else None
         try:
-            sent = replay(g, dets, late)
+            sent = (replay(g, dets, late) if frames is None
+                    else replay_groups(groups, late, images_out))
             time.sleep(TAIL)
         finally:
             stop.set()
@@ -308,14 +363,62 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
         # this process: the replay and the probe, which share the machine with the graph
         cpu['bench'] = (cpu_seconds(os.getpid()) - own0[0]) / (time.monotonic() - own0[1])
         codes = g.stop()
-    out = figures(probe, sent)
+    out = figures(probe, sent, images_out=images_out)
+    if detectors:
+        cpu['detector'] = sum(cpu[d] for d in detectors)   # the three together
     out.update(cpu=cpu, exit_codes=codes, replay_late_ms=stats_ms(np.array(late)))
     return out
 
 
+def rendered_frames(rig_path, n_balls: int = IMAGE_BALLS, seed: int = 7,
+                    scale: float = 0.5, encoding: str = IMAGE_ENCODING) -> List[tuple]:
+    """(stamp [ns], camera name, sensor_msgs/Image) of launcher flights (0.5 s apart) as
+    every camera of a rig renders them (pp_sim.camera_sim.SimCamera, no detector, the
+    demo's 640x512 at ``scale`` 0.5 and its frame rate), in ``encoding``: the frames a
+    camera driver would publish, every frame of the session, the ball-less ones between
+    flights included. Rendered once, before the replay."""
+    from pp_sim.camera_sim import SimCamera
+    from pp_sim.launcher import Launcher, LauncherConfig
+    from pp_sim.render import RenderConfig
+    from pp_vision.adapters import bgr_to_image_msg
+    from pp_vision.rig import load_rig
+    rig = load_rig(rig_path)
+    launcher = Launcher(LauncherConfig(), seed=seed)
+    flights, t0 = [], 1.0
+    for i in range(n_balls):
+        serve = launcher.serve()
+        tr = serve.trajectory
+        ts = np.arange(tr.t[0], tr.t[-1], 0.001)
+        states = [tr.state_at(float(t), serve.ball) for t in ts]
+        flights.append((i + 1, t0 + ts - tr.t[0], [st[0] for st in states],
+                        [st[1] for st in states]))
+        t0 += float(tr.t[-1] - tr.t[0]) + 0.5
+    out = []
+    for number, (name, cam) in enumerate(rig.cameras.items()):
+        sim = SimCamera(cam, RenderConfig(scale=scale), None, seed=number)
+        sim.skip_to(1.0)
+        wall = 0.0
+        for tid, times, ps, vs in flights:
+            # the gap before the flight: ball-less frames (the truth quiet for long)
+            wall += 10.0 * sim.truth_quiet
+            for frame in sim.advance(float(times[0]), max_frames=10 ** 6, wall=wall):
+                out.append(_frame_message(frame, name, sim, encoding, bgr_to_image_msg))
+            for t, p, v in zip(times, ps, vs):
+                sim.add_truth(float(t), tid, p, v, wall=wall)
+            for frame in sim.advance(float(times[-1]), max_frames=10 ** 6, wall=wall):
+                out.append(_frame_message(frame, name, sim, encoding, bgr_to_image_msg))
+    return out
+
+
+def _frame_message(frame, name, sim, encoding, to_msg) -> tuple:
+    from builtin_interfaces.msg import Time
+    ns = int(round(frame.stamp * 1e9))
+    return ns, name, to_msg(frame.truth.image, Time(), sim.camera.frame_id, encoding)
+
+
 def bench_graph(rates: Sequence[float] = RATES, bag: Optional[str] = None,
                 log_dir: Optional[str] = None, progress=None,
-                sets: Sequence[str] = ()) -> Dict[str, object]:
+                sets: Sequence[str] = (), images: bool = True) -> Dict[str, object]:
     """The rows (module doc) as a JSON-ready dict: ``{"rows": {ROW: {...}}}``."""
     import tempfile
     log = Path(log_dir or tempfile.mkdtemp(prefix='pp-bench-graph-'))
@@ -332,6 +435,15 @@ def bench_graph(rates: Sequence[float] = RATES, bag: Optional[str] = None,
         r = run_row(dets, rig, log / row, sets)
         r['bag'] = str(source)
         out['rows'][row] = r
+    if images:
+        row = f'images_{IMAGE_RATE:g}'
+        rig = rig_at(IMAGE_RATE, log)
+        if progress:
+            progress(f'{row}: rendering {IMAGE_BALLS} flights ({IMAGE_ENCODING})')
+        frames = rendered_frames(rig)
+        if progress:
+            progress(f'{row}: replaying {len(frames)} frames into the detector nodes')
+        out['rows'][row] = run_row([], rig, log / row, sets, frames)
     out['cpu_count'] = os.cpu_count()
     return out
 
@@ -346,7 +458,7 @@ def format_graph(res: Dict[str, object]) -> str:
     lines += ['', '| row | node | own time p50 [ms] | p99 [ms] | CPU [% of a core] |',
               '|---|---|---|---|---|']
     for row, r in res['rows'].items():
-        for name in NODES:
+        for name in r['node_ms']:           # the detectors first on an images row
             v = r['node_ms'][name]
             lines.append(f'| {row} | {name} | {v["p50"]:.2f} | {v["p99"]:.2f} | '
                          f'{100 * r["cpu"].get(name, math.nan):.0f} |')

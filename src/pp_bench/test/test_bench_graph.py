@@ -4,10 +4,12 @@ real fusion, predictor and planner processes."""
 
 import math
 
+import numpy as np
 import pytest
 from types import SimpleNamespace
 
-from pp_bench.graph import figures, format_graph, run_row, synthetic_detections
+from pp_bench.graph import (figures, format_graph, rendered_frames, run_row,
+                            synthetic_detections)
 from pp_common.config import config_path
 from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, StrikeGoal
 
@@ -81,3 +83,39 @@ def test_a_short_replay_through_the_graph(tmp_path, sets):
     assert 'received ' in (tmp_path / 'fusion.log').read_text()
     text = format_graph({'rows': {'detections_169': r}})
     assert '| detections_169 | exposure -> state |' in text and '| fusion |' in text
+
+
+def test_rendered_frames_are_every_cameras_frames_at_one_instant():
+    rig = config_path('rigs/paper000.yaml')
+    frames = rendered_frames(rig, n_balls=1)
+    by_cam = {}
+    for ns, cam, msg in frames:
+        by_cam.setdefault(cam, []).append(ns)
+        assert msg.encoding == 'bayer_rggb8' and (msg.width, msg.height) == (640, 512)
+        assert len(msg.data) == 640 * 512 and msg.header.frame_id == f'{cam}_optical'
+    assert set(by_cam) == {'cam_left', 'cam_right', 'cam_aux'}
+    stamps = by_cam['cam_left']
+    assert all(by_cam[c] == stamps for c in by_cam)        # one exposure instant each
+    assert len(stamps) > 100
+    assert np.allclose(np.diff(stamps) * 1e-9, 1.0 / 169.0, atol=2e-9)
+
+
+def test_an_images_row_through_the_detector_nodes(tmp_path):
+    rig = config_path('rigs/paper000.yaml')
+    frames = rendered_frames(rig, n_balls=1)
+    r = run_row([], rig, tmp_path, frames=frames)
+    assert r['exit_codes'] == {'cam_left_detector': 0, 'cam_right_detector': 0,
+                               'cam_aux_detector': 0, 'fusion': 0, 'predictor': 0,
+                               'planner': 0}, r['exit_codes']
+    assert r['detections_sent'] == len(frames)
+    # the frames detected (a detection each, found or not; a detector behind its keep-last
+    # queue loses frames: the benchmark's figure, not this test's) and the ball fused
+    assert r['messages']['detection'] >= 0.5 * len(frames), r['messages']
+    assert r['lost']['ball/detections'] == len(frames) - r['messages']['detection']
+    assert r['instants_expected'] > 50 and r['messages']['state'] > 50, r
+    for stage in ('detection', 'state', 'prediction'):
+        v = r['latency_ms'][stage]
+        assert v['n'] > 50 and 0.0 < v['p50'] <= v['p99'] < 5000.0, (stage, v)
+    assert r['node_ms']['detector']['n'] > 100 and r['cpu']['detector'] > 0.0
+    text = format_graph({'rows': {'images_169': r}})
+    assert '| images_169 | exposure -> detection |' in text and '| detector |' in text
