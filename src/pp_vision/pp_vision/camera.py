@@ -345,6 +345,46 @@ class CameraModel:
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         return self.center, d @ self.R_cam_from_table
 
+    def ray_one(self, u: float, v: float) -> Tuple[np.ndarray, np.ndarray]:
+        """:meth:`ray` of one pixel (u, v) in plain floats: the camera centre (3,) [m] and
+        the unit direction (3,), the same numbers as ``ray`` (to rounding) at a tenth of
+        its cost (numpy's per-call overhead dominates a single point; the fusion node
+        back-projects one detection per camera and instant)."""
+        K = self.K
+        fx, skew, cx, fy, cy = (float(K[0, 0]), float(K[0, 1]), float(K[0, 2]),
+                                float(K[1, 1]), float(K[1, 2]))
+        ty = (v - cy) / fy
+        tx = (u - cx - skew * ty) / fx
+        x, y = tx, ty
+        k1, k2, p1, p2, k3 = (float(c) for c in self.dist)
+        if k1 or k2 or p1 or p2 or k3:
+            for _ in range(3):          # OpenCV's fixed-point start, as undistort_normalized
+                r2 = x * x + y * y
+                icdist = 1.0 / (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+                dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x ** 2)
+                dy = p1 * (r2 + 2.0 * y ** 2) + 2.0 * p2 * x * y
+                x, y = (tx - dx) * icdist, (ty - dy) * icdist
+            for _ in range(_NEWTON_ITERATIONS):
+                r2 = x * x + y * y
+                radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+                rx = tx - (x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x))
+                ry = ty - (y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y)
+                if max(abs(rx), abs(ry)) < _NEWTON_TOLERANCE:
+                    break
+                dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+                a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
+                b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
+                d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
+                det = a * d - b * b
+                if abs(det) < 1e-12:
+                    det = 1e-12
+                x, y = x + (d * rx - b * ry) / det, y + (a * ry - b * rx) / det
+        n = math.sqrt(x * x + y * y + 1.0)
+        dxn, dyn, dzn = x / n, y / n, 1.0 / n
+        R = self.R_cam_from_table.tolist()
+        direction = np.array([dxn * R[0][j] + dyn * R[1][j] + dzn * R[2][j] for j in range(3)])
+        return self.center, direction
+
     def apparent_radius(self, points_table: np.ndarray,
                         radius: float = BALL_RADIUS) -> np.ndarray:
         """Equal-area radius [px] of the image of a sphere of ``radius`` [m] at each point.

@@ -338,10 +338,8 @@ class Triangulator:
         uv = self._check(observations)
         if len(uv) < self.config.min_cameras:
             return None
-        rays = {}
-        for n, pix in uv.items():
-            origin, d = self.rig.cameras[n].ray(pix[None, :])
-            rays[n] = (origin, d[0])
+        rays = {n: self.rig.cameras[n].ray_one(float(pix[0]), float(pix[1]))
+                for n, pix in uv.items()}
         return self._fuse(uv, rays)
 
     def triangulate_batch(self, pixels: Mapping[str, np.ndarray]) -> List[Optional[FusedPoint]]:

@@ -174,3 +174,18 @@ def test_validation_names_field(field, value, match):
     kwargs[field] = value
     with pytest.raises(ValueError, match=match):
         CameraModel(**kwargs)
+
+
+def test_ray_one_is_ray_for_one_pixel():
+    """The fusion's single-pixel back-projection (plain floats) gives ray's numbers."""
+    from pp_common.config import config_path
+    from pp_vision.rig import load_rig
+    rng = np.random.default_rng(4)
+    for cam in load_rig(config_path('rigs/paper000.yaml')).cameras.values():
+        uv = rng.uniform([0.0, 0.0], [cam.width, cam.height], (200, 2))
+        center, dirs = cam.ray(uv)
+        for (u, v), d in zip(uv, dirs):
+            c1, d1 = cam.ray_one(float(u), float(v))
+            assert np.allclose(c1, center, rtol=0.0, atol=1e-12)
+            assert np.allclose(d1, d, rtol=0.0, atol=1e-12)
+            assert abs(np.linalg.norm(d1) - 1.0) < 1e-12
