@@ -411,9 +411,10 @@ def rendered_frames(rig_path, n_balls: int = IMAGE_BALLS, seed: int = 7,
 
 
 def _frame_message(frame, name, sim, encoding, to_msg) -> tuple:
-    from builtin_interfaces.msg import Time
+    from pp_common.stamps import to_time
     ns = int(round(frame.stamp * 1e9))
-    return ns, name, to_msg(frame.truth.image, Time(), sim.camera.frame_id, encoding)
+    return ns, name, to_msg(frame.truth.image, to_time(frame.stamp), sim.camera.frame_id,
+                            encoding)
 
 
 def bench_graph(rates: Sequence[float] = RATES, bag: Optional[str] = None,
