@@ -7,6 +7,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from pp_common.config import config_path
+from pp_common.stamps import time_from_ns
 from pp_bringup.processes import NodeDied, NodeSpec
 from pp_bringup.graph_harness import GraphHarness
 from pp_msgs.msg import BallDetection
@@ -20,7 +21,7 @@ QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 def image_msg(img, encoding, stamp_ns, frame_id='cam_left_optical'):
     msg = Image(height=img.shape[0], width=img.shape[1], encoding=encoding)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10 ** 9)
+    msg.header.stamp = time_from_ns(stamp_ns)
     msg.header.frame_id = frame_id
     msg.step = img.shape[1] * (1 if img.ndim == 2 else 3)
     msg.data = np.ascontiguousarray(img).tobytes()

@@ -33,7 +33,7 @@ from pp_bringup.demo_report import published_detections
 from pp_bringup.launch import load_graph, parse_overrides
 from pp_bringup.graph_harness import GraphHarness
 from pp_common.ros_qos import best_effort, reliable
-from pp_common.stamps import from_time
+from pp_common.stamps import from_time, to_ns
 from pp_msgs.msg import RefereeResult, StrikeGoal
 
 PATHS = {'in_camera': 'graphs/demo.yaml', 'images': 'graphs/demo_images.yaml'}
@@ -89,11 +89,6 @@ class TimedProbe:
         return np.array(out)
 
 
-def stamp_key(stamp) -> int:
-    """A builtin Time as integer nanoseconds (exact, unlike seconds as a double)."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
 def hops(probe: 'TimedProbe') -> Dict[str, np.ndarray]:
     """Per-hop latency [s] on the probe's steady clock, independent of world time: a fused
     state after the last detection of its instant, a prediction after the state it was
@@ -101,19 +96,19 @@ def hops(probe: 'TimedProbe') -> Dict[str, np.ndarray]:
     last_det: Dict[int, float] = {}
     for wall, m in probe.got['detection']:
         if m.found:
-            k = stamp_key(m.header.stamp)
+            k = to_ns(m.header.stamp)
             last_det[k] = max(last_det.get(k, wall), wall)
     first = {}
     for stage in ('state', 'prediction'):
         first[stage] = {}
         for wall, m in probe.got[stage]:
-            first[stage].setdefault(stamp_key(m.header.stamp), wall)
+            first[stage].setdefault(to_ns(m.header.stamp), wall)
     out = {}
     for name, stage, before in [('detection->state', 'state', last_det),
                                 ('state->prediction', 'prediction', first['state']),
                                 ('prediction->goal', 'goal', first['prediction'])]:
-        x = [wall - before[stamp_key(m.header.stamp)] for wall, m in probe.got[stage]
-             if stamp_key(m.header.stamp) in before
+        x = [wall - before[to_ns(m.header.stamp)] for wall, m in probe.got[stage]
+             if to_ns(m.header.stamp) in before
              and (stage != 'goal' or m.status == StrikeGoal.STATUS_OK)]
         out[name] = np.array(x)
     return out
@@ -131,8 +126,8 @@ def _lost_states(probe: TimedProbe, min_cameras: int) -> Dict[str, int]:
     found: Dict[int, set] = {}
     for _, m in probe.got['detection']:
         if m.found:
-            found.setdefault(stamp_key(m.header.stamp), set()).add(m.header.frame_id)
-    fused = {stamp_key(m.header.stamp) for _, m in probe.got['state']}
+            found.setdefault(to_ns(m.header.stamp), set()).add(m.header.frame_id)
+    fused = {to_ns(m.header.stamp) for _, m in probe.got['state']}
     expected = {k for k, cams in found.items() if len(cams) >= min_cameras}
     return {'expected': len(expected), 'fused': len(expected & fused),
             'lost': len(expected - fused)}

@@ -51,14 +51,14 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from pp_bench.e2e import (cpu_seconds, cpu_since, cpu_start, latency_row, stamp_key,
-                          stats_ms)
+from pp_bench.e2e import cpu_seconds, cpu_since, cpu_start, latency_row, stats_ms
 from pp_bench.load_run import rig_at
 from pp_bringup.graph_harness import GraphHarness
 from pp_bringup.launch import GraphOptions, load_graph
 from pp_bringup.paths import repo_root
 from pp_bringup.processes import NodeSpec
 from pp_common.ros_qos import best_effort, reliable
+from pp_common.stamps import time_from_ns, to_ns
 
 GRAPH = 'graphs/demo.yaml'
 #: the nodes of the graph measured
@@ -152,13 +152,12 @@ def synthetic_detections(rig_path, n_balls: int = 2, rate: float = 169.0,
                     (u, v))) and 0 <= u < cam.width and 0 <= v < cam.height))
                 if m.found:
                     m.u, m.v, m.radius, m.score = float(u), float(v), 5.0, 1.0
-                ns = int(round((t0 + t - tr.t[0]) * 1e9))
-                m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+                m.header.stamp = time_from_ns(int(round((t0 + t - tr.t[0]) * 1e9)))
                 m.header.frame_id = cam.frame_id
                 out.append(m)
         frame += len(times)
         t0 += float(tr.t[-1] - tr.t[0]) + 0.5
-    return sorted(out, key=lambda m: stamp_key(m.header.stamp))
+    return sorted(out, key=lambda m: to_ns(m.header.stamp))
 
 
 def load_detections(bag) -> List[object]:
@@ -174,7 +173,7 @@ def load_detections(bag) -> List[object]:
             close()
     if not msgs:
         raise ValueError(f'{bag}: no ball/detections in the bag')
-    return sorted(msgs, key=lambda m: stamp_key(m.header.stamp))
+    return sorted(msgs, key=lambda m: to_ns(m.header.stamp))
 
 
 class Probe:
@@ -208,17 +207,6 @@ class Probe:
         return self._got
 
 
-def replay(g: GraphHarness, dets: Sequence[object], late: Optional[list] = None) -> int:
-    """Publish the detections at their instants' timing (module doc); returns how many.
-    ``late`` gets each instant's publishing delay after its time [s] (the replay's own)."""
-    from pp_msgs.msg import BallDetection
-    pub = g.publisher(BallDetection, 'ball/detections', best_effort(1000))
-    groups: Dict[int, list] = {}
-    for m in dets:
-        groups.setdefault(stamp_key(m.header.stamp), []).append((pub, m))
-    return replay_groups(groups, late)
-
-
 def replay_groups(groups: Dict[int, list], late: Optional[list] = None,
                   out: Optional[Dict[int, int]] = None) -> int:
     """Publish each instant's (publisher, message) pairs (keyed by their stamp [ns]) when
@@ -237,7 +225,7 @@ def replay_groups(groups: Dict[int, list], late: Optional[list] = None,
                 break
             time.sleep(left - 0.0005 if left > 0.001 else 0.0)
         for pub, m in groups[k]:
-            m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            m.header.stamp = time_from_ns(ns)
             pub.publish(m)
             sent += 1
         done = time.time_ns()
@@ -258,39 +246,39 @@ def figures(probe: Probe, sent: int, min_cameras: int = 2,
     node = {}
     if images_out is not None:
         lat['detection'] = stats_ms(np.array(
-            [(rx - stamp_key(m.header.stamp)) * 1e-9 for rx, _, m in got['detection']]))
+            [(rx - to_ns(m.header.stamp)) * 1e-9 for rx, _, m in got['detection']]))
         node['detector'] = stats_ms(np.array(
-            [(src - images_out[stamp_key(m.header.stamp)]) * 1e-9
-             for _, src, m in got['detection'] if stamp_key(m.header.stamp) in images_out]))
+            [(src - images_out[to_ns(m.header.stamp)]) * 1e-9
+             for _, src, m in got['detection'] if to_ns(m.header.stamp) in images_out]))
     for stage in ('state', 'prediction', 'goal'):
-        x = [(rx - stamp_key(m.header.stamp)) * 1e-9 for rx, _, m in got[stage]
+        x = [(rx - to_ns(m.header.stamp)) * 1e-9 for rx, _, m in got[stage]
              if stage != 'goal' or m.status == StrikeGoal.STATUS_OK]
         lat[stage] = stats_ms(np.array(x))
     last_det: Dict[int, int] = {}
     cams: Dict[int, set] = {}
     for rx, _, m in got['detection']:
         if m.found:
-            k = stamp_key(m.header.stamp)
+            k = to_ns(m.header.stamp)
             last_det[k] = max(last_det.get(k, rx), rx)
             cams.setdefault(k, set()).add(m.header.frame_id)
     state_rx = {}
     for rx, _, m in got['state']:
-        state_rx.setdefault(stamp_key(m.header.stamp), rx)
+        state_rx.setdefault(to_ns(m.header.stamp), rx)
     pred_rx = {}
     for rx, _, m in got['prediction']:
-        pred_rx.setdefault(stamp_key(m.header.stamp), rx)
+        pred_rx.setdefault(to_ns(m.header.stamp), rx)
     for name, stage, before in (('fusion', 'state', last_det),
                                 ('predictor', 'prediction', state_rx),
                                 ('planner', 'goal', pred_rx)):
-        x = [(src - before[stamp_key(m.header.stamp)]) * 1e-9 for _, src, m in got[stage]
-             if stamp_key(m.header.stamp) in before
+        x = [(src - before[to_ns(m.header.stamp)]) * 1e-9 for _, src, m in got[stage]
+             if to_ns(m.header.stamp) in before
              and (stage != 'goal' or m.status == StrikeGoal.STATUS_OK)]
         node[name] = stats_ms(np.array(x))
     expected = {k for k, c in cams.items() if len(c) >= min_cameras}
     fused = set(state_rx)
     by_flight: Dict[int, List[int]] = {}
     for _, _, m in got['state']:
-        by_flight.setdefault(int(m.trajectory_id), []).append(stamp_key(m.header.stamp))
+        by_flight.setdefault(int(m.trajectory_id), []).append(to_ns(m.header.stamp))
     want = {k for ks in by_flight.values() for k in sorted(ks)[PREDICTION_FROM_STATE - 1:]}
     lost = {'ball/detections': max(0, sent - len(got['detection'])),
             'ball/state': len(expected - fused)}
@@ -330,8 +318,11 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
                    'the fusion node on ball/detections', 60.0)
         for topic in ('ball/state', 'ball/prediction', 'strike_goal'):
             g.wait_for_publishers(topic, 1, timeout=60.0)
-        groups: Dict[int, list] = {}
-        if frames is not None:
+        if frames is None:
+            from pp_msgs.msg import BallDetection
+            pub = g.publisher(BallDetection, 'ball/detections', best_effort(1000))
+            items = [(to_ns(m.header.stamp), pub, m) for m in dets]
+        else:
             from sensor_msgs.msg import Image
             pubs = {c: g.publisher(Image, f'{c}/image_raw', reliable(IMAGE_DEPTH))
                     for c in cameras}
@@ -339,8 +330,10 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
                 g.wait_for(lambda c=c: pubs[c].get_subscription_count() >= 1,
                            f'the detector node on {c}/image_raw', 60.0)
             g.wait_for_publishers('ball/detections', len(cameras), timeout=60.0)
-            for k, c, m in frames:
-                groups.setdefault(k, []).append((pubs[c], m))
+            items = [(k, pubs[c], m) for k, c, m in frames]
+        groups: Dict[int, list] = {}        # each instant's (publisher, message) pairs
+        for k, pub, m in items:
+            groups.setdefault(k, []).append((pub, m))
         stop = threading.Event()
 
         def spin():
@@ -351,10 +344,9 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
         cpu0 = cpu_start(g.group.procs)
         own0 = (cpu_seconds(os.getpid()), time.monotonic())
         late: List[float] = []
-        images_out: Optional[Dict[int, int]] = {} if frames is not None else None
+        out_ns: Dict[int, int] = {}
         try:
-            sent = (replay(g, dets, late) if frames is None
-                    else replay_groups(groups, late, images_out))
+            sent = replay_groups(groups, late, out_ns)
             time.sleep(TAIL)
         finally:
             stop.set()
@@ -363,7 +355,7 @@ def run_row(dets: Sequence[object], rig: Path, log_dir: Path,
         # this process: the replay and the probe, which share the machine with the graph
         cpu['bench'] = (cpu_seconds(os.getpid()) - own0[0]) / (time.monotonic() - own0[1])
         codes = g.stop()
-    out = figures(probe, sent, images_out=images_out)
+    out = figures(probe, sent, images_out=out_ns if frames is not None else None)
     if detectors:
         cpu['detector'] = sum(cpu[d] for d in detectors)   # the three together
     out.update(cpu=cpu, exit_codes=codes, replay_late_ms=stats_ms(np.array(late)))
@@ -377,9 +369,11 @@ def rendered_frames(rig_path, n_balls: int = IMAGE_BALLS, seed: int = 7,
     demo's 640x512 at ``scale`` 0.5 and its frame rate), in ``encoding``: the frames a
     camera driver would publish, every frame of the session, the ball-less ones between
     flights included. Rendered once, before the replay."""
+    from pp_common.stamps import to_time
     from pp_sim.camera_sim import SimCamera
     from pp_sim.launcher import Launcher, LauncherConfig
     from pp_sim.render import RenderConfig
+    from pp_sim.truth_batch import TruthBatch
     from pp_vision.adapters import bgr_to_image_msg
     from pp_vision.rig import load_rig
     rig = load_rig(rig_path)
@@ -390,31 +384,28 @@ def rendered_frames(rig_path, n_balls: int = IMAGE_BALLS, seed: int = 7,
         tr = serve.trajectory
         ts = np.arange(tr.t[0], tr.t[-1], 0.001)
         states = [tr.state_at(float(t), serve.ball) for t in ts]
-        flights.append((i + 1, t0 + ts - tr.t[0], [st[0] for st in states],
-                        [st[1] for st in states]))
+        flights.append(TruthBatch(t=t0 + ts - tr.t[0], traj_id=np.full(len(ts), i + 1),
+                                  p=[st[0] for st in states], v=[st[1] for st in states]))
         t0 += float(tr.t[-1] - tr.t[0]) + 0.5
     out = []
     for number, (name, cam) in enumerate(rig.cameras.items()):
         sim = SimCamera(cam, RenderConfig(scale=scale), None, seed=number)
         sim.skip_to(1.0)
         wall = 0.0
-        for tid, times, ps, vs in flights:
+
+        def messages(now: float):
+            """The frames exposed by world time `now`, as (stamp [ns], camera, Image)."""
+            for frame in sim.advance(now, max_frames=10 ** 6, wall=wall):
+                stamp = to_time(frame.stamp)
+                out.append((to_ns(stamp), name, bgr_to_image_msg(
+                    frame.truth.image, stamp, sim.camera.frame_id, encoding)))
+        for flight in flights:
             # the gap before the flight: ball-less frames (the truth quiet for long)
             wall += 10.0 * sim.truth_quiet
-            for frame in sim.advance(float(times[0]), max_frames=10 ** 6, wall=wall):
-                out.append(_frame_message(frame, name, sim, encoding, bgr_to_image_msg))
-            for t, p, v in zip(times, ps, vs):
-                sim.add_truth(float(t), tid, p, v, wall=wall)
-            for frame in sim.advance(float(times[-1]), max_frames=10 ** 6, wall=wall):
-                out.append(_frame_message(frame, name, sim, encoding, bgr_to_image_msg))
+            messages(float(flight.t[0]))
+            sim.add_truth_batch(flight, wall=wall)
+            messages(float(flight.t[-1]))
     return out
-
-
-def _frame_message(frame, name, sim, encoding, to_msg) -> tuple:
-    from pp_common.stamps import to_time
-    ns = int(round(frame.stamp * 1e9))
-    return ns, name, to_msg(frame.truth.image, to_time(frame.stamp), sim.camera.frame_id,
-                            encoding)
 
 
 def bench_graph(rates: Sequence[float] = RATES, bag: Optional[str] = None,

@@ -11,13 +11,14 @@ from types import SimpleNamespace
 from pp_bench.graph import (figures, format_graph, rendered_frames, run_row,
                             synthetic_detections)
 from pp_common.config import config_path
+from pp_common.stamps import time_from_ns
 from pp_msgs.msg import BallDetection, BallState, PredictedTrajectory, StrikeGoal
 
 MS = 1_000_000
 
 
 def _stamped(msg, ns, **fields):
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    msg.header.stamp = time_from_ns(ns)
     for k, v in fields.items():
         setattr(msg, k, v)
     return msg

@@ -3,7 +3,7 @@
 import pytest
 from builtin_interfaces.msg import Time
 
-from pp_common.stamps import from_time, to_time
+from pp_common.stamps import from_time, time_from_ns, to_ns, to_time
 
 
 @pytest.mark.parametrize('t,sec,nanosec', [
@@ -24,3 +24,11 @@ def test_from_time_takes_anything_with_sec_and_nanosec():
     class Stamp:
         sec, nanosec = 3, 250_000_000
     assert from_time(Stamp()) == 3.25
+
+
+def test_integer_nanoseconds_round_trip_exactly():
+    ns = 1_798_163_019_825_883_648            # a wall-clock stamp a double cannot hold
+    stamp = time_from_ns(ns)
+    assert (stamp.sec, stamp.nanosec) == (1_798_163_019, 825_883_648)
+    assert to_ns(stamp) == ns
+    assert to_ns(time_from_ns(999_999_999)) == 999_999_999
