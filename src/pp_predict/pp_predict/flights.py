@@ -197,16 +197,17 @@ class FlightBook:
             f.done = True                 # past the strike plane, or struck, after the bounce
             return None
         k = max_observations
-        t, p = np.asarray(f.t[-k:]), np.asarray(f.p[-k:])
+        t_all = np.asarray(f.t if whole else f.t[-k:])
+        p_all = np.asarray(f.p if whole else f.p[-k:])
+        t, p = t_all[-k:], p_all[-k:]           # the stand-still check's window
         spread = float(np.max(np.linalg.norm(p - p[0], axis=1)))
         if spread < self.min_speed * (t[-1] - t[0]):
             self.faults.add('standing_still', f'flight {traj_id}: its last {len(t)} states '
                             f'spread {spread:.3g} m over {t[-1] - t[0]:.3g} s (below '
                             f'{self.min_speed:g} m/s); no prediction')
             return None
-        if whole and len(f.t) > k:
-            k = len(f.t)
-            t, p = np.asarray(f.t), np.asarray(f.p)
+        if whole:
+            k, t, p = len(f.t), t_all, p_all
         if not with_covariances:
             return t, p
         cov = np.array([_UNKNOWN if c is None else c for c in f.cov[-k:]])
