@@ -66,13 +66,6 @@ class TruthBatch:
     def __len__(self) -> int:
         return len(self.t)
 
-    @classmethod
-    def of(cls, samples: List[TruthSample]) -> 'TruthBatch':
-        """The batch of `samples` (at least one, in time order)."""
-        return cls(t=[s.t for s in samples], traj_id=[s.traj_id for s in samples],
-                   p=np.reshape([s.p for s in samples], (-1, 3)),
-                   v=np.reshape([s.v for s in samples], (-1, 3)))
-
 
 class TruthBatcher:
     """Groups the world's truth samples into batches; the rules are in the module doc."""
