@@ -195,9 +195,16 @@ def test_the_truth_batches_carry_every_truth_sample_once_in_order(tmp_path):
         g.subscribe(BallState, 'ball/truth', qos=QoSProfile(depth=5000))
         g.subscribe(BallTruthBatch, 'ball/truth_batch', qos=QoSProfile(depth=5000))
         g.subscribe(RefereeResult, 'referee/result')
+        # the world holds before its first serve until /clock has a subscriber: the probe
+        # subscribes to it only once the sim's other publishers are discovered, so that at
+        # 4 x real time no sample or verdict goes out before the probe hears it (a loaded
+        # CI machine discovered the sim after both balls had been judged)
         g.start(NodeSpec('sim', 'pp_sim.sim_node', parameters={
             'seed': SEED, 'n_balls': 2, 'first_serve': 1.0, 'rate': 4.0, 'pause': 0.2,
-            'truth_batch': 5}))
+            'truth_batch': 5, 'clock_subscribers': 1}))
+        for topic in ('ball/truth', 'ball/truth_batch', 'referee/result'):
+            g.wait_for_publishers(topic, 1, timeout=60.0)
+        g.subscribe(Clock, '/clock', qos=10)
         g.wait_for_messages('referee/result', 2, timeout=60)
         truth, batches = g.received['ball/truth'], g.received['ball/truth_batch']
         g.wait_for(lambda: batches and truth and
