@@ -13,7 +13,7 @@ import pytest
 from rclpy.qos import QoSProfile
 
 from pp_bringup.processes import NodeSpec
-from pp_bringup.graph_harness import GraphHarness, position_states
+from pp_bringup.graph_harness import GraphHarness, GraphTimeout, position_states
 from pp_common.domains import ensure_private_domain
 from pp_common.config import config_path
 from pp_common.stamps import from_time, to_time
@@ -44,11 +44,31 @@ def flight(tmp_path):
 
 
 def states(traj, t_strike, tid, now):
-    """The states of `traj` up to AHEAD s before its strike, stamped so that the last one
+    """The states of `traj` up to AHEAD s before its strike, stamped so that the first one
     is `now` [s] (the probe's clock, the planner's too)."""
     keep = traj.t <= t_strike - AHEAD
     t = traj.t[keep]
-    return position_states(tid, now - t[-1] + t, traj.p[keep])
+    return position_states(tid, now - t[0] + t, traj.p[keep])
+
+
+def fly(g, goals, pub, traj, t_strike, tid):
+    """Publish ball `tid`'s states at the pace of their stamps, as a fusion node would (a
+    burst of a whole flight would leave the predictor's last predictions older than
+    max_prediction_age on a loaded machine, and the planner rightly plans none); returns
+    the states sent."""
+    sent = list(states(traj, t_strike, tid, goals.now()))
+    for m in sent:
+        stamp = from_time(m.header.stamp)
+        while goals.now() < stamp:
+            g.executor.spin_once(timeout_sec=max(0.0, min(0.002, stamp - goals.now())))
+        pub.publish(m)
+    return sent
+
+
+def why_no_goal(goals, planner, tid):
+    """What the probe saw of ball `tid` and what the planner logged: the failure report."""
+    seen = [(m.status, m.reason) for _, m in goals.of(tid)]
+    return f'goals for ball {tid}: {seen}; planner log tail:\n{planner.tail()}'
 
 
 class Goals:
@@ -109,20 +129,19 @@ def test_killed_predictor_no_stale_goals(tmp_path):
         g.wait_for(lambda: replay.get_subscription_count() > 0, 'planner subscribed')
         g.wait_for_publishers('strike_goal')
 
-        def publish(k):
-            for m in states(traj, t_strike, 1000 + k, goals.now()):
-                pub.publish(m)
-        g.warm_up(publish, lambda: any(m.trajectory_id >= 1000 and
-                                       m.status == StrikeGoal.STATUS_OK
-                                       for _, m in goals.got), 'warm-up goal',
+        g.warm_up(lambda k: fly(g, goals, pub, traj, t_strike, 1000 + k),
+                  lambda: any(m.trajectory_id >= 1000 and m.status == StrikeGoal.STATUS_OK
+                              for _, m in goals.got), 'warm-up goal',
                   drain=LOST_TIMEOUT + SLACK)
 
         # (a) a ball in flight gets an OK goal, stamped with its prediction's stamp
-        sent = list(states(traj, t_strike, 1, goals.now()))
-        for m in sent:
-            pub.publish(m)
-        g.wait_for(lambda: any(m.status == StrikeGoal.STATUS_OK for _, m in goals.of(1)),
-                   'an OK goal for ball 1', timeout=5.0)
+        sent = fly(g, goals, pub, traj, t_strike, 1)
+        try:
+            g.wait_for(lambda: any(m.status == StrikeGoal.STATUS_OK
+                                   for _, m in goals.of(1)), 'an OK goal for ball 1',
+                       timeout=5.0)
+        except GraphTimeout as exc:
+            raise AssertionError(f'{exc}; {why_no_goal(goals, planner, 1)}') from None
         # (b) the predictor is killed while the goal is out, well before its deadline
         os.killpg(predictor.popen.pid, signal.SIGKILL)
         t_kill = goals.now()
