@@ -168,6 +168,8 @@ CASES: List[Case] = [
        '--n-per-cell', '0'),
     _c('train_distilled_n_per_cell', 2, '--n-per-cell: pp train cascade draws its own',
        'train', 'cascade', '--n-per-cell', '50'),
+    _c('train_detector_steps_0', 2, '--steps 0: expected at least 1', 'train', 'detector',
+       '--steps', '0'),
     _c('train_unknown_preset', 2, "--preset 'nosuch': unknown", 'train', 'dual-ann',
        '--preset', 'nosuch'),
     # pp bag

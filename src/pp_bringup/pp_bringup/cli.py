@@ -17,6 +17,7 @@ Commands:
   train uncertainty     fit the strike covariance of papers 000/002/003 on validation flights
   train cascade         distil the physics planner into the cascade network (also
                         cascade-paper, cascade-free, cascade-spin, lwr, lwr-free)
+  train detector        train the learned ball cue (ONNX, run with cv2.dnn by the search)
   eval-predict FILE     score predictors on a trajectory CSV
   detect --images DIR   run the ball detector on images or a video (--labels: score it)
   calibrate ball        learn a ball's colour and size from labelled images

@@ -72,6 +72,11 @@ VISION_TUNING = (1, 3)
 #: the stream search calibrates each camera's ball on flights of the benchmark's seed plus
 #: this (pp_bench.vision_search), never on the flights it is scored on
 VISION_SEARCH_CALIBRATION_OFFSET = 500
+#: `pp train detector`: the rendered training crops (and the drawn balls of the real ones)
+DETECTOR_TRAIN = 600
+#: the learned cue's rendered validation crops (its settings in the search were chosen on
+#: these and the odd real frames)
+DETECTOR_VALIDATION = 601
 #: `pp bench vision`'s triangulation error (random points seen by the rig)
 TRIANGULATION_BENCH = 0
 #: `pp bench sim`: the served ball and the renderer's noise timed
@@ -106,6 +111,8 @@ FAMILIES: Dict[str, Roles] = {
                               'test': (RACKET_IDENTIFICATION,)},
     'vision': {'train': (VISION_BENCH + VISION_SEARCH_CALIBRATION_OFFSET,),
                'validation': VISION_TUNING, 'test': (VISION_BENCH,)},
+    'detector': {'train': (DETECTOR_TRAIN,), 'validation': (DETECTOR_VALIDATION,),
+                 'test': (VISION_BENCH,)},
     'triangulation': {'train': (), 'validation': (), 'test': (TRIANGULATION_BENCH,)},
     'sim': {'train': (), 'validation': (), 'test': (SIM_BENCH,)},
     'calibration': {'train': (), 'validation': (), 'test': (CALIBRATION_BENCH,)},

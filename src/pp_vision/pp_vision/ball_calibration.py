@@ -121,7 +121,7 @@ def calibrate(images: Sequence[Labelled], base: BallAppearance) -> CalibrationRe
     """
     factor = int(base.coarse_factor)
     while True:
-        search = BallSearch(permissive(replace(base, coarse_factor=factor)))
+        search = BallSearch(permissive(replace(base, coarse_factor=factor)), learned=False)
         samples, used, skipped = [], [], []
         for k, (img, box) in enumerate(images):
             cand = ball_sample(search, img, box)
@@ -207,7 +207,7 @@ def fit_score_weights(images: Sequence[Labelled], base: BallAppearance,
     log-likelihood. Returns (the five exponents over the colour's, the fit weight over the
     colour's). ValueError when fewer than two images have the ball among the candidates.
     """
-    search = BallSearch(replace(base, min_score=0.0))
+    search = BallSearch(replace(base, min_score=0.0), learned=False)
     sets = []
     for img, box in images:
         search.detect(img)

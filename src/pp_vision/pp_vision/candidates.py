@@ -55,11 +55,13 @@ of frames of the stream): then a *motion* term also asks that the candidate diff
 
 from dataclasses import dataclass
 import math
+import time
 from typing import List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
 
+from pp_vision import learned_cue
 from pp_vision.detector import Detection
 from pp_vision.fits import soft, streak_fit, streak_lm_fit
 from pp_vision.images import check_image
@@ -106,6 +108,9 @@ class Candidate:
     terms: Tuple[float, float, float, float, float]    # colour, size, shape, contrast, ring
     score: float
     fit: float = -1.0       # R^2 of the full-resolution blurred-ball fit (-1: not fitted)
+    hand: float = -1.0      # the hand-made score before the learned cue weighed in
+    learned: float = -1.0   # the learned cue's probability here (-1: the cue did not run)
+    origin: str = 'hand'    # 'hand': a hand-made candidate; 'learned': a learned peak
 
 
 def chi2_3_tail(d2: float) -> float:
@@ -131,9 +136,15 @@ def unmixed_colour(pixels: np.ndarray, bg: np.ndarray, cover: np.ndarray) -> np.
 class BallSearch:
     """Full single-frame search for the ball of ``appearance`` (module docstring)."""
 
-    def __init__(self, appearance: BallAppearance) -> None:
-        """Prepare constants from ``appearance``."""
+    def __init__(self, appearance: BallAppearance, learned: bool = True) -> None:
+        """Prepare constants from ``appearance``; ``learned=False`` leaves its learned cue
+        out (ValueError, one line, when its model cannot be read)."""
         self.appearance = a = appearance
+        self.learned = learned_cue.load(a.learned_model) if learned else None
+        #: the learned cue's runs and time in them [s], and the full-frame searches
+        self.learned_calls = 0
+        self.learned_seconds = 0.0
+        self.full_searches = 0
         self._f = int(a.coarse_factor)
         self._c = np.asarray(a.ball_bgr, np.float32)
         self._mu = np.asarray(a.lab_mean, np.float64)
@@ -183,14 +194,77 @@ class BallSearch:
         img = check_image(image)
         if img.ndim != 3:
             raise ValueError('image: the cluttered-frame search needs a colour (BGR) image')
-        self.candidates = self.search(img)
+        self.candidates = self.full_search(img)
         if not self.candidates:
             return Detection()
         best = self.candidates[0]
-        if best.score < self.appearance.min_score:
+        if not self.passes(best):
             return Detection()
         return Detection(found=True, u=best.u, v=best.v, radius=best.radius,
                          score=best.score)
+
+    def full_search(self, img: np.ndarray) -> List[Candidate]:
+        """Every candidate of the whole frame, best first: the hand-made cues, then, unless
+        they are sure (:meth:`sure`), the learned cue (:meth:`weigh_learned`)."""
+        self.full_searches += 1
+        cands = self.search(img)
+        if self.learned is not None and not self.sure(cands):
+            cands = self.weigh_learned(img, cands)
+        return cands
+
+    def passes(self, cand: Candidate) -> bool:
+        """Whether ``cand`` scores enough to be the detection: ``min_score``, or
+        ``learned_min_score`` where the learned cue weighed in."""
+        a = self.appearance
+        return cand.score >= (a.learned_min_score if cand.learned >= 0.0 else a.min_score)
+
+    def sure(self, cands: Sequence[Candidate]) -> bool:
+        """Whether the hand-made cues are sure of the best of ``cands`` (best first): it
+        scores ``learned_sure`` or more and the next less than half of it (never with
+        ``learned_sure`` 1)."""
+        a = self.appearance
+        return bool(cands) and a.learned_sure < 1.0 and cands[0].score >= a.learned_sure and (
+            len(cands) < 2 or cands[1].score < 0.5 * cands[0].score)
+
+    def weigh_learned(self, img: np.ndarray, cands: List[Candidate]) -> List[Candidate]:
+        """``cands`` of the last full-frame :meth:`search` of ``img`` with the learned cue
+        weighed in, best first.
+
+        The network runs on the search's small frame. Each candidate's score becomes
+        ``hand ** (1 - w) * p ** w`` (``w`` = ``learned_weight``, ``p`` the highest
+        probability within its radius; ``hand`` at least ``learned_floor``, so that the
+        network can carry a ball the hand-made cues score low); each of the network's 5
+        highest peaks (probability 0.05 or more) that no candidate stands for becomes one
+        of hand-made score 0 (its centre from the full-resolution fit where it finds a
+        blob), weighed the same way.
+        """
+        a, f = self.appearance, self._f
+        small, bg = self._last_small, self._last_bg
+        t0 = time.perf_counter()
+        heat = self.learned.heatmap(small)
+        self.learned_calls += 1
+        self.learned_seconds += time.perf_counter() - t0
+        w = a.learned_weight
+        out = list(cands)
+        for cand in out:
+            su, sv = (cand.u + 0.5) / f - 0.5, (cand.v + 0.5) / f - 0.5
+            cand.learned = learned_cue.LearnedCue.prob_at(heat, su, sv,
+                                                          max(cand.radius / f, 1.0))
+        for pu, pv, p in learned_cue.LearnedCue.peaks(heat, 5, 0.05):
+            fu, fv = (pu + 0.5) * f - 0.5, (pv + 0.5) * f - 0.5
+            if any(math.hypot(c.u - fu, c.v - fv) <= max(c.radius, 2.0 * f) for c in out):
+                continue
+            r = 0.5 * (a.min_radius + a.max_radius)
+            cand = Candidate(fu, fv, r, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                             (0.0, 0.0, 0.0, 0.0, 0.0), 0.0, learned=p, origin='learned')
+            self._refine(img, bg, cand)         # its centre from the blob there, if any
+            out.append(cand)
+        floor = a.learned_floor
+        for cand in out:
+            cand.hand = cand.score
+            cand.score = max(cand.score, floor) ** (1.0 - w) * max(cand.learned, 0.0) ** w
+        out.sort(key=lambda cd: -cd.score)
+        return out
 
     def coverage(self, img: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(small frame, coverage, squared difference from the local background), coarse."""
@@ -245,6 +319,7 @@ class BallSearch:
     def _search(self, img: np.ndarray, static: Optional[np.ndarray]) -> List[Candidate]:
         """:meth:`search` on ``img`` with the background ``static`` (or None) lined up."""
         small, bg, w, dd = self._coverage(img)
+        self._last_small, self._last_bg = small, bg
         core = (w >= CORE_COVERAGE).view(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
         out = []

@@ -38,13 +38,26 @@ CSV_COLUMNS = ('frame', 'found', 'u', 'v', 'radius', 'score')
 Box = Tuple[float, float, float, float]
 
 
+#: Per candidate of a frame kept for the report: (u, v, radius, hand-made score, learned
+#: probability (-1: not run), origin 'hand' | 'learned', final score).
+Cue = Tuple[float, float, float, float, float, str, float]
+#: Candidates of a frame kept for the report (the best ones).
+REPORT_CANDIDATES = 10
+#: File name of the per-frame report written into the annotation folder.
+REPORT = 'report.csv'
+#: Columns of the per-frame report.
+REPORT_COLUMNS = ('frame', 'found', 'in_box', 'cue', 'score', 'hand_score', 'learned_prob',
+                  'learned_ran', 'hand_in_box', 'learned_in_box', 'why')
+
+
 @dataclass
 class FrameResult:
-    """One frame: its name, the detection, whether it was read."""
+    """One frame: its name, the detection, whether it was read, its best candidates."""
 
     frame: str
     detection: Detection
     readable: bool = True
+    cues: List[Cue] = field(default_factory=list)
 
 
 @dataclass
@@ -54,6 +67,8 @@ class RunResult:
     frames: List[FrameResult] = field(default_factory=list)
     errors: List[str] = field(default_factory=list)
     seconds: float = 0.0            # time in the search, reading excluded [s]
+    learned_calls: int = 0          # full-frame searches that ran the learned cue
+    learned_seconds: float = 0.0    # time in the learned cue [s] (part of ``seconds``)
 
 
 def list_images(folder: Union[str, Path]) -> List[Path]:
@@ -145,7 +160,9 @@ def run(frames: Iterator[Tuple[str, Optional[np.ndarray]]], appearance: BallAppe
         t0 = time.perf_counter()
         det = search.detect(img)
         out.seconds += time.perf_counter() - t0
-        out.frames.append(FrameResult(name, det))
+        cues = [(c.u, c.v, c.radius, c.hand if c.hand >= 0.0 else c.score, c.learned,
+                 c.origin, c.score) for c in search.candidates[:REPORT_CANDIDATES]]
+        out.frames.append(FrameResult(name, det, cues=cues))
         if annotate_dir is not None:
             view = annotate(img, det, (boxes or {}).get(name))
             cv2.imwrite(str(Path(annotate_dir) / (Path(name).stem + '.png')), view)
@@ -153,7 +170,66 @@ def run(frames: Iterator[Tuple[str, Optional[np.ndarray]]], appearance: BallAppe
                 thumbs.append(_thumb(view, name))
     if thumbs:
         cv2.imwrite(str(Path(annotate_dir) / CONTACT_SHEET), contact_sheet(thumbs))
+    if annotate_dir is not None:
+        write_report(Path(annotate_dir) / REPORT, out, boxes or {}, appearance)
+    out.learned_calls = search.learned_calls
+    out.learned_seconds = search.learned_seconds
     return out
+
+
+def _in(box: Optional[Box], u: float, v: float) -> bool:
+    return box is not None and abs(u - box[0]) <= 0.5 * box[2] and abs(v - box[1]) <= 0.5 * box[3]
+
+
+def frame_report(fr: FrameResult, box: Optional[Box],
+                 appearance: BallAppearance) -> Dict[str, object]:
+    """One frame's row of the report: what was found, by which cue, and, for a frame not in
+    its label box, which cue failed (``why``)."""
+    d = fr.detection
+    best = fr.cues[0] if fr.cues else None
+    ran = any(c[4] >= 0.0 for c in fr.cues)
+    hand_in = [c for c in fr.cues if c[5] == 'hand' and _in(box, c[0], c[1])]
+    learned_in = [c for c in fr.cues if c[4] >= 0.05 and _in(box, c[0], c[1])]
+    in_box = d.found and _in(box, d.u, d.v)
+    why = ''
+    if not fr.readable:
+        why = 'unreadable'
+    elif box is not None and not in_box:
+        if hand_in:
+            h = max(hand_in, key=lambda c: c[6])
+            hand = f'hand: a candidate in the box scored {h[3]:.2f}'
+        else:
+            hand = 'hand: no candidate in the box'
+        if not ran:
+            learned = 'learned: not run (the hand-made cues were sure)'
+        elif learned_in:
+            h = max(learned_in, key=lambda c: c[4])
+            learned = f'learned: {h[4]:.2f} in the box'
+        else:
+            learned = 'learned: no peak in the box'
+        if d.found:
+            lost = (f'lost to a {best[5]} candidate outside the box (score {best[6]:.2f}, '
+                    f'hand {best[3]:.2f}, learned {best[4]:.2f})')
+        else:
+            lost = (f'nothing scored min_score {appearance.min_score:g} (learned_min_score '
+                    f'{appearance.learned_min_score:g} where the learned cue weighed in)')
+        why = f'{lost}; {hand}; {learned}'
+    return {'frame': fr.frame, 'found': int(d.found), 'in_box': '' if box is None
+            else int(in_box), 'cue': best[5] if d.found and best else '',
+            'score': f'{d.score:.3f}', 'hand_score': f'{best[3]:.3f}' if d.found and best
+            else '', 'learned_prob': f'{best[4]:.3f}' if d.found and best else '',
+            'learned_ran': int(ran), 'hand_in_box': int(bool(hand_in)),
+            'learned_in_box': int(bool(learned_in)), 'why': why}
+
+
+def write_report(path: Union[str, Path], result: RunResult, boxes: Dict[str, Box],
+                 appearance: BallAppearance) -> None:
+    """The per-frame report (:data:`REPORT_COLUMNS`), one row a frame."""
+    with open(path, 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=REPORT_COLUMNS)
+        w.writeheader()
+        for fr in result.frames:
+            w.writerow(frame_report(fr, boxes.get(fr.frame), appearance))
 
 
 def _thumb(view: np.ndarray, name: str, width: int = 320) -> np.ndarray:

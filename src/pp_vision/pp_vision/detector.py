@@ -43,12 +43,14 @@ top-left pixel is (0, 0), ``u`` to the right, ``v`` down.
 
 import collections
 import math
+import time
 from dataclasses import dataclass
 from typing import Deque, List, Optional, Tuple
 
 import cv2
 import numpy as np
 
+from pp_vision import learned_cue
 from pp_vision.background import BackgroundModel
 from pp_vision.colour import ColourModel
 from pp_vision.detector_config import DetectorConfig
@@ -97,6 +99,11 @@ class BallDetector:
         self._coarse = int(config.coarse_factor)
         self._track = Track()
         self._background: Optional[BackgroundModel] = None
+        self.learned = learned_cue.load(config.learned_model)
+        #: full-frame searches, those that ran the learned cue and the time in it [s]
+        self.searches = 0
+        self.learned_calls = 0
+        self.learned_seconds = 0.0
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -222,6 +229,7 @@ class BallDetector:
         """Full-frame search: coarse colour components, measured at full resolution."""
         c = self.config
         f = self._coarse
+        self.searches += 1
         H, W = img.shape[:2]
         hs, ws = H // f, W // f
         small = cv2.resize(img[:hs * f, :ws * f], (ws, hs), interpolation=cv2.INTER_NEAREST)
@@ -264,7 +272,49 @@ class BallDetector:
                 if blob.score >= 1.0:
                     break           # nothing can score higher
         self._candidates = [box for box in self._candidates if box is not None]
+        if self.learned is not None and (best is None or best.score < c.learned_sure
+                                         or c.learned_sure >= 1.0):
+            best = self._weigh_learned(img, best)
         return best
+
+    def _weigh_learned(self, img: np.ndarray, best: Optional[Blob]) -> Optional[Blob]:
+        """The full-frame search's ``best`` blob (or None) against the learned cue's peaks.
+
+        The network sees the frame area-averaged by ``learned_factor``; each of its 3
+        highest peaks of ``learned_min_prob`` or more is measured at full resolution like a
+        search candidate; every blob (``best`` too) then scores ``score ** (1 - w) * p **
+        w``, ``p`` the probability at its centre (within its radius), and the best wins.
+        """
+        c = self.config
+        f = int(c.learned_factor)
+        H, W = img.shape[:2]
+        t0 = time.perf_counter()
+        small = img[:H // f * f, :W // f * f]
+        if f > 1:
+            small = cv2.resize(small, (W // f, H // f), interpolation=cv2.INTER_AREA)
+        if small.ndim == 2:
+            small = cv2.cvtColor(small, cv2.COLOR_GRAY2BGR)
+        heat = self.learned.heatmap(small)
+        self.learned_calls += 1
+        blobs = [] if best is None else [best]
+        half = c.max_radius * (1.0 + 0.5 * c.max_streak_ratio) + 4.0
+        for pu, pv, _ in self.learned.peaks(heat, 3, c.learned_min_prob):
+            u, v = (pu + 0.5) * f - 0.5, (pv + 0.5) * f - 0.5
+            if any(math.hypot(b.u - u, b.v - v) <= b.radius + f for b in blobs):
+                continue
+            blob = self._measure(img, u, v, half, None)
+            if blob is not None and blob.score > 0.0 and self._moved(blob, u, v, half):
+                blobs.append(blob)
+        w = c.learned_weight
+        out = None
+        for b in blobs:
+            p = self.learned.prob_at(heat, (b.u + 0.5) / f - 0.5, (b.v + 0.5) / f - 0.5,
+                                     max(b.radius / f, 1.0))
+            b.score = b.score ** (1.0 - w) * p ** w
+            if out is None or b.score > out.score:
+                out = b
+        self.learned_seconds += time.perf_counter() - t0
+        return out
 
     def _in_context(self, colour_mask: np.ndarray, x: int, y: int, w: int, h: int) -> bool:
         """Whether the coarse candidate (x, y, w, h) lies in a larger ball-coloured area: the

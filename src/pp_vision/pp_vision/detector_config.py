@@ -117,6 +117,21 @@ class DetectorConfig:
         'it was in the previous frame (the same window measured there), or a new track '
         'whose second detection moved less, is a static or slow thing (an uncovered '
         'fragment, a person), not a ball in flight; 0: off')
+    learned_model: str = _field(
+        '', 'the learned cue (pp_vision.learned_cue: a model name under config/models or a '
+        'path) for full-frame searches with colour candidates none of which is sure; '
+        'empty: off (tracking never runs it)')
+    learned_factor: int = _field(
+        2, 'the learned cue sees the frame area-averaged by this factor (keep the ball '
+        'radius there within 1.2-10 px)')
+    learned_sure: float = _field(
+        0.8, 'a full-frame search whose best blob scores this is sure: no learned cue (1: '
+        'never sure)')
+    learned_weight: float = _field(
+        0.5, 'share of the learned probability p in the score of a searched blob: '
+        'score ** (1 - w) * p ** w')
+    learned_min_prob: float = _field(
+        0.2, 'learned peaks below this probability are not measured')
     # naive pipeline (paper 000)
     blur_ksize: int = _field(5, 'naive pipeline: Gaussian kernel side (odd)')
     morph_ksize: int = _field(3, 'naive pipeline: erosion and dilation square kernel side')
@@ -138,6 +153,10 @@ class DetectorConfig:
             'mono_ramp': self.mono_ramp >= 1,
             'min_radius': self.min_radius > 0.0,
             'max_radius': self.max_radius > self.min_radius,
+            'learned_factor': int(self.learned_factor) >= 1,
+            'learned_sure': 0.0 < self.learned_sure <= 1.0,
+            'learned_weight': 0.0 <= self.learned_weight <= 1.0,
+            'learned_min_prob': 0.0 < self.learned_min_prob < 1.0,
             'max_streak_ratio': self.max_streak_ratio >= 0.0,
             'min_fill': 0.0 <= self.min_fill < self.max_fill,
             'min_score': 0.0 <= self.min_score < 1.0,
@@ -184,6 +203,7 @@ class DetectorConfig:
                        roi_margin=int(round(self.roi_margin * scale)),
                        roi_unknown_motion=self.roi_unknown_motion * scale,
                        coarse_factor=coarse,
+                       learned_factor=max(1, int(round(self.learned_factor * scale))),
                        bg_roll_rows=max(1, int(round(self.bg_roll_rows * scale)))
                        if self.bg_roll_rows else 0,
                        static_track_px=self.static_track_px * scale,

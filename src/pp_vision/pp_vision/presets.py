@@ -59,6 +59,21 @@ class BallAppearance:
         4, 'downsampling of the search (area average); keep min_radius above about '
         '1.2 times it')
     min_score: float = _field(0.15, 'detections scoring below are reported as not found')
+    learned_model: str = _field(
+        'ball_heatmap', 'the learned cue (pp_vision.learned_cue): a model name under '
+        'config/models or a path; empty: hand-made cues only')
+    learned_sure: float = _field(
+        0.6, 'a full-frame search whose best hand-made score reaches this, with the next '
+        'below half of it, is sure: the learned cue is not run (1: never sure)')
+    learned_weight: float = _field(
+        0.5, 'share of the learned probability in the score of a candidate: score = '
+        'max(hand, learned_floor) ** (1 - w) * learned ** w')
+    learned_min_score: float = _field(
+        0.35, 'detections whose score the learned cue weighed in need this score (the '
+        'product is on another scale than the hand-made score, which needs min_score)')
+    learned_floor: float = _field(
+        0.2, 'least hand-made score in that product: a ball the hand-made cues score low '
+        '(or have no candidate for) is carried by the learned cue alone')
 
     def __post_init__(self) -> None:
         """Check ranges; ValueError names the field."""
@@ -82,6 +97,10 @@ class BallAppearance:
             'pixel_gate': self.pixel_gate >= 0.0,
             'coarse_factor': int(self.coarse_factor) >= 1,
             'min_score': 0.0 <= self.min_score < 1.0,
+            'learned_sure': 0.0 < self.learned_sure <= 1.0,
+            'learned_weight': 0.0 <= self.learned_weight <= 1.0,
+            'learned_floor': 0.0 <= self.learned_floor <= 1.0,
+            'learned_min_score': 0.0 <= self.learned_min_score < 1.0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -107,12 +126,14 @@ def _positive_definite(cov: Tuple[float, ...]) -> bool:
 #: development set (L as seen, a and b unmixed from the background), the radius range
 #: 7-13 px suits a 1920x1080 camera a few metres from the table (docs/VISION.md, "Real
 #: frames"); calibrate for another camera. Orange: paper 000's orange ball (DetectorConfig's
-#: ``ball_bgr``, Lab about (163, 175, 200) lit, darker when shaded), the same ranges.
+#: ``ball_bgr``, Lab about (163, 175, 200) lit, darker when shaded), the same ranges, without
+#: the learned cue: the network finds balls of any light colour (a white ball would pass
+#: for the orange one), and it was validated on white real balls only.
 PRESETS: Dict[str, BallAppearance] = {
     'white': BallAppearance(),
     'orange': BallAppearance(
         name='orange', ball_bgr=(0.0, 115.0, 250.0), lab_mean=(155.0, 170.0, 192.0),
-        lab_cov=(400.0, 0.0, 0.0, 0.0, 100.0, 0.0, 0.0, 0.0, 144.0)),
+        lab_cov=(400.0, 0.0, 0.0, 0.0, 100.0, 0.0, 0.0, 0.0, 144.0), learned_model=''),
 }
 
 

@@ -172,8 +172,8 @@ class StreamSearch:
         """The best candidate of the whole frame away from the dropped static tracks."""
         s = self.settings
         self._spots = [sp for sp in self._spots if self._frame - sp[2] <= self._spot_life]
-        for c in self.search.search(img):
-            if c.score < self.appearance.min_score:
+        for c in self.search.full_search(img):
+            if not self.search.passes(c):
                 break
             if not any(math.hypot(c.u - u, c.v - v) <= s.static_px + c.radius
                        for u, v, _ in self._spots):

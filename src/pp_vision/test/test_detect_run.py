@@ -125,6 +125,25 @@ def test_csv_and_annotation(folder, tmp_path):
     assert cv2.imread(str(ann / 'f0.png')).shape == (480, 640, 3)
 
 
+def test_the_report_names_the_cue_and_what_failed(folder, tmp_path):
+    d, labels = folder
+    boxes, _ = dr.match_labels(dr.read_labels(labels), [p.name for p in dr.list_images(d)])
+    boxes['f1.png'] = (20.0, 460.0, 30.0, 30.0)        # a box where no ball is: a miss
+    ann = tmp_path / 'ann'
+    dr.run(dr.folder_frames(dr.list_images(d)), preset('white'), ann, boxes)
+    rows = {r['frame']: r for r in csv.DictReader(open(ann / dr.REPORT))}
+    assert list(next(iter(rows.values()))) == list(dr.REPORT_COLUMNS)
+    assert set(rows) == {f'f{k}.png' for k in range(len(BALLS))}
+    good = rows['f0.png']
+    assert good['in_box'] == '1' and good['cue'] in ('hand', 'learned') and good['why'] == ''
+    assert good['hand_in_box'] == '1'
+    bad = rows['f1.png']
+    assert bad['in_box'] == '0' and bad['hand_in_box'] == '0'
+    assert 'hand: no candidate in the box' in bad['why']
+    assert bad['why'].startswith('lost to a ') or bad['why'].startswith('nothing scored')
+    assert ('learned: not run' in bad['why']) == (bad['learned_ran'] == '0')
+
+
 def test_unreadable_image_is_reported_and_the_run_goes_on(folder):
     d, _ = folder
     (d / 'broken.jpg').write_bytes(b'not a jpeg')

@@ -10,6 +10,7 @@ median centre error and false detections); `pp calibrate ball --images DIR --lab
 """
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -37,11 +38,14 @@ def add_detect_parser(sub):
     p.add_argument('--labels', metavar='CSV',
                    help='label boxes (image,u_px,v_px,box_w_px,box_h_px): score the run')
     p.add_argument('--annotate', metavar='OUT_DIR',
-                   help='write annotated frames and contact_sheet.png there')
+                   help='write annotated frames, contact_sheet.png and report.csv (per '
+                        'frame: the cue that found the ball, or which one failed) there')
     p.add_argument('--background', action='store_true',
                    help='the camera is fixed: the median of up to 31 of its frames is the '
                         'background, and static look-alikes drop out (default: each frame '
                         'on its own)')
+    p.add_argument('--no-learned', action='store_true',
+                   help='hand-made cues only: leave the learned cue out')
     p.add_argument('--out', metavar='CSV', help='detections CSV (frame,found,u,v,radius,score)')
     p.add_argument('--json', metavar='PATH', help='write the figures as JSON')
     p.set_defaults(handler=cmd_detect)
@@ -84,6 +88,8 @@ def cmd_detect(args):
     """Run `pp detect`; 0 when every frame was read, 1 when some were not."""
     from pp_vision import detect_run as dr
     app = _appearance(args)
+    if args.no_learned:
+        app = replace(app, learned_model='')
     labels = None
     if args.labels:
         labels = dr.read_labels(args.labels)
@@ -125,6 +131,10 @@ def cmd_detect(args):
     figures['mode'] = 'background' if args.background else 'single-frame'
     figures['frames_per_s'] = n_read / result.seconds if result.seconds > 0 else None
     figures['labels_unmatched'] = len(unmatched)
+    figures['learned_model'] = app.learned_model or None
+    figures['learned_runs'] = result.learned_calls
+    figures['learned_ms_per_run'] = (1e3 * result.learned_seconds / result.learned_calls
+                                     if result.learned_calls else None)
     if not labels:
         for key in ('labelled', 'in_box', 'recall_in_box', 'median_error_px',
                     'false_detections'):
@@ -155,6 +165,9 @@ def _print_table(result, boxes, figures):
     line = (f'{figures["frames"]} frames, {figures["found"]} found, '
             f'preset {figures["preset"]}, {figures["mode"]}'
             + (f', {fps:.1f} frames/s' if fps else ''))
+    if figures['learned_runs']:
+        line += (f'; learned cue run on {figures["learned_runs"]} frames, '
+                 f'{figures["learned_ms_per_run"]:.1f} ms each')
     print(line)
     if figures['recall_in_box'] is not None:
         med = figures['median_error_px']

@@ -246,15 +246,34 @@ def cmd_train_any(args):
         return cmd_train_spin_classes(args)
     if args.what == 'hit-covariance':
         return cmd_train_hit_covariance(args)
+    if args.what == 'detector':
+        return cmd_train_detector(args)
     return cmd_train(args)
+
+
+def cmd_train_detector(args):
+    """`pp train detector`: the learned ball cue (pp_bringup.detector_train)."""
+    from pp_bringup.detector_train import STEPS, train_detector
+    from pp_vision.learned_cue import DEFAULT_MODEL, model_paths
+    steps = STEPS if args.steps is None else args.steps
+    if steps < 1:
+        raise ValueError(f'--steps {steps}: expected at least 1')
+    name = args.name or DEFAULT_MODEL
+    meta = train_detector(name, steps, args.train_seed,
+                          progress=lambda m: print(m, flush=True))
+    real = meta['validation']['real_odd']
+    print(f'wrote {model_paths(name)[0]} (+ .json): {meta["parameters"]} parameters; odd real '
+          f'frames {real["peak_in_box"]} / {real["frames"]} (the network alone); total time '
+          f'{meta["total_time_s"]:.0f} s')
+    return 0
 
 
 def add_train_parser(sub):
     """Add `train` to the `pp` command line's subparsers."""
-    tr = sub.add_parser('train', help='train a predictor network or a racket planner on '
-                                      'simulated data')
+    tr = sub.add_parser('train', help='train a predictor network, a racket planner or the '
+                                      'learned ball cue')
     tr.add_argument('what', choices=['dual-ann', 'single-ann', 'uncertainty', 'spin-classes',
-                                     'hit-covariance'] + list(RACKET_MODELS))
+                                     'hit-covariance', 'detector'] + list(RACKET_MODELS))
     tr.add_argument('--n-per-cell', type=int, default=None,
                     help='strike samples per landing cell of the 3x3 grid, default 100 (the '
                          'racket planners trained on strike data: cascade-paper, '
@@ -271,6 +290,8 @@ def add_train_parser(sub):
                     help="take the training configuration from a model's metadata")
     tr.add_argument('--hidden1', type=int, nargs='+', help='hidden layers of net 1')
     tr.add_argument('--hidden2', type=int, nargs='+', help='hidden layers of net 2')
+    tr.add_argument('--steps', type=int, default=None,
+                    help='training steps of the learned ball cue (detector; default 2500)')
     tr.add_argument('--optimizer', choices=['lm', 'adam_lbfgs'])
     tr.add_argument('--max-iterations', type=int)
     tr.set_defaults(handler=cmd_train_any)
