@@ -85,7 +85,7 @@ def test_the_report_names_the_cue_of_every_real_frame(held_out, tmp_path):
     assert len(rows) == len(held_out)
     for r in rows:
         if r['in_box'] == '1':
-            assert r['cue'] in ('hand', 'learned') and r['why'] == ''
+            assert r['cue'] in ('hand', 'hand+learned', 'learned') and r['why'] == ''
         else:
             assert 'hand: ' in r['why'] and 'learned: ' in r['why'], r
     assert any(r['learned_ran'] == '1' for r in rows)

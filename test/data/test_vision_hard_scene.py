@@ -194,3 +194,21 @@ def test_the_stream_search_is_calibrated_per_camera_from_another_seed():
     assert search.has_background
     assert dets[-1].found and abs(dets[-1].u - u) < 4.0 and abs(dets[-1].v - v) < 4.0
     assert len(TIMES['cam_left']) == 5 and search_speed()['frames'] == 5
+
+
+def test_the_learned_cue_is_timed_and_runs_on_the_hard_scene_searches_only():
+    from pp_bench.vision import bench_learned_cue, format_learned_cue, learned_method
+    cost = bench_learned_cue(reps=3)
+    assert set(cost['sizes']) == {'480x270', '640x512'}
+    assert all(0.0 < m['p50_ms'] <= m['p99_ms'] for m in cost['sizes'].values())
+    assert cost['parameters'] > 1000 and '640x512' in format_learned_cue(cost)
+    made = []
+
+    def make(camera):
+        made.append(learned_method('white')(camera))
+        return made[-1]
+    acc = bench_detector_accuracy(frames=120, seed=3, scene='hard', ball='white',
+                                  extra={'learned': make})
+    assert acc['methods']['learned']['visible'] == acc['methods']['ours']['visible']
+    assert sum(d.learned_calls for d in made) > 0
+    assert sum(d.learned_calls for d in made) <= sum(d.searches for d in made)

@@ -21,9 +21,10 @@ and runs the detector with that ball's preset (:func:`pp_vision.presets.detector
 the naive pipeline, which already fails on the default cluttered scene, is left out there.
 """
 
+from dataclasses import replace
 import math
 import time
-from typing import Dict, List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -358,6 +359,55 @@ def format_detector_tables(speed: Dict[str, object], accuracy: Dict[str, object]
     return '\n'.join(lines)
 
 
+#: Input sizes the learned cue is timed at: a 1920x1080 frame at the cluttered-frame
+#: search's resolution (4x area average) and a 1280x1024 rig frame at the tracking
+#: detector's ``learned_factor`` 2.
+LEARNED_SIZES = ((480, 270), (640, 512))
+
+
+def bench_learned_cue(reps: int = 40, seed: int = seeds.VISION_BENCH) -> Dict[str, object]:
+    """The learned cue's cost per full-frame search, one thread: ``{'model', 'parameters',
+    'sizes': {'WxH': {mean_ms, p50_ms, p99_ms}}}`` (random frames: the cost does not depend
+    on the content)."""
+    from pp_vision.learned_cue import LearnedCue
+    cv2.setNumThreads(1)
+    cue = LearnedCue()
+    rng = np.random.default_rng(seed)
+    sizes: Dict[str, object] = {}
+    for w, h in LEARNED_SIZES:
+        img = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        cue.heatmap(img)                    # the first run allocates
+        lat = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            cue.heatmap(img)
+            lat.append(1e3 * (time.perf_counter() - t0))
+        a = np.asarray(lat)
+        sizes[f'{w}x{h}'] = {'mean_ms': float(a.mean()), 'p50_ms': float(np.percentile(a, 50)),
+                             'p99_ms': float(np.percentile(a, 99)), 'runs': reps}
+    return {'model': str(cue.path.name), 'parameters': cue.meta.get('parameters'),
+            'sizes': sizes}
+
+
+def format_learned_cue(res: Dict[str, object]) -> str:
+    """The learned cue's cost as a table."""
+    lines = [f'Learned cue ({res["model"]}, {res["parameters"]} parameters, cv2.dnn, one '
+             'thread): cost per full-frame search', '',
+             '| input | mean [ms] | p50 [ms] | p99 [ms] |', '|---|---|---|---|']
+    for size, m in res['sizes'].items():
+        lines.append(f'| {size} | {m["mean_ms"]:.2f} | {m["p50_ms"]:.2f} | {m["p99_ms"]:.2f} |')
+    return '\n'.join(lines)
+
+
+def learned_method(ball: str) -> Callable[[str], BallDetector]:
+    """The hard scene's tracking detector for ``ball`` with the learned cue on its searches
+    (``learned_model`` the shipped model, the other learned settings their defaults)."""
+    from pp_vision.learned_cue import DEFAULT_MODEL
+    _, config = scene_settings('hard', ball)
+    cfg = replace(config, learned_model=DEFAULT_MODEL)
+    return lambda camera: BallDetector(cfg)
+
+
 def _scene_words(res: Dict[str, object]) -> str:
     """', hard scene, white ball (white preset)' for results of the harder scene, else ''."""
     if res.get('scene', 'default') == 'default':
@@ -374,7 +424,9 @@ def bench_scenes(scene: str = 'default', frames: int = 300, accuracy_frames: int
     (:mod:`pp_bench.vision_search`).
 
     JSON keys: ``detector_speed`` and ``detector_accuracy`` for the default scene (as
-    before), ``hard_scene: {white|orange: {detector_speed, detector_accuracy}}``.
+    before), ``hard_scene: {white|orange: {detector_speed, detector_accuracy}}`` (the hard
+    scene's accuracy also with the learned cue on the tracking detector's searches), and
+    ``learned_cue`` (:func:`bench_learned_cue`).
     """
     if scene not in SCENES + ('both',):
         raise ValueError(f'--scene {scene}: expected default, hard or both')
@@ -389,9 +441,11 @@ def bench_scenes(scene: str = 'default', frames: int = 300, accuracy_frames: int
         from pp_bench.vision_search import search_methods, search_speed
         for ball in BALLS:
             speed = bench_detector_speed(frames=frames, seed=seed, scene='hard', ball=ball)
+            extra = {'ours, learned cue on searches': learned_method(ball)}
+            if search:
+                extra.update(search_methods(ball, seed))
             acc = bench_detector_accuracy(frames=accuracy_frames, seed=seed, clutter=clutter,
-                                          scene='hard', ball=ball,
-                                          extra=search_methods(ball, seed) if search else None)
+                                          scene='hard', ball=ball, extra=extra)
             print_fn('')
             print_fn(format_detector_tables(speed, acc))
             if search:
@@ -401,6 +455,9 @@ def bench_scenes(scene: str = 'default', frames: int = 300, accuracy_frames: int
                          f'ms, full frame {sp["search_mean_ms"]:.2f} ms), one thread')
             hard[ball] = {'detector_speed': speed, 'detector_accuracy': acc}
         out['hard_scene'] = hard
+    out['learned_cue'] = cue = bench_learned_cue(seed=seed)
+    print_fn('')
+    print_fn(format_learned_cue(cue))
     return out
 
 

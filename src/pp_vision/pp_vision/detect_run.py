@@ -183,8 +183,10 @@ def _in(box: Optional[Box], u: float, v: float) -> bool:
 
 def frame_report(fr: FrameResult, box: Optional[Box],
                  appearance: BallAppearance) -> Dict[str, object]:
-    """One frame's row of the report: what was found, by which cue, and, for a frame not in
-    its label box, which cue failed (``why``)."""
+    """One frame's row of the report: what was found, by which cue (``hand``: the hand-made
+    cues alone, the learned one not run; ``hand+learned``: a hand-made candidate with the
+    learned probability weighed in; ``learned``: a learned peak no hand-made candidate
+    stood for), and, for a frame not in its label box, which cue failed (``why``)."""
     d = fr.detection
     best = fr.cues[0] if fr.cues else None
     ran = any(c[4] >= 0.0 for c in fr.cues)
@@ -214,8 +216,11 @@ def frame_report(fr: FrameResult, box: Optional[Box],
             lost = (f'nothing scored min_score {appearance.min_score:g} (learned_min_score '
                     f'{appearance.learned_min_score:g} where the learned cue weighed in)')
         why = f'{lost}; {hand}; {learned}'
+    cue = ''
+    if d.found and best:
+        cue = best[5] if best[5] == 'learned' or not ran else 'hand+learned'
     return {'frame': fr.frame, 'found': int(d.found), 'in_box': '' if box is None
-            else int(in_box), 'cue': best[5] if d.found and best else '',
+            else int(in_box), 'cue': cue,
             'score': f'{d.score:.3f}', 'hand_score': f'{best[3]:.3f}' if d.found and best
             else '', 'learned_prob': f'{best[4]:.3f}' if d.found and best else '',
             'learned_ran': int(ran), 'hand_in_box': int(bool(hand_in)),

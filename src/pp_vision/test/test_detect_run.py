@@ -135,7 +135,8 @@ def test_the_report_names_the_cue_and_what_failed(folder, tmp_path):
     assert list(next(iter(rows.values()))) == list(dr.REPORT_COLUMNS)
     assert set(rows) == {f'f{k}.png' for k in range(len(BALLS))}
     good = rows['f0.png']
-    assert good['in_box'] == '1' and good['cue'] in ('hand', 'learned') and good['why'] == ''
+    assert good['in_box'] == '1' and good['why'] == ''
+    assert good['cue'] in ('hand', 'hand+learned', 'learned')
     assert good['hand_in_box'] == '1'
     bad = rows['f1.png']
     assert bad['in_box'] == '0' and bad['hand_in_box'] == '0'
