@@ -25,7 +25,7 @@ from one of two models:
   ball's edge blends into other colours, so it is the fallback.
 """
 
-from typing import Sequence
+from typing import Optional, Sequence
 
 import cv2
 import numpy as np
@@ -34,6 +34,10 @@ from pp_vision.detector_config import DetectorConfig
 
 #: ``cv2.transform`` matrix that sums the three channels of an image.
 SUM_CHANNELS = np.ones((1, 3), np.float32)
+#: ``cv2.LUT`` table of the squares of 0-255.
+SQUARES_U16 = (np.arange(256, dtype=np.uint16) ** 2).reshape(1, 256)
+#: Windows from this many pixels on are unmixed on the pixels past ``bg_gate`` only.
+GATED_PIXELS = 4096
 
 
 def hsv_mask(hsv: np.ndarray, lower: Sequence[int], upper: Sequence[int]) -> np.ndarray:
@@ -84,6 +88,19 @@ class ColourModel:
         hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
         return hsv_mask(hsv, self.coarse_lower, self.upper)
 
+    def coarse_mask_where(self, small: np.ndarray, where: np.ndarray) -> np.ndarray:
+        """:meth:`coarse_mask` of a BGR ``small`` where the mask ``where`` is set, 0 elsewhere
+        (the same as their ``bitwise_and``; only those pixels are converted)."""
+        idx = np.flatnonzero(where)
+        if 4 * idx.size > where.size:
+            return cv2.bitwise_and(self.coarse_mask(small), where)   # most of the frame
+        out = np.zeros(where.shape, np.uint8)
+        if idx.size:
+            px = small.reshape(-1, 3)[idx].reshape(-1, 1, 3)
+            hsv = cv2.cvtColor(px, cv2.COLOR_BGR2HSV)
+            out.reshape(-1)[idx] = hsv_mask(hsv, self.coarse_lower, self.upper).reshape(-1)
+        return out
+
     def mono_weights(self, patch: np.ndarray) -> np.ndarray:
         """Brightness ramp of a mono8 patch: 0 at ``mono_threshold``, 1 ``mono_ramp`` above."""
         w = (patch.astype(np.float32) - float(self.config.mono_threshold)) * (
@@ -100,10 +117,46 @@ class ColourModel:
         return w
 
     def unmixing_weights(self, patch: np.ndarray, bg: np.ndarray) -> np.ndarray:
-        """Saturated coverage of a BGR patch over its background ``bg`` (module docstring)."""
+        """Saturated coverage of a BGR patch over its background ``bg`` (module docstring).
+
+        A window of :data:`GATED_PIXELS` or more is unmixed on its pixels past ``bg_gate``
+        only (the others get no weight): the same weights, for less work.
+        """
+        gate = self.config.bg_gate
+        h, w = patch.shape[:2]
+        if h * w < GATED_PIXELS or not 0.0 < gate < 65535.0:
+            return self._unmix(patch, bg)
+        # |p - b|^2 [DN^2] (saturating at 65535, past the gate anyway)
+        dd = cv2.transform(cv2.LUT(cv2.absdiff(patch, bg), SQUARES_U16), SUM_CHANNELS)
+        idx = np.flatnonzero(dd > gate)
+        out = np.zeros(h * w, np.float32)
+        if idx.size:
+            # cv2.transform's float rounding of a pixel depends on where it lies in the
+            # array: the 3x3 ones are taken on the whole window, as for a small one
+            b = bg.astype(np.float32)
+            u = cv2.transform(b, self._reject_c).reshape(-1, 3)
+            bx = (cv2.transform(b, self._cross).reshape(-1, 3) if self._resid2 > 0.0
+                  else None)
+
+            def rows(img: np.ndarray) -> np.ndarray:
+                return np.take(np.ascontiguousarray(img).reshape(-1, 3), idx,
+                               axis=0).reshape(-1, 1, 3)
+            wg = self._unmix(rows(patch), rows(bg), rows(u),
+                             None if bx is None else rows(bx), True)
+            out[idx] = wg.reshape(-1)
+        return out.reshape(h, w)
+
+    def _unmix(self, patch: np.ndarray, bg: np.ndarray, u: Optional[np.ndarray] = None,
+               bx: Optional[np.ndarray] = None, gated: bool = False) -> np.ndarray:
+        """:meth:`unmixing_weights` of pixels (HxWx3 uint8 each).
+
+        ``u`` and ``bx``: ``bg`` (float32) without its ball-colour part and crossed with
+        it, where already computed; ``gated``: every pixel is past ``bg_gate``.
+        """
         b = bg.astype(np.float32)
         d = cv2.subtract(patch, bg, dtype=cv2.CV_32F)
-        u = cv2.transform(b, self._reject_c)                 # b without its ball-colour part
+        if u is None:
+            u = cv2.transform(b, self._reject_c)             # b without its ball-colour part
         uu = cv2.transform(cv2.multiply(u, u), SUM_CHANNELS)
         np.maximum(uu, self.config.bg_min_contrast, out=uu)
         # coverage a = -(u . d) / |u|^2, saturated at alpha_saturation
@@ -121,9 +174,10 @@ class ColourModel:
             # brighter than the background along c by brightness_saturation [DN]: covered,
             # however shaded (a white ball over a grey floor, where b is along c)
             np.maximum(w, cv2.transform(d, self._c_row_dn), out=w)
-        np.clip(w, 0.0, 1.0, out=w)
+        # clipped to [0, 1] (np.clip's wrappers cost more than these two)
+        np.minimum(np.maximum(w, 0.0, out=w), 1.0, out=w)
         dd = None
-        if self.config.bg_gate > 0.0:
+        if self.config.bg_gate > 0.0 and not gated:
             dd = cv2.transform(cv2.multiply(d, d), SUM_CHANNELS)
             w = cv2.multiply(w, cv2.threshold(dd, self.config.bg_gate, 1.0,
                                               cv2.THRESH_BINARY)[1])
@@ -133,6 +187,8 @@ class ColourModel:
             # (d . (b x c_hat)) / |u|, over |d|
             if dd is None:
                 dd = cv2.transform(cv2.multiply(d, d), SUM_CHANNELS)
-            out = cv2.transform(cv2.multiply(d, cv2.transform(b, self._cross)), SUM_CHANNELS)
+            if bx is None:
+                bx = cv2.transform(b, self._cross)
+            out = cv2.transform(cv2.multiply(d, bx), SUM_CHANNELS)
             w[out * out > self._resid2 * uu * dd] = 0.0
         return w

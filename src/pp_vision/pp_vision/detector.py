@@ -210,7 +210,10 @@ class BallDetector:
             return False
         u, v = blob.u, blob.v
         lim = self.config.static_track_px
-        return all(math.hypot(pu - u, pv - v) <= lim for pu, pv in self._path)
+        for pu, pv in self._path:
+            if not math.hypot(pu - u, pv - v) <= lim:
+                return False
+        return True
 
     # ------------------------------------------------------------------ tracking
     def _track_step(self, img: np.ndarray) -> Optional[Blob]:
@@ -233,12 +236,18 @@ class BallDetector:
         H, W = img.shape[:2]
         hs, ws = H // f, W // f
         small = cv2.resize(img[:hs * f, :ws * f], (ws, hs), interpolation=cv2.INTER_NEAREST)
-        mask = self._colour.coarse_mask(small)
-        colour_mask = mask
         if img.ndim == 3 and self._background is not None:
             # only what changed against the background (or where it is unknown)
             changed = self._background.changed(small, f, c.bg_coarse_gate, self._gain)
-            mask = cv2.bitwise_and(mask, changed)
+            if c.max_context_ratio > 0.0:
+                colour_mask = self._colour.coarse_mask(small)
+                mask = cv2.bitwise_and(colour_mask, changed)
+            else:
+                # the colour of the changed samples only (a few per cent of the frame)
+                mask = self._colour.coarse_mask_where(small, changed)
+                colour_mask = mask
+        else:
+            mask = colour_mask = self._colour.coarse_mask(small)
         self._candidates = []
         # components by their outer contours (much cheaper than labelling with statistics)
         contours = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0]

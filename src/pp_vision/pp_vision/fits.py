@@ -23,21 +23,26 @@ def streak_fit(m00: float, lam_small: float, lam_big: float) -> Tuple[float, flo
     ``lam_small`` and ``lam_big`` are the variances across and along the segment.
     A few fixed-point steps from the disc-convolved-with-segment guess.
     """
-    r = 2.0 * math.sqrt(max(lam_small, 1e-9))
-    ln = math.sqrt(max(12.0 * (lam_big - lam_small), 0.0))
+    pi, sqrt = math.pi, math.sqrt
+    r = 2.0 * sqrt(max(lam_small, 1e-9))
+    ln = sqrt(max(12.0 * (lam_big - lam_small), 0.0))
+    tol = 1e-4 * lam_big
     for _ in range(3):
-        area = math.pi * r * r + 2.0 * r * ln
+        # (each power of r taken once and reused: the same values, fewer operations)
+        r3 = r ** 3
+        area = pi * r * r + 2.0 * r * ln
         # across: rectangle 2r x l plus a disc of radius r
-        across = (2.0 / 3.0 * ln * r ** 3 + math.pi * r ** 4 / 4.0) / area
-        r *= math.sqrt(lam_small / max(across, 1e-9))
-        area = math.pi * r * r + 2.0 * r * ln
-        along = (r * ln ** 3 / 6.0 + math.pi * r * r * ln * ln / 4.0 + 4.0 / 3.0 * ln * r ** 3
-                 + math.pi * r ** 4 / 4.0) / area
+        across = (2.0 / 3.0 * ln * r3 + pi * r ** 4 / 4.0) / area
+        r *= sqrt(lam_small / max(across, 1e-9))
+        r3 = r ** 3
+        area = pi * r * r + 2.0 * r * ln
+        along = (r * ln ** 3 / 6.0 + pi * r * r * ln * ln / 4.0 + 4.0 / 3.0 * ln * r3
+                 + pi * r ** 4 / 4.0) / area
         excess = lam_big - along
-        if abs(excess) < 1e-4 * lam_big:
+        if abs(excess) < tol:
             break
         # d(along)/dl is about (r l^2 / 2 + pi r^2 l / 2) / area; Newton-like step, l >= 0
-        slope = (r * ln * ln / 2.0 + math.pi * r * r * ln / 2.0 + 4.0 / 3.0 * r ** 3) / area
+        slope = (r * ln * ln / 2.0 + pi * r * r * ln / 2.0 + 4.0 / 3.0 * r3) / area
         ln = max(ln + excess / max(slope, 1e-6), 0.0)
     return r, ln
 

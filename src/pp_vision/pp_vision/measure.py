@@ -81,11 +81,11 @@ def measure_blob(w: np.ndarray, window: Box, size: Tuple[int, int], cu: float, c
     n = 2
     if prior is None or max(bw, bh) > 2.0 * (1.4 * prior[0] + 0.5 * prior[1]) + 4.0:
         # more than the expected ball in the window: take the core nearest (cu, cv)
-        contours = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]
-        rects = [cv2.boundingRect(cnt) for cnt in contours]
-        n = len(rects) + 1
-        k = 0
+        # (the compressed chains bound and fill the same pixels as the full ones)
+        contours = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0]
+        n = len(contours) + 1
         if n > 2:
+            rects = [cv2.boundingRect(cnt) for cnt in contours]
             # ignore specks: a ball core's box is about 4 r^2
             least = max(2.0, 0.2 * c.min_radius ** 2)
             if prior is not None:
@@ -98,7 +98,8 @@ def measure_blob(w: np.ndarray, window: Box, size: Tuple[int, int], cu: float, c
             if best is None:
                 return None
             k = best[1]
-        x, y, bw, bh = rects[k]
+            x, y, bw, bh = rects[k]
+        # (one core: its contour's box is the core's)
     # the core's bounding box with a 2-pixel fringe for the edge ramp
     sx0, sy0 = max(x - 2, 0), max(y - 2, 0)
     sx1, sy1 = min(x + bw + 2, x1 - x0), min(y + bh + 2, y1 - y0)

@@ -249,6 +249,114 @@ def test_mono_images():
     assert detect_naive(img).found
 
 
+# ---------------------------------------------------------------------- per-frame shortcuts
+def _scene_patch(shape, seed, gain=1.0):
+    """A noisy textured background, the same frame with two balls and a dark smear, at
+    ``gain``: (frame, background)."""
+    rng = np.random.default_rng(seed)
+    h, w = shape
+    bg = cv2.resize((110 + 60 * rng.random((h // 6 + 1, w // 6 + 1, 3))).astype(np.uint8),
+                    (w, h), interpolation=cv2.INTER_LINEAR)
+    img = bg.astype(np.float64) * gain + rng.normal(0.0, 3.0, bg.shape)
+    img = np.clip(img, 0, 255).astype(np.uint8)
+    for k in range(2):
+        cv2.circle(img, (int(rng.uniform(0, w)), int(rng.uniform(0, h))), 9,
+                   BALL if k else (225, 232, 238), -1, cv2.LINE_AA)
+    cv2.line(img, (0, 0), (w - 1, h - 1), (30, 30, 30), 5)
+    return img, bg
+
+
+@pytest.mark.parametrize('options', [
+    {}, dict(min_shading=0.3, max_colour_residual=0.4),
+    dict(min_shading=0.3, max_colour_residual=0.4, brightness_saturation=40.0,
+         ball_bgr=(225, 232, 238)),
+    dict(highlight_correction=False, max_colour_residual=0.4)])
+def test_windows_unmixed_on_their_changed_pixels_only_get_the_same_weights(options,
+                                                                           monkeypatch):
+    from pp_vision import colour
+    cm = colour.ColourModel(DetectorConfig(**options))
+    monkeypatch.setattr(colour, 'GATED_PIXELS', 1)        # every window, small ones too
+    for k, shape in enumerate([(3, 3), (5, 7), (38, 38), (65, 67), (37, 200), (3, 1500)]):
+        img, bg = _scene_patch(shape, k)
+        gbg = cv2.convertScaleAbs(bg, alpha=1.04)
+        for patch, back in ((img, bg), (img[:, 1:], bg[:, :-1]), (img, gbg)):
+            whole = cm._unmix(patch, back)          # every pixel, as for a small window
+            assert np.array_equal(cm.unmixing_weights(patch, back), whole)
+    # nothing past the gate: no weight at all
+    assert not cm.unmixing_weights(bg, bg).any()
+
+
+def test_coarse_colour_mask_of_the_changed_samples_only():
+    from pp_vision.colour import ColourModel
+    rng = np.random.default_rng(3)
+    for cfg in (DetectorConfig(), DetectorConfig(hsv_lower=(170, 80, 80),
+                                                 hsv_upper=(10, 255, 255))):
+        cm = ColourModel(cfg)
+        small = cv2.GaussianBlur(rng.integers(0, 256, (60, 80, 3), np.uint8), (5, 5), 1.5)
+        for share in (0.0, 0.02, 0.5, 1.0):
+            where = ((rng.random((60, 80)) < share) * 255).astype(np.uint8)
+            assert np.array_equal(cm.coarse_mask_where(small, where),
+                                  cv2.bitwise_and(cm.coarse_mask(small), where))
+
+
+def test_background_caches_follow_every_write():
+    from pp_vision.background import BackgroundModel
+    from pp_vision.colour import SUM_CHANNELS
+    from pp_vision.measure import Blob
+
+    def changed(bg, small, f, gate, gain):
+        # the definition: the background subsampled now, compared at the gain
+        hs, ws = small.shape[:2]
+        ref = cv2.resize(bg.image[:hs * f, :ws * f], (ws, hs), interpolation=cv2.INTER_NEAREST)
+        st = cv2.resize(bg.state[:hs * f, :ws * f], (ws, hs), interpolation=cv2.INTER_NEAREST)
+        if gain != 1.0:
+            ref = cv2.convertScaleAbs(ref, alpha=gain)
+        out = cv2.compare(cv2.transform(cv2.absdiff(small, ref), SUM_CHANNELS), gate,
+                          cv2.CMP_GT)
+        out[st == 0] = 255
+        return out
+
+    def gain_of(bg, image):
+        g = bg._grid
+        cur = image[g].sum(axis=2, dtype=np.float32)
+        ref = bg.image[g].sum(axis=2, dtype=np.float32)
+        ok = (ref > bg.GAIN_MIN_LEVEL) & (bg.state[g] > 0)
+        if np.count_nonzero(ok) < 16:
+            return 1.0
+        ratio = cur[ok] / ref[ok]
+        return float(np.partition(ratio, ratio.size // 2)[ratio.size // 2])
+
+    rng = np.random.default_rng(4)
+    first, _ = _scene_patch((240, 320), 0)
+    bg = BackgroundModel(first, [(100, 60, 140, 90), (0, 200, 30, 240), (290, 0, 320, 20)])
+    for step in range(40):
+        frame, _ = _scene_patch((240, 320), step + 1, gain=rng.uniform(0.95, 1.05))
+        gain = bg.estimate_gain(frame)
+        assert gain == gain_of(bg, frame)
+        for f in (2, 4):
+            small = cv2.resize(frame[:240 // f * f, :320 // f * f], (320 // f, 240 // f),
+                               interpolation=cv2.INTER_NEAREST)
+            for gate in (30.0, 29.9999999, 30.5, 255.0, 300.0):
+                assert np.array_equal(bg.changed(small, f, gate, gain),
+                                      changed(bg, small, f, gate, gain))
+        for _ in range(5):
+            x0, y0 = int(rng.integers(0, 300)), int(rng.integers(0, 220))
+            x1, y1 = x0 + int(rng.integers(1, 60)), y0 + int(rng.integers(1, 60))
+            assert bg.known(x0, y0, x1, y1) == bool(bg.state[y0:y1, x0:x1].min() > 0)
+        assert bg._unknown == np.count_nonzero(bg.state == 0)
+        u, v = rng.uniform(0, 320), rng.uniform(0, 240)
+        box = (int(u) - 8, int(v) - 8, int(u) + 9, int(v) + 9)
+        kind = step % 3
+        if kind == 0:
+            bg.roll(frame, 16, gain, [box])
+        elif kind == 1:
+            bg.update(frame, Blob(u, v, 7.0, 3.0, 1.0, box, np.zeros((1, 1), np.float32),
+                                  False), step % 6 == 1, gain)
+        else:
+            bg.absorb(frame, box, gain)
+    assert bg._unknown == np.count_nonzero(bg.state == 0)
+
+
 # ---------------------------------------------------------------------- naive pipeline
 @pytest.mark.parametrize('roi', [None, (50, 40, 200, 150)])
 def test_naive_matches_its_definition(roi):
