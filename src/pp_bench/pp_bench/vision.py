@@ -32,7 +32,7 @@ import numpy as np
 from pp_common import seeds
 from pp_common.config import config_path
 from pp_sim.launcher import Launcher
-from pp_sim.render import Renderer
+from pp_sim.render import no_ball_path, Renderer
 from pp_vision.detector import BallDetector, Detection
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.naive import detect_naive
@@ -46,11 +46,6 @@ GAP_FRAMES = 6                      #: empty frames (no ball) before each flight
 #: flight, not scored (a fixed camera runs long before play; the rolling refresh of the
 #: background goes over the whole image once in 64 frames).
 WARMUP_FRAMES = 64
-
-
-def _no_ball(camera) -> np.ndarray:
-    """A ball position 10 m behind the camera: renders an empty frame."""
-    return (camera.center - 10.0 * camera.R_table_from_cam[:, 2])[None]
 
 
 def _latency_stats(lat: List[float]) -> Dict[str, float]:
@@ -267,7 +262,7 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = seeds.VISION_BENCH,
         methods.update({m: {n: make(n) for n in rig.names} for m, make in (extra or {}).items()})
         for name, cam in rig.cameras.items():
             for _ in range(WARMUP_FRAMES):
-                img = renderers[name].render(_no_ball(renderers[name].camera)).image
+                img = renderers[name].render(no_ball_path(renderers[name].camera)).image
                 for dets in methods.values():
                     dets[name].detect(img)
     rows: Dict[str, List] = {m: [] for m in methods}
@@ -283,7 +278,7 @@ def bench_detector_accuracy(frames: int = 5000, seed: int = seeds.VISION_BENCH,
         renderer = renderers[name]
         width, height = renderer.camera.width, renderer.camera.height
         # the camera runs before the serve: a few frames without the ball first
-        paths = [_no_ball(renderer.camera)] * GAP_FRAMES
+        paths = [no_ball_path(renderer.camera)] * GAP_FRAMES
         paths += flight_frames(serve, cam.fps, cam.exposure, rng)
         seeded = False
         for path in paths:

@@ -28,7 +28,7 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from pp_sim.render import Renderer, RenderConfig, RenderResult
+from pp_sim.render import no_ball_path, Renderer, RenderConfig, RenderResult
 from pp_sim.truth_batch import TruthBatch
 from pp_vision.camera import CameraModel
 from pp_vision.detector import BallDetector, Detection
@@ -146,8 +146,7 @@ class SimCamera:
         self.truth_quiet = truth_quiet
         self._last_truth_wall = -float('inf')
         self.truth = TruthBuffer()
-        # a ball position 10 m behind the camera: renders an empty frame
-        self._no_ball = (self.camera.center - 10.0 * self.camera.R_table_from_cam[:, 2])[None]
+        self._no_ball = no_ball_path(self.camera)
 
     def frame_time(self, index: int) -> float:
         """Middle of the exposure of frame `index` [s]."""

@@ -31,8 +31,7 @@ import numpy as np
 from pp_common.config import config_path
 from pp_sim.flight_samples import sample_truth
 from pp_sim.launcher import Launcher
-from pp_sim.render import hard_scene, RenderConfig, Renderer
-from pp_vision.camera import CameraModel
+from pp_sim.render import hard_scene, no_ball_path, RenderConfig, Renderer
 from pp_vision.rig import load_rig
 
 RIG_FILE = 'rigs/paper000.yaml'
@@ -66,11 +65,6 @@ _STALL_FRAMES = 2000                #: frames without a new crop before giving u
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
     """A draw log-uniform in [lo, hi]."""
     return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
-
-
-def _no_ball(camera: CameraModel) -> np.ndarray:
-    """A ball position 10 m behind the camera [m]: renders a frame without the ball."""
-    return (camera.center - 10.0 * camera.R_table_from_cam[:, 2])[None]
 
 
 def _exposure_paths(serve, fps: float, exposure: float, k: int,
@@ -345,7 +339,7 @@ def rendered_crops(n: int, seed: int, crop: int = 96, positive_share: float = 0.
                 if pos + neg >= n:
                     break
                 if neg < n_neg and rng.random() < NO_BALL_SHARE:
-                    path = _no_ball(renderer.camera)
+                    path = no_ball_path(renderer.camera)
                 # the people at a random time of their walk and swing
                 res = renderer.render(path, t=float(rng.uniform(0.0, 600.0)))
                 whole = _positive_ball(res, width, height)

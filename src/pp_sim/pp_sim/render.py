@@ -188,6 +188,12 @@ def exposure_positions(position: Sequence[float], velocity: Sequence[float],
     return p[None, :] + (s * exposure)[:, None] * v[None, :]
 
 
+def no_ball_path(camera: CameraModel) -> np.ndarray:
+    """A ball position [m] 10 m behind ``camera`` (1x3, a one-sample exposure path): the
+    renderer draws a frame without the ball."""
+    return (camera.center - 10.0 * camera.R_table_from_cam[:, 2])[None]
+
+
 def vignetting_map(width: int, height: int, strength: float) -> np.ndarray:
     """(H, W) float32 gain falling from 1 at the centre to 1 - strength in the corners."""
     u = (np.arange(width) - (width - 1) / 2.0) / ((width - 1) / 2.0 or 1.0)

@@ -7,7 +7,7 @@ import pytest
 
 from pp_common.config import config_path
 from pp_sim import distractors, scene
-from pp_sim.render import BALL_WHITE_BGR, hard_scene, RenderConfig, Renderer
+from pp_sim.render import BALL_WHITE_BGR, hard_scene, no_ball_path, RenderConfig, Renderer
 from pp_vision.rig import load_rig
 
 SCALE = 0.25            # 320x256: fast enough for every case below
@@ -23,10 +23,6 @@ def _quiet(**kw):
     base = dict(scale=SCALE, noise_sigma=0.0, jpeg_quality=0, gain_drift=0.0, gain_step=0.0)
     base.update(kw)
     return hard_scene('white', **base)
-
-
-def _no_ball(camera):
-    return (camera.center - 10.0 * camera.R_table_from_cam[:, 2])[None]
 
 
 def test_options_are_off_by_default():
@@ -51,9 +47,9 @@ def test_hard_scene_settings_and_errors():
 
 def test_people_move_and_only_they_change(cam):
     r = Renderer(cam, _quiet(), seed=0)
-    a = r.render(_no_ball(r.camera), t=0.0).image.astype(int)
-    b = r.render(_no_ball(r.camera), t=0.4).image.astype(int)
-    still = Renderer(cam, _quiet(people=()), seed=0).render(_no_ball(r.camera)).image
+    a = r.render(no_ball_path(r.camera), t=0.0).image.astype(int)
+    b = r.render(no_ball_path(r.camera), t=0.4).image.astype(int)
+    still = Renderer(cam, _quiet(people=()), seed=0).render(no_ball_path(r.camera)).image
     changed = np.any(a != b, axis=2)
     assert changed.sum() > 200                      # arms, rackets, walking people
     # every change is where a person is in one of the two frames
@@ -86,10 +82,10 @@ def test_table_gloss_brightens_only_the_table(cam):
 def test_exposure_follows_the_gain(cam):
     cfg = _quiet(people=(), gain_drift=0.04, gain_step=0.06)
     r = Renderer(cam, cfg, seed=3)
-    ref = Renderer(cam, _quiet(people=()), seed=3).render(_no_ball(r.camera)).image
+    ref = Renderer(cam, _quiet(people=()), seed=3).render(no_ball_path(r.camera)).image
     gains = []
     for t in (0.1, 1.0, 1.6, 3.2, 4.7):
-        res = r.render(_no_ball(r.camera), t=t)
+        res = r.render(no_ball_path(r.camera), t=t)
         assert res.info['gain'] == pytest.approx(r.gain(t))
         mid = (ref > 30) & (ref < 200)
         ratio = np.median(res.image[mid].astype(float) / ref[mid])
