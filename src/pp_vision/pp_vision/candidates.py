@@ -64,7 +64,7 @@ import numpy as np
 from pp_vision import learned_cue
 from pp_vision.detector import Detection
 from pp_vision.fits import soft, streak_fit, streak_lm_fit
-from pp_vision.images import check_image
+from pp_vision.images import area_shrink, check_image
 from pp_vision.presets import BallAppearance
 
 _K3 = np.ones((3, 3), np.uint8)
@@ -159,13 +159,7 @@ class BallSearch:
 
     def shrink(self, img: np.ndarray) -> np.ndarray:
         """The frame area-averaged by ``coarse_factor`` (the search's resolution)."""
-        f = self._f
-        H, W = img.shape[:2]
-        hs, ws = H // f, W // f
-        small = img[:hs * f, :ws * f]
-        if f > 1:
-            small = cv2.resize(small, (ws, hs), interpolation=cv2.INTER_AREA)
-        return small
+        return area_shrink(img, self._f)
 
     def set_background(self, frames: Optional[Sequence[np.ndarray]]) -> None:
         """A fixed camera's scene without the ball: the per-pixel median of ``frames``.

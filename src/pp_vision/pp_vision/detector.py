@@ -54,7 +54,7 @@ from pp_vision import learned_cue
 from pp_vision.background import BackgroundModel
 from pp_vision.colour import ColourModel
 from pp_vision.detector_config import DetectorConfig
-from pp_vision.images import check_image
+from pp_vision.images import area_shrink, check_image
 from pp_vision.measure import Blob, Box, measure_blob
 from pp_vision.tracker import Track
 
@@ -296,11 +296,8 @@ class BallDetector:
         """
         c = self.config
         f = int(c.learned_factor)
-        H, W = img.shape[:2]
         t0 = time.perf_counter()
-        small = img[:H // f * f, :W // f * f]
-        if f > 1:
-            small = cv2.resize(small, (W // f, H // f), interpolation=cv2.INTER_AREA)
+        small = area_shrink(img, f)
         if small.ndim == 2:
             small = cv2.cvtColor(small, cv2.COLOR_GRAY2BGR)
         heat = self.learned.heatmap(small)

@@ -1,6 +1,7 @@
 """Images in and out of the detector: decoding ``sensor_msgs/Image`` fields (colour, mono and
 Bayer mosaics), encoding a rendered BGR frame as a camera would send it, the input check (the
-annotated debug image is pp_vision.detector_core's).
+annotated debug image is pp_vision.detector_core's), and the area average by an integer
+factor that the searches and the learned cue see.
 
 Pure core (numpy and OpenCV, no rclpy). Pixel convention (as :mod:`pp_vision.camera` and
 ``pp_sim.render``): the centre of the top-left pixel is (0, 0), ``u`` to the right, ``v`` down.
@@ -34,6 +35,18 @@ BAYER_RB = {
 #: ROS ``sensor_msgs/Image`` encodings :func:`to_bgr` decodes and :func:`from_bgr` makes,
 #: with their channels per pixel in ``data``.
 ENCODINGS = {'bgr8': 3, 'rgb8': 3, 'mono8': 1, **{name: 1 for name in BAYER_TO_BGR}}
+
+
+def area_shrink(image: np.ndarray, factor: int) -> np.ndarray:
+    """``image`` area-averaged by the integer ``factor`` (the rows and columns past a whole
+    multiple of it dropped); ``image`` itself for a factor of 1."""
+    f = int(factor)
+    H, W = image.shape[:2]
+    hs, ws = H // f, W // f
+    small = image[:hs * f, :ws * f]
+    if f > 1:
+        small = cv2.resize(small, (ws, hs), interpolation=cv2.INTER_AREA)
+    return small
 
 
 def check_image(image: np.ndarray) -> np.ndarray:
