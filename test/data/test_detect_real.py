@@ -15,10 +15,10 @@ the even frame numbers, the learned cue trained on them; the odd ones are its va
 import csv
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
+from pp_bringup.detector_train import real_frames
 from pp_vision import detect_run as dr
 from pp_vision import candidates
 from pp_vision.ball_calibration import calibrate, fit_score_weights
@@ -37,16 +37,9 @@ REACHED_HAND_ONLY = 27 / 30
 
 def frames(parity):
     """(name, image, box) of the frames whose number has this parity."""
-    labels = DATA / 'labels.csv'
-    if not labels.is_file():
+    if not (DATA / 'labels.csv').is_file():
         pytest.skip('the real frames are not beside the checkout (frames_amateur_rally)')
-    out = []
-    with open(labels, newline='') as f:
-        for row in csv.DictReader(f):
-            name = Path(row['image']).name
-            if int(''.join(ch for ch in name if ch.isdigit())) % 2 == parity:
-                box = tuple(float(row[k]) for k in ('u_px', 'v_px', 'box_w_px', 'box_h_px'))
-                out.append((name, cv2.imread(str(DATA / row['image'])), box))
+    out = real_frames(parity, DATA)
     assert len(out) >= 25
     return out
 

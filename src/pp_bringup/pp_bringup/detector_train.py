@@ -17,7 +17,6 @@
    settings, validation figures, time).
 """
 
-import csv
 import json
 import time
 from pathlib import Path
@@ -29,6 +28,8 @@ import numpy as np
 from pp_bringup.paths import repo_root
 from pp_common import seeds
 from pp_vision import learned_train as lt
+from pp_vision.detect_run import read_labels
+from pp_vision.images import area_shrink
 from pp_vision.learned_cue import DEFAULT_MODEL, LearnedCue, model_paths
 
 #: the shared real rally beside the checkout
@@ -68,23 +69,22 @@ def real_frames(parity: int, folder: Optional[Path] = None) -> List[Frame]:
     if not labels.is_file():
         raise ValueError(f'{labels}: no such file (the shared real frames are needed)')
     out = []
-    with open(labels, newline='') as f:
-        for row in csv.DictReader(f):
-            name = Path(row['image']).name
-            digits = ''.join(ch for ch in name if ch.isdigit())
-            if digits and int(digits) % 2 == parity:
-                img = cv2.imread(str(folder / row['image']), cv2.IMREAD_COLOR)
-                if img is None:
-                    raise ValueError(f'{folder / row["image"]}: cannot be read')
-                box = tuple(float(row[k]) for k in ('u_px', 'v_px', 'box_w_px', 'box_h_px'))
-                out.append((name, img, box))
+    for image, box in read_labels(labels).items():
+        name = Path(image).name
+        digits = ''.join(ch for ch in name if ch.isdigit())
+        if digits and int(digits) % 2 == parity:
+            img = cv2.imread(str(folder / image), cv2.IMREAD_COLOR)
+            if img is None:
+                raise ValueError(f'{folder / image}: cannot be read')
+            out.append((name, img, box))
     return out
 
 
-def training_crops(progress: ProgressFn = print) -> Tuple[lt.Crops, Dict[str, object]]:
-    """The training crops (module docstring, step 1) and their description."""
+def training_crops(even: List[Frame], progress: ProgressFn = print
+                   ) -> Tuple[lt.Crops, Dict[str, object]]:
+    """The training crops (module docstring, step 1) from the even real frames ``even``, and
+    their description."""
     from pp_sim.detector_data import rendered_crops
-    even = real_frames(0)
     labelled = [(img, box) for _, img, box in even]
     t0 = time.perf_counter()
     real = lt.real_crops(labelled, SIZES['real'], seeds.DETECTOR_TRAIN, REAL_FACTOR)
@@ -116,11 +116,8 @@ def validate_real(cue: LearnedCue, frames: List[Frame]) -> Dict[str, object]:
     """The network alone on full real frames: its highest peak in the label box."""
     hits, per = 0, {}
     for name, img, box in frames:
-        f = REAL_FACTOR
-        H, W = img.shape[:2]
-        small = cv2.resize(img[:H // f * f, :W // f * f], (W // f, H // f),
-                           interpolation=cv2.INTER_AREA)
-        inside, p = lt.peak_in_box(cue.heatmap(small), box, f)
+        small = area_shrink(img, REAL_FACTOR)
+        inside, p = lt.peak_in_box(cue.heatmap(small), box, REAL_FACTOR)
         hits += inside
         per[name] = {'in_box': bool(inside), 'peak': round(p, 3)}
     return {'frames': len(frames), 'peak_in_box': hits,
@@ -151,7 +148,8 @@ def train_detector(name: str = DEFAULT_MODEL, steps: int = STEPS, seed: int = 0,
                    progress: ProgressFn = print) -> Dict[str, object]:
     """Steps 1-4 of the module docstring; returns the metadata written."""
     t_start = time.perf_counter()
-    crops, info = training_crops(progress)
+    even = real_frames(0)
+    crops, info = training_crops(even, progress)
     first = max(1, int(round(FIRST_ROUND * steps)))
     progress(f'training {first} steps of {BATCH} crops on {len(crops)} crops')
     t0 = time.perf_counter()
@@ -159,8 +157,7 @@ def train_detector(name: str = DEFAULT_MODEL, steps: int = STEPS, seed: int = 0,
     def report(k, loss):
         progress(f'  step {k}: loss {loss:.3f} ({time.perf_counter() - t0:.0f} s)')
     net = lt.train(crops, first, seed, batch=BATCH, progress=report)
-    hard = lt.hard_negatives(_torch_heatmap(net), [(img, box) for _, img, box in
-                                                   real_frames(0)],
+    hard = lt.hard_negatives(_torch_heatmap(net), [(img, box) for _, img, box in even],
                              HARD_NEGATIVES, seeds.DETECTOR_TRAIN + 2, REAL_FACTOR)
     info['hard_negatives'] = len(hard)
     if steps > first:

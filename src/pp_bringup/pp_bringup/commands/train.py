@@ -291,7 +291,8 @@ def add_train_parser(sub):
     tr.add_argument('--hidden1', type=int, nargs='+', help='hidden layers of net 1')
     tr.add_argument('--hidden2', type=int, nargs='+', help='hidden layers of net 2')
     tr.add_argument('--steps', type=int, default=None,
-                    help='training steps of the learned ball cue (detector; default 2500)')
+                    help='training steps of the learned ball cue (detector; default 3000, in two '
+                         'rounds)')
     tr.add_argument('--optimizer', choices=['lm', 'adam_lbfgs'])
     tr.add_argument('--max-iterations', type=int)
     tr.set_defaults(handler=cmd_train_any)
