@@ -11,8 +11,8 @@ Steps:
    the machine the wheels were built on (`/opt/python/cp3XX-cp3XX/...`), to this
    interpreter's and this numpy's include directories; CMake's generate step fails
    otherwise.
-3. Build `src/pp_msgs` with CMake (rosidl) into `build/pp_msgs` and install it into
-   `install/`.
+3. Build the interface packages `src/tf2_msgs` (no wheel carries it) and `src/pp_msgs`
+   with CMake (rosidl) into `build/NAME` and install them into `install/`.
 4. Install the ament_python packages of `src/` into the venv in editable mode.
 5. Run `python -m pp_bringup.cli ARGS` in the venv with the environment that makes the
    built messages importable and keeps DDS on loopback.
@@ -120,7 +120,8 @@ def patch_cmake_exports(force):
 
 
 def ros_env(base=None):
-    """The environment that makes pp_msgs importable and keeps DDS on loopback."""
+    """The environment that makes the built messages (pp_msgs, tf2_msgs) importable and keeps
+    DDS on loopback."""
     env = dict(os.environ if base is None else base)
     _, _, pyver = venv_info_cached()
     site = INSTALL / 'lib' / f'python{pyver}' / 'site-packages'
@@ -163,26 +164,33 @@ def venv_info_cached():
     return _INFO
 
 
+#: interface packages built with rosidl into `install/`, in build order: tf2_msgs (no wheel
+#: carries it; the transform tree's type) and pp_msgs
+MSG_PACKAGES = ['tf2_msgs', 'pp_msgs']
+
+
 def ensure_msgs(force):
-    src = ROOT / 'src' / 'pp_msgs'
-    files = [p for p in src.rglob('*') if p.is_file()]
+    srcs = [ROOT / 'src' / name for name in MSG_PACKAGES]
+    files = [p for src in srcs for p in src.rglob('*') if p.is_file()]
     stamp = INSTALL / '.pp-msgs'
     value = digest(files)
     if not force and stamp_ok(stamp, value):
         return
-    log('building pp_msgs (rosidl, CMake)')
-    bdir = BUILD / 'pp_msgs'
-    shutil.rmtree(bdir, ignore_errors=True)
     shutil.rmtree(INSTALL, ignore_errors=True)
-    bdir.mkdir(parents=True)
     env = ros_env()
-    run(['cmake', '-S', src, '-B', bdir, f'-DCMAKE_INSTALL_PREFIX={INSTALL}',
-         f'-DPython3_EXECUTABLE={venv_python()}', '-DBUILD_TESTING=OFF',
-         '-DCMAKE_BUILD_TYPE=Release'],
-        env=env, stdout=subprocess.DEVNULL)
-    run(['cmake', '--build', bdir, '--parallel', str(os.cpu_count() or 2)],
-        env=env, stdout=subprocess.DEVNULL)
-    run(['cmake', '--install', bdir], env=env, stdout=subprocess.DEVNULL)
+    for name, src in zip(MSG_PACKAGES, srcs):
+        log(f'building {name} (rosidl, CMake)')
+        bdir = BUILD / name
+        shutil.rmtree(bdir, ignore_errors=True)
+        bdir.mkdir(parents=True)
+        run(['cmake', '-S', src, '-B', bdir, f'-DCMAKE_INSTALL_PREFIX={INSTALL}',
+             f'-DCMAKE_PREFIX_PATH={INSTALL}{os.pathsep}{VENV}',
+             f'-DPython3_EXECUTABLE={venv_python()}', '-DBUILD_TESTING=OFF',
+             '-DCMAKE_BUILD_TYPE=Release'],
+            env=env, stdout=subprocess.DEVNULL)
+        run(['cmake', '--build', bdir, '--parallel', str(os.cpu_count() or 2)],
+            env=env, stdout=subprocess.DEVNULL)
+        run(['cmake', '--install', bdir], env=env, stdout=subprocess.DEVNULL)
     stamp.write_text(value)
 
 

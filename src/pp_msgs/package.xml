@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>pp_msgs</name>
-  <version>0.4.0</version>
+  <version>0.5.0</version>
   <description>Interfaces of the pp table-tennis stack: ball detections, ball states, batches of the simulated true ball state, predicted trajectories, strike goals and referee results.</description>
   <maintainer email="pp@example.org">pp team</maintainer>
   <license>Apache-2.0</license>

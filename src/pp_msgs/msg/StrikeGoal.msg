@@ -79,3 +79,18 @@ geometry_msgs/Vector3 racket_angular_velocity
 # STATUS_OK).
 bool predicted_landing_valid
 geometry_msgs/Point predicted_landing_point
+
+# Authentication (pp_msgs 0.5.0; docs/MESSAGES.md, docs/NETWORK.md "Who may command the
+# robot"). A planner given a key signs every goal it publishes; a driver-side guard
+# (pp_racket.guard_node) forwards only goals that verify, are fresh and are newer than the
+# last it accepted. Unsigned (no key configured): auth_counter 0, key_id empty, signature
+# empty.
+#   auth_counter  increases by one with every goal the signing planner publishes (1, 2, ...)
+#                 and never repeats while the key lives; a verifier accepts only a counter
+#                 above the last one it accepted for that key_id;
+#   key_id        the name of the key that signed (so that keys can be rotated);
+#   signature     HMAC-SHA256 (32 bytes) over every other field of the goal, in the
+#                 canonical encoding of pp_racket.goal_auth.goal_digest_input.
+uint64 auth_counter
+string key_id
+uint8[] signature
