@@ -18,6 +18,7 @@ Steps:
    built messages importable and keeps DDS on loopback.
 """
 
+import fcntl
 import hashlib
 import os
 import re
@@ -212,11 +213,20 @@ def ensure_packages(force):
     stamp.write_text(value)
 
 
+def setup():
+    """Every set-up step, under an exclusive lock: two `pp` commands started at once (two
+    terminals, a test starting `pp`) must not build into one `install/` together."""
+    BUILD.mkdir(exist_ok=True)
+    with open(BUILD / '.pp-setup.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        fresh = ensure_venv()
+        patch_cmake_exports(force=fresh)
+        ensure_msgs(force=fresh)
+        ensure_packages(force=fresh)
+
+
 def main(argv):
-    fresh = ensure_venv()
-    patch_cmake_exports(force=fresh)
-    ensure_msgs(force=fresh)
-    ensure_packages(force=fresh)
+    setup()
     env = ros_env()
     args = [str(venv_python()), '-m', 'pp_bringup.cli'] + argv
     os.execve(args[0], args, env)

@@ -16,6 +16,12 @@ nodes:
     group: sim
     params_files: [sim_cameras.yaml]
     parameters: {camera: '{camera}', seed: '{number}'}
+  - name: rig
+    module: pp_vision.rig_node
+    # /tf_static (table, the cameras' optical frames, robot_base); the simulated cameras
+    # publish their own CameraInfo (docs/ROS_INTERFACES.md)
+    params_files: [rig.yaml]
+    parameters: {camera_info: false}
   - name: fusion
     module: pp_vision.fusion_node
     params_files: [vision.yaml]

@@ -24,6 +24,12 @@ nodes:
     params_files: [sim_cameras.yaml]
     # reliable, keep last 20 (image_depth), as the cameras publish (docs/CAMERAS.md)
     parameters: {image_topic: '{camera}/image_raw', image_reliable: true}
+  - name: rig
+    module: pp_vision.rig_node
+    # /tf_static (table, the cameras' optical frames, robot_base); the simulated cameras
+    # publish their own CameraInfo (docs/ROS_INTERFACES.md)
+    params_files: [rig.yaml]
+    parameters: {camera_info: false}
   - name: fusion
     module: pp_vision.fusion_node
     params_files: [vision.yaml]

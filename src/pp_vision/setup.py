@@ -23,6 +23,7 @@ setup(
         'console_scripts': [
             'detector = pp_vision.detector_node:main',
             'fusion = pp_vision.fusion_node:main',
+            'rig = pp_vision.rig_node:main',
         ],
     },
 )

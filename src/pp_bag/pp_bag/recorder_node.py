@@ -25,6 +25,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pp_bag.writer import BagWriter, qos_from_profile
+from pp_common.diagnostics import Report
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
@@ -179,6 +180,12 @@ class RecorderNode(Node):
             except OSError as exc:              # disk full, ...: counted as not written
                 self.get_logger().error(f'{topic}: cannot write to the bag: {exc}',
                                         throttle_duration_sec=5.0)
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics)."""
+        return Report(counts={'received': sum(self.received.values()),
+                              'topics': len(self._subs)},
+                      warning='the bag is closed' if self._closed else '')
 
     def flush_due(self):
         """Close the pending chunk once it is `chunk_period` old, even if data stopped."""

@@ -6,6 +6,7 @@ unchanged, so any message type works and nothing is deserialized.
 
 from rclpy.node import Node
 
+from pp_common.diagnostics import Report
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node
 from pp_common.ros_params import descriptor
@@ -31,6 +32,10 @@ class RelayNode(Node):
                                             self.on_message, RELIABLE_QOS, raw=True)
         self.get_logger().info(f'relaying {type_name}: {self.sub.topic_name} -> '
                                f'{self.pub.topic_name}')
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics)."""
+        return Report(counts={'relayed': self.count})
 
     def on_message(self, data: bytes):
         self.count += 1

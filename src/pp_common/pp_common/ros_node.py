@@ -16,6 +16,7 @@ import rclpy.executors
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from pp_common.ros_diagnostics import declare_period, NodeDiagnostics
 from pp_common.ros_params import descriptor
 
 #: set once SIGINT or SIGTERM arrived: a take it interrupts is no error then
@@ -62,6 +63,7 @@ def start_up_checks(node: Node):
     parameter is declared and checked first (:func:`declare_executor`)."""
     try:
         declare_executor(node)
+        declare_period(node)
         yield
     except BadConfiguration:
         raise
@@ -213,6 +215,7 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     one FATAL line naming it, and exit 2. Started by a pp
     launcher (`PP_LAUNCHER_PID` set), the node gets SIGTERM when the launcher dies.
     SIGUSR1 prints every thread's Python stack to the node's output (a hung node).
+    Each node publishes its 1 Hz diagnostics (`pp_common.ros_diagnostics`).
     Signals that arrive while the node is being destroyed are recorded, not raised, so
     that its clean-up (a bag closed) runs to its end; a node still alive
     `STOP_WATCHDOG_S` after its first stop signal dumps its stacks and exits (a hung
@@ -232,6 +235,7 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
         node = build_node(make_node)
         with start_up_checks(node):
             executor = make_executor(node)
+            NodeDiagnostics(node)
         spin(executor, node)
     except BadConfiguration:
         bad = True             # the node has logged the one line saying why

@@ -103,6 +103,8 @@ class PredictorCore:
         self.declined = 0           #: predictions published without a strike, with a reason
         self.no_hit = 0             #: predictions saying the ball will not enter the volume
         self.skipped = 0            #: states taken without a prediction (predict false)
+        self.published = 0          #: predictions returned to publish
+        self.predict_seconds = 0.0  #: time in the predictor of those [s]
 
     def switch(self, predictor: Predictor) -> None:
         """Use ``predictor`` from now on; every kept flight is predicted again."""
@@ -183,6 +185,8 @@ class PredictorCore:
                 why = f'{pred.predictor}: {why}'
             self.on_decline(f'no strike for flight {traj_id}, published without: {why} '
                             f'({self.declined} so far)')
+        self.published += 1
+        self.predict_seconds += processing_time
         return prediction_to_msg(pred, msg.header, traj_id, strike_x, processing_time,
                                  self.hit)
 

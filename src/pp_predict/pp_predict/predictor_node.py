@@ -51,6 +51,7 @@ import time
 
 from rclpy.node import Node
 
+from pp_common.diagnostics import Report
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import declare_executor, run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
@@ -199,6 +200,16 @@ class PredictorNode(Node):
 
     def _warn_decline(self, line: str):
         self.get_logger().warning(line, throttle_duration_sec=1.0)
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics)."""
+        c = self.core
+        return Report(counts={'states': c.received, 'predictions': c.published,
+                              'failed': c.failures, 'declined': c.declined,
+                              'no_hit': c.no_hit, 'skipped': c.skipped},
+                      faults=c.faults.counts,
+                      timing={'predict': (c.predict_seconds, c.published)},
+                      values={'predictor': self.get_parameter('predictor').value})
 
     def _report(self):
         line = self.core.report()

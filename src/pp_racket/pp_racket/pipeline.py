@@ -236,6 +236,7 @@ class PlannerCore:
         t0 = time.perf_counter()
         status, reason, plan = self._solve(tid, req, now)
         self.counts['plan_seconds'] += time.perf_counter() - t0
+        self.counts['plans'] += 1
         code = STATUS_CODES[status]
         if code == StrikeGoal.STATUS_OK:
             try:

@@ -12,6 +12,11 @@ between balls). Parameter `output`:
               industrial camera's driver does (stamp: the middle of the exposure; frame
               id: the camera's optical frame), for pp_vision's detector node; no detection
 
+Either way the camera's sensor_msgs/CameraInfo (pp_vision.camera_info.from_camera of the
+rendered camera: its resolution, K, D, R, P; frame id its optical frame) is published on
+`<camera>/camera_info`, latched (transient local) at start and, with images, again beside
+each image with the image's stamp, as camera drivers do for image_proc.
+
 Images are rendered in colour and sent in `image_encoding` (bgr8, rgb8, mono8 or a Bayer
 mosaic such as bayer_rggb8: pp_vision.images.from_bgr), reliable, keep last `image_depth`.
 
@@ -25,19 +30,22 @@ import time
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
 from pp_common.config import find_config_file
+from pp_common.diagnostics import Report
 from pp_common.faults import FaultLog
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor
-from pp_common.ros_qos import reliable, SENSOR_QOS
+from pp_common.ros_qos import LATCHED_QOS, reliable, SENSOR_QOS
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallTruthBatch
 from pp_sim.adapters import truth_batch_from_msg
 from pp_sim.camera_sim import SimCamera
 from pp_sim.render import RenderConfig
-from pp_vision.adapters import bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg
+from pp_vision.adapters import (bgr_to_image_msg, camera_info_to_msg, DETECTOR_PARAM_PREFIX,
+                                detection_to_msg)
+from pp_vision.camera_info import from_camera
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.images import ENCODINGS
 from pp_vision.rig import load_rig
@@ -125,6 +133,13 @@ class CameraNode(Node):
         self.image_pub = (self.create_publisher(Image, f'{name}/image_raw',
                                                 reliable(g('image_depth').value))
                           if self.image_period is not None else None)
+        # the camera's CameraInfo (of the rendered resolution), latched at start and, with
+        # images, beside each image with its stamp (what image_proc's camera subscriber
+        # pairs)
+        self.info = from_camera(self.sim.camera)
+        self.info_pub = self.create_publisher(CameraInfo, f'{name}/camera_info', LATCHED_QOS)
+        self.info_pub.publish(camera_info_to_msg(self.info, self.get_clock().now().to_msg(),
+                                                 self.frame_id))
         self._last_image = -1e9
         self.images = 0
         self.now = None
@@ -141,6 +156,14 @@ class CameraNode(Node):
         self.get_logger().info(
             f'camera {name} ({self.sim.camera.width}x{self.sim.camera.height} at '
             f'{1 / self.sim.period:.0f} fps) -> {out}')
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics)."""
+        counts = {'frames': self.frames, 'visible': self.visible, 'images': self.images}
+        if self.output != 'images':
+            counts['found'] = self.found
+        return Report(counts=counts, faults=self.faults.counts, hardware_id='camera',
+                      values={'resolution': f'{self.info.width}x{self.info.height}'})
 
     def _report(self):
         if self.frames:
@@ -191,6 +214,7 @@ class CameraNode(Node):
                 self._last_image = frame.stamp
                 self.image_pub.publish(bgr_to_image_msg(frame.truth.image, stamp,
                                                         self.frame_id, self.encoding))
+                self.info_pub.publish(camera_info_to_msg(self.info, stamp, self.frame_id))
                 self.images += 1
 
 

@@ -27,6 +27,7 @@ import time
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from pp_common.diagnostics import Report
 from pp_common.faults import FaultLog
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
@@ -137,6 +138,16 @@ class SimNode(Node):
     def _world_now(self) -> float:
         """World time now (the world itself is advanced on the next tick)."""
         return max(self.world.t, self.pacer.now(time.monotonic()))
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics): world_time's rate is
+        the real-time factor."""
+        waiting = (f'world time held until {self.pacer.expect} cameras publish'
+                   if self.pacer.waiting else '')
+        return Report(counts={'world_time': round(self.world.t, 6),
+                              'balls': self.world.served, 'held': self.pacer.held,
+                              **{f'goals_{k}': n for k, n in self.goal_results.items()}},
+                      faults=self.faults.counts, warning=waiting)
 
     def _on_goal(self, msg: StrikeGoal):
         now = self._world_now()

@@ -6,10 +6,11 @@ from typing import Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallState
+from pp_vision.camera_info import camera_info_from_dict, CameraInfoData
 from pp_vision.detector import Detection
 from pp_vision.detector_core import RawFrame
 from pp_vision.images import ENCODINGS, from_bgr, to_bgr
@@ -99,3 +100,41 @@ def raw_frame_from_msg(msg: Image) -> RawFrame:
     core checks the size first)."""
     return RawFrame(frame_id=msg.header.frame_id, width=msg.width, height=msg.height,
                     encoding=msg.encoding, step=msg.step, data=msg.data)
+
+
+def camera_info_to_msg(info: CameraInfoData, stamp: Time, frame_id: str) -> CameraInfo:
+    """``info`` as a sensor_msgs/CameraInfo of the camera's optical frame ``frame_id``
+    (binning 0, the full image as the region of interest: the camera's own image)."""
+    msg = CameraInfo()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.width, msg.height = int(info.width), int(info.height)
+    msg.distortion_model = info.distortion_model
+    msg.d = [float(v) for v in info.d]
+    msg.k = [float(v) for v in info.k]
+    msg.r = [float(v) for v in info.r]
+    msg.p = [float(v) for v in info.p]
+    return msg
+
+
+def camera_info_from_msg(msg: CameraInfo, camera_name: str = '') -> CameraInfoData:
+    """The plain camera info of a CameraInfo; ValueError names the bad field (checked as
+    a calibration file is: pp_vision.camera_info). Binning and a region of interest are
+    refused: the detections are in the full image's pixels."""
+    if msg.binning_x > 1 or msg.binning_y > 1:
+        raise ValueError(f'binning: {msg.binning_x}x{msg.binning_y} is not supported '
+                         '(the detections are in full-resolution pixels)')
+    roi = msg.roi
+    if roi.width or roi.height or roi.x_offset or roi.y_offset:
+        raise ValueError('roi: a region of interest is not supported (the detections are '
+                         'in full-image pixels)')
+    data = {'image_width': int(msg.width), 'image_height': int(msg.height),
+            'camera_name': camera_name or msg.header.frame_id,
+            'distortion_model': msg.distortion_model,
+            'camera_matrix': {'rows': 3, 'cols': 3, 'data': [float(v) for v in msg.k]},
+            'distortion_coefficients': {'rows': 1, 'cols': len(msg.d),
+                                        'data': [float(v) for v in msg.d]},
+            'rectification_matrix': {'rows': 3, 'cols': 3,
+                                     'data': [float(v) for v in msg.r]},
+            'projection_matrix': {'rows': 3, 'cols': 4, 'data': [float(v) for v in msg.p]}}
+    return camera_info_from_dict(data, where='camera_info')

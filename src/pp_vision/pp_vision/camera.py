@@ -1,4 +1,13 @@
-"""Pinhole camera with OpenCV (k1, k2, p1, p2, k3) distortion, in pure numpy.
+"""Pinhole camera with OpenCV distortion, in pure numpy.
+
+Distortion is OpenCV's, applied to normalised coordinates (x, y) = (X/Z, Y/Z) before K, with
+either 5 coefficients (k1, k2, p1, p2, k3; ROS's ``plumb_bob``) or 8 (k1, k2, p1, p2, k3, k4,
+k5, k6; ROS's ``rational_polynomial``, OpenCV's ``CALIB_RATIONAL_MODEL``). With r2 = x^2 +
+y^2 the radial factor is ``(1 + k1 r2 + k2 r2^2 + k3 r2^3) / (1 + k4 r2 + k5 r2^2 + k6 r2^3)``
+(denominator 1 for 5 coefficients), and::
+
+    xd = x * radial + 2 p1 x y + p2 (r2 + 2 x^2)
+    yd = y * radial + p1 (r2 + 2 y^2) + 2 p2 x y
 
 Frames: the world frame is ``table`` (origin at the centre of the robot's end line on the
 playing surface, +x toward the opponent, +y to the robot's left, +z up). Each camera has a
@@ -7,6 +16,10 @@ optical frame: ``p_cam = R_cam_from_table @ p_table + t_cam_from_table``.
 
 Pixel convention is OpenCV's: the centre of the top-left pixel is (0, 0), ``u`` grows to the
 right and ``v`` downwards, so ``image[v, u]`` is the pixel centred at (u, v).
+
+It is one module because the projection, both distortion models, their Jacobian and their
+inverse (in array and single-point forms) share one set of coefficients and conventions and
+must change together; the tests check them together against OpenCV.
 """
 
 from dataclasses import dataclass, field, replace
@@ -22,6 +35,9 @@ BALL_RADIUS = BallParams().radius
 
 _NEWTON_ITERATIONS = 20
 _NEWTON_TOLERANCE = 1e-13
+
+#: ROS CameraInfo distortion model names by number of OpenCV coefficients
+DISTORTION_MODELS = {5: 'plumb_bob', 8: 'rational_polynomial'}
 
 
 def _as_array(value, shape: Tuple[int, ...], name: str) -> np.ndarray:
@@ -119,7 +135,8 @@ class CameraModel:
         fps: frame rate [Hz].
         exposure: exposure time [s], at most one frame period.
         K: 3x3 camera matrix [px].
-        dist: (k1, k2, p1, p2, k3) OpenCV distortion coefficients.
+        dist: OpenCV distortion coefficients, (k1, k2, p1, p2, k3) or the rational model's
+            (k1, k2, p1, p2, k3, k4, k5, k6).
         R_cam_from_table: 3x3 rotation, table frame to optical frame.
         t_cam_from_table: (3,) translation [m], table frame to optical frame.
         pixel_noise: standard deviation of detection noise [px] for detection-level simulation.
@@ -170,7 +187,11 @@ class CameraModel:
         if not np.allclose(self.K[2], [0.0, 0.0, 1.0]) or self.K[1, 0] != 0.0:
             raise ValueError(f'K: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]], got '
                              f'{self.K.tolist()}')
-        self.dist = _as_array(self.dist, (5,), 'dist')
+        n_dist = np.size(self.dist) if np.ndim(self.dist) == 1 else -1
+        if n_dist not in DISTORTION_MODELS:
+            raise ValueError(f'dist: expected 5 (k1 k2 p1 p2 k3) or 8 (k1 k2 p1 p2 k3 k4 k5 '
+                             f'k6) coefficients, got shape {np.shape(self.dist)}')
+        self.dist = _as_array(self.dist, (n_dist,), 'dist')
         self.R_cam_from_table = _as_array(self.R_cam_from_table, (3, 3), 'R_cam_from_table')
         R = self.R_cam_from_table
         if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
@@ -180,15 +201,30 @@ class CameraModel:
 
     # ------------------------------------------------------------------ geometry helpers
     def _monotonic_r2_limit(self) -> float:
-        """Largest squared normalised radius up to which radial distortion stays monotonic."""
-        k1, k2, _, _, k3 = self.dist
+        """Largest squared normalised radius up to which radial distortion stays monotonic
+        (for the rational model also: its denominator stays positive)."""
+        k1, k2, _, _, k3 = self.dist[:5]
         r = np.linspace(0.0, 4.0, 4001)
         r2 = r * r
-        deriv = 1 + 3 * k1 * r2 + 5 * k2 * r2 ** 2 + 7 * k3 * r2 ** 3
-        bad = np.nonzero(deriv <= 0.0)[0]
+        if self.dist.size == 5:
+            deriv = 1 + 3 * k1 * r2 + 5 * k2 * r2 ** 2 + 7 * k3 * r2 ** 3
+            bad = np.nonzero(deriv <= 0.0)[0]
+        else:
+            k4, k5, k6 = self.dist[5:]
+            den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
+            with np.errstate(divide='ignore', invalid='ignore'):
+                radial, dradial = self._radial(r2)
+                deriv = radial + 2.0 * r2 * dradial      # d(r * radial) / dr
+            bad = np.nonzero((den <= 0.0) | ~(deriv > 0.0))[0]
         if bad.size == 0:
             return math.inf
         return float(r2[max(bad[0] - 1, 0)])
+
+    @property
+    def distortion_model(self) -> str:
+        """ROS name of the distortion model: ``plumb_bob`` (5 coefficients) or
+        ``rational_polynomial`` (8)."""
+        return DISTORTION_MODELS[self.dist.size]
 
     @property
     def fx(self) -> float:
@@ -230,40 +266,77 @@ class CameraModel:
         return self.to_camera(points_table)[:, 2] > min_depth
 
     # ------------------------------------------------------------------ distortion
+    def _radial(self, r2):
+        """The radial factor at squared radius ``r2`` and its derivative d radial / d r2."""
+        k1, k2, _, _, k3 = self.dist[:5]
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+        if self.dist.size == 8:
+            k4, k5, k6 = self.dist[5:]
+            den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
+            dden = k4 + r2 * (2.0 * k5 + 3.0 * k6 * r2)
+            radial = radial / den
+            dradial = (dradial - radial * dden) / den
+        return radial, dradial
+
     def distort_normalized(self, xy: np.ndarray) -> np.ndarray:
         """Apply the OpenCV distortion to (N, 2) ideal normalised coordinates."""
         xy = _as_rows(xy, 2, 'xy')
-        k1, k2, p1, p2, k3 = self.dist
+        p1, p2 = self.dist[2:4]
         x, y = xy[:, 0], xy[:, 1]
         r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        radial, _ = self._radial(r2)
         xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
         yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
         return np.stack([xd, yd], axis=1)
 
     def _distortion_jacobian(self, xy: np.ndarray) -> Tuple[np.ndarray, ...]:
         """Partial derivatives (a, b, c, d) = (dxd/dx, dxd/dy, dyd/dx, dyd/dy), each (N,)."""
-        k1, k2, p1, p2, k3 = self.dist
+        p1, p2 = self.dist[2:4]
         x, y = xy[:, 0], xy[:, 1]
         r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+        radial, dradial = self._radial(r2)
         a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
         b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
         d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
         return a, b, b, d
+
+    def distort_one(self, x: float, y: float) -> Tuple[float, float, float, float, float]:
+        """:meth:`distort_normalized` and its Jacobian at one point (x, y) in scalars.
+
+        Returns ``(xd, yd, a, b, d)``: the distorted coordinates and dxd/dx, dxd/dy (=
+        dyd/dx) and dyd/dy, without the per-call cost of numpy arrays.
+        """
+        k1, k2, p1, p2, k3 = self.dist[:5]
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+        if self.dist.size == 8:
+            k4, k5, k6 = self.dist[5:]
+            den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
+            radial = radial / den
+            dradial = (dradial - radial * (k4 + r2 * (2.0 * k5 + 3.0 * k6 * r2))) / den
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
+        b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
+        d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
+        return xd, yd, a, b, d
 
     def undistort_normalized(self, xy_distorted: np.ndarray) -> np.ndarray:
         """Invert :meth:`distort_normalized` for (N, 2) points (Newton's method)."""
         target = _as_rows(xy_distorted, 2, 'xy_distorted')
         if not np.any(self.dist):
             return target.copy()
-        k1, k2, p1, p2, k3 = self.dist
+        k1, k2, p1, p2, k3 = self.dist[:5]
+        k4, k5, k6 = self.dist[5:] if self.dist.size == 8 else (0.0, 0.0, 0.0)
         # OpenCV's fixed-point step as the starting guess, then Newton on the 2x2 system.
         x = target.copy()
         for _ in range(3):
             r2 = np.sum(x * x, axis=1)
             icdist = 1.0 / (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+            if self.dist.size == 8:
+                icdist = icdist * (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
             dx = 2.0 * p1 * x[:, 0] * x[:, 1] + p2 * (r2 + 2.0 * x[:, 0] ** 2)
             dy = p1 * (r2 + 2.0 * x[:, 1] ** 2) + 2.0 * p2 * x[:, 0] * x[:, 1]
             x = np.stack([(target[:, 0] - dx) * icdist, (target[:, 1] - dy) * icdist], axis=1)
@@ -356,22 +429,31 @@ class CameraModel:
         ty = (v - cy) / fy
         tx = (u - cx - skew * ty) / fx
         x, y = tx, ty
-        k1, k2, p1, p2, k3 = (float(c) for c in self.dist)
-        if k1 or k2 or p1 or p2 or k3:
+        k1, k2, p1, p2, k3 = (float(c) for c in self.dist[:5])
+        rational = self.dist.size == 8
+        k4, k5, k6 = (float(c) for c in self.dist[5:]) if rational else (0.0, 0.0, 0.0)
+        if k1 or k2 or p1 or p2 or k3 or k4 or k5 or k6:
             for _ in range(3):          # OpenCV's fixed-point start, as undistort_normalized
                 r2 = x * x + y * y
                 icdist = 1.0 / (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+                if rational:
+                    icdist = icdist * (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
                 dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x ** 2)
                 dy = p1 * (r2 + 2.0 * y ** 2) + 2.0 * p2 * x * y
                 x, y = (tx - dx) * icdist, (ty - dy) * icdist
             for _ in range(_NEWTON_ITERATIONS):
                 r2 = x * x + y * y
                 radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+                if rational:
+                    den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
+                    radial = radial / den
                 rx = tx - (x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x))
                 ry = ty - (y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y)
                 if max(abs(rx), abs(ry)) < _NEWTON_TOLERANCE:
                     break
                 dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+                if rational:
+                    dradial = (dradial - radial * (k4 + r2 * (2.0 * k5 + 3.0 * k6 * r2))) / den
                 a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
                 b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
                 d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x

@@ -48,6 +48,7 @@ import cv2
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 
+from pp_common.diagnostics import Report
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor, updated_dataclass,
@@ -159,6 +160,17 @@ class DetectorNode(Node):
     def _log_faults(self) -> None:
         for line in self.core.faults.due(time.monotonic()):
             self.get_logger().warning(line)
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics)."""
+        core = self.core
+        silent = (hasattr(self, 'sub') and self._reported[0] == core.frames
+                  and self.sub.get_publisher_count() > 0 and self.silent > 0)
+        return Report(counts={'frames': core.frames, 'found': core.found},
+                      faults=core.faults.counts,
+                      timing={'detect': (self.detect_time, core.frames)},
+                      values={'detector': core.description},
+                      warning='no frame though a camera is matched' if silent else '')
 
     def _report(self):
         core, faults = self.core, self.core.faults

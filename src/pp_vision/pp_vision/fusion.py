@@ -325,6 +325,12 @@ class FusionCore:
         self.stats: Dict[str, int] = {'groups': 0, 'fused': 0, 'not_fused': 0, 'rejected': 0,
                                       'late': 0}
 
+    def set_camera(self, camera) -> None:
+        """Triangulate with ``camera`` (a CameraModel of a camera of the rig, by name) from
+        now on: new intrinsics, distortion or resolution (a CameraInfo that changed)."""
+        self.rig = self.rig.with_camera(camera)
+        self.triangulator = Triangulator(self.rig, self.triangulator.config)
+
     def add(self, camera: str, stamp: float, found: bool, u: float = math.nan,
             v: float = math.nan) -> List[FusedState]:
         """One camera's detection result at ``stamp`` [s]: ball ``found`` at raw (u, v) [px].

@@ -12,22 +12,37 @@ each kind (`FUSION_FAULTS`: an unknown camera, non-finite fields, stamps out of 
 off the rig clock by more than `max_stamp_jump`, late detections, a fused point outside the
 envelope `envelope.*`, ...) is counted and warned about, throttled per kind with its
 running count; the counts are in the periodic report.
+
+Intrinsics (`camera_info`): false (default), every camera's intrinsics, distortion and
+resolution come from the rig file; true, from each camera's sensor_msgs/CameraInfo on
+`camera_info_topic` (`{camera}/camera_info`), as image_proc users calibrate and publish
+them, the poses still from the rig. Until a camera's first CameraInfo has come its
+detections are not fused (counted `no_camera_info`); a CameraInfo that changes replaces the
+camera's model at once (logged); one that is unreadable or that has binning or a region of
+interest is refused and counted (`bad_camera_info`). `camera_info_latched` chooses the
+subscription: transient local, reliable (a latched publisher: pp's rig node and simulated
+cameras) or best effort, volatile (a driver that publishes one with every image).
+(The detector nodes work in pixels and need no intrinsics: the fusion is where they are
+used.)
 """
 
 import time
 from collections import OrderedDict
 
 from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo
 
 from pp_common.config import find_config_file
+from pp_common.diagnostics import Report
 from pp_common.faults import BadInput
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor
-from pp_common.ros_qos import best_effort, STREAM_QOS
+from pp_common.ros_qos import best_effort, LATCHED_QOS, STREAM_QOS
 from pp_msgs.msg import BallDetection, BallState
 from pp_physics.envelope import Envelope, ENVELOPE_PARAMETERS
-from pp_vision.adapters import detection_from_msg, state_to_msg
+from pp_vision.adapters import camera_info_from_msg, detection_from_msg, state_to_msg
+from pp_vision.camera_info import camera_with_info
 from pp_vision.fusion import FusionCore
 from pp_vision.rig import load_rig
 from pp_vision.triangulation import TriangulationConfig
@@ -96,6 +111,14 @@ class FusionNode(Node):
             'BallState output', **ro))
         self.declare_parameter('frame_id', 'table', descriptor(
             'world frame of the rig and the output', **ro))
+        self.declare_parameter('camera_info', False, descriptor(
+            "take each camera's intrinsics, distortion and resolution from its CameraInfo "
+            'on camera_info_topic instead of the rig file (poses from the rig)', **ro))
+        self.declare_parameter('camera_info_topic', '{camera}/camera_info', descriptor(
+            'the CameraInfo topic of a camera ({camera}: its name in the rig)', **ro))
+        self.declare_parameter('camera_info_latched', True, descriptor(
+            'CameraInfo subscription: true transient local, reliable (a latched '
+            'publisher); false best effort, volatile (one with every image)', **ro))
         g = self.get_parameter
         self.rig = load_rig(find_config_file(g('rig').value))
         if g('rig_scale').value != 1.0:
@@ -119,8 +142,32 @@ class FusionNode(Node):
         self.pub = self.create_publisher(BallState, g('state_topic').value, STREAM_QOS)
         self.sub = checked_subscription(self, BallDetection, g('detection_topic').value,
                                         self._on_detection, DETECTION_QOS, self._on_malformed)
+        self.informed = set()            # cameras whose CameraInfo has come (camera_info)
+        self.info_subs = []
+        if g('camera_info').value:
+            pattern = g('camera_info_topic').value
+            if '{camera}' not in pattern:
+                raise ValueError(f'parameter camera_info_topic: {pattern!r} has no {{camera}}')
+            qos = LATCHED_QOS if g('camera_info_latched').value else best_effort(5)
+            for name in self.rig.names:
+                self.info_subs.append(self.create_subscription(
+                    CameraInfo, pattern.format(camera=name),
+                    lambda msg, n=name: self._on_camera_info(n, msg), qos))
         self.received = 0
+        self.published = 0
+        self.age_seconds = 0.0           # sum of the published states' age at publishing [s]
         self._exact = OrderedDict()      # stamp [s] -> its detections' builtin Time
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics): the state's age is
+        the node's clock at publishing less the state's stamp."""
+        stats = self.core.stats
+        return Report(counts={'detections': self.received, 'states': self.published,
+                              'instants': stats.get('groups', 0),
+                              'not_fused': stats.get('not_fused', 0)},
+                      faults=self.core.faults.counts,
+                      timing={'state_age': (self.age_seconds, self.published)},
+                      values={'method': self.method, 'cameras': len(self.by_frame)})
 
     def _report(self):
         stats = self.core.stats
@@ -137,6 +184,27 @@ class FusionNode(Node):
         for line in faults.due(time.monotonic()):
             self.get_logger().warning(line)
 
+    def _on_camera_info(self, name: str, msg: CameraInfo):
+        faults = self.core.faults
+        try:
+            info = camera_info_from_msg(msg, name)
+            cam = camera_with_info(self.core.rig[name], info)
+        except ValueError as exc:
+            faults.add('bad_camera_info', f'CameraInfo of {name} refused: {exc}')
+            for line in faults.due(time.monotonic()):
+                self.get_logger().warning(line)
+            return
+        old = self.core.rig[name]
+        if name in self.informed and (old.width, old.height) == (cam.width, cam.height) \
+                and (old.K == cam.K).all() and (old.dist == cam.dist).all():
+            return
+        self.core.set_camera(cam)
+        self.informed.add(name)
+        self.get_logger().info(f'{name}: intrinsics from its CameraInfo: {cam.width}x'
+                               f'{cam.height}, fx {cam.fx:.2f}, fy {cam.fy:.2f}, cx '
+                               f'{cam.cx:.2f}, cy {cam.cy:.2f}, {info.distortion_model} '
+                               f'{[round(float(d), 6) for d in info.d]}')
+
     def _on_detection(self, msg: BallDetection):
         faults = self.core.faults
         self.received += 1
@@ -146,6 +214,9 @@ class FusionNode(Node):
             if camera is None:
                 raise faults.refuse('unknown_camera', f'header.frame_id {frame_id!r} is no '
                                     f'camera of the rig ({sorted(self.by_frame)})')
+            if self.info_subs and camera not in self.informed:
+                raise faults.refuse('no_camera_info', f'detection of {camera} not fused: '
+                                    'its CameraInfo has not come yet (camera_info true)')
             self._exact[stamp] = msg.header.stamp
             if len(self._exact) > EXACT_STAMPS:
                 self._exact.popitem(last=False)
@@ -157,6 +228,10 @@ class FusionNode(Node):
             states = []
         for s in states:
             self.pub.publish(state_to_msg(s, self.frame_id, self._exact_stamp(s.stamp)))
+        if states:
+            now = self.get_clock().now().nanoseconds * 1e-9
+            self.published += len(states)
+            self.age_seconds += sum(now - s.stamp for s in states)
         for line in faults.due(time.monotonic()):
             self.get_logger().warning(line)
 

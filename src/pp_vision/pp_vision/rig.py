@@ -15,7 +15,8 @@ The same file describes a simulated rig and a calibrated real one (see docs/CAME
         exposure: 0.002        # [s]
         pixel_noise: 0.3       # [px], optional, default 0.0
         intrinsics: {fx: 1043.3, fy: 1049.5, cx: 633.4, cy: 562.0}
-        distortion: [k1, k2, p1, p2, k3]   # OpenCV; 4 values mean k3 = 0
+        distortion: [k1, k2, p1, p2, k3]   # OpenCV; 4 values mean k3 = 0; 8 values are
+                                           # the rational model, k1 k2 p1 p2 k3 k4 k5 k6
         extrinsics:            # either position + look_at (+ optional up) ...
           position: [0.3, -2.5, 2.0]
           look_at: [1.4, 0.0, 0.1]
@@ -25,6 +26,8 @@ The same file describes a simulated rig and a calibrated real one (see docs/CAME
         calibration:           # optional: what `pp calibrate` measured (metadata only)
           intrinsics: {date: '2026-12-15T12:00:00Z', images: 28, rejected: 2, rms_px: 0.21,
                        max_image_rms_px: 0.3, board: 13x9, square: 0.06}
+          # or, imported from a ROS calibration file by `pp calibrate import`:
+          #   intrinsics: {date: ..., source: 'camera_info:cam_right.yaml'}
           extrinsics: {date: ..., points: 96, rms_px: 0.3, max_error_px: 0.9,
                        features: [corner_robot_left, ...], boards: [near]}
     calibration:               # optional, rig level: the stereo check of `pp calibrate`
@@ -64,7 +67,8 @@ _POSE_KEYS = {'rotation_xyzw', 'translation'}
 #: >= 0, ``names``: a list of strings); camera sections and the rig's own
 _META_FIELDS = {
     'intrinsics': {'date': 'str', 'images': 'int', 'rejected': 'int', 'rms_px': 'number',
-                   'max_image_rms_px': 'number', 'board': 'str', 'square': 'number'},
+                   'max_image_rms_px': 'number', 'board': 'str', 'square': 'number',
+                   'source': 'str'},
     'extrinsics': {'date': 'str', 'points': 'int', 'rms_px': 'number',
                    'max_error_px': 'number', 'features': 'names', 'boards': 'names'},
     'stereo': {'date': 'str', 'points': 'int', 'cameras': 'names', 'mean_error_mm': 'number',
@@ -298,8 +302,9 @@ def _camera_from_dict(name: str, data: Any) -> Tuple[CameraModel, str, str]:
     fy = _number(intr['fy'], f'{where}.intrinsics.fy', positive=True)
     cx = _number(intr['cx'], f'{where}.intrinsics.cx')
     cy = _number(intr['cy'], f'{where}.intrinsics.cy')
-    dist = _vector(data['distortion'], (4, 5), f'{where}.distortion')
-    dist = dist + [0.0] * (5 - len(dist))
+    dist = _vector(data['distortion'], (4, 5, 8), f'{where}.distortion')
+    if len(dist) == 4:
+        dist.append(0.0)
     R_tc, position = _extrinsics_from_dict(data['extrinsics'], f'{where}.extrinsics')
     try:
         cam = CameraModel.from_pose(
@@ -385,8 +390,8 @@ def _floats(values: np.ndarray, digits: int = 12) -> List[float]:
 
 def camera_to_dict(cam: CameraModel, role: str, side: str,
                    calibration: Optional[Mapping[str, Any]] = None) -> Dict[str, Any]:
-    """One camera entry in the canonical form (pose as rotation_xyzw + translation), with
-    its ``calibration`` metadata when given."""
+    """One camera entry in the canonical form (pose as rotation_xyzw + translation, the
+    distortion's 5 or 8 coefficients), with its ``calibration`` metadata when given."""
     out = {
         'frame_id': cam.frame_id,
         'role': role,

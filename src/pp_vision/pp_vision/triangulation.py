@@ -131,15 +131,7 @@ def projection_jacobian(camera: CameraModel, point: Sequence[float]
     if not z > 0.0:
         return np.full(2, np.nan), np.full((2, 3), np.nan), float(z)
     x, y = pc[0] / z, pc[1] / z
-    k1, k2, p1, p2, k3 = camera.dist
-    r2 = x * x + y * y
-    radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
-    xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-    yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-    a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
-    b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
-    d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
+    xd, yd, a, b, d = camera.distort_one(x, y)
     K = camera.K
     uv = np.array([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
     d_xy_d_pc = np.array([[1.0 / z, 0.0, -x / z], [0.0, 1.0 / z, -y / z]])

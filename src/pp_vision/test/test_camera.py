@@ -1,5 +1,9 @@
 """Tests of the numpy camera model against OpenCV and against its own inverse."""
 
+import json
+import math
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
@@ -13,6 +17,15 @@ DISTORTIONS = [
     (-0.11, 0.07, 0.0002, -0.0004, -0.01),
     (0.12, -0.05, -0.001, 0.0015, 0.01),
 ]
+#: OpenCV's rational model (k1 k2 p1 p2 k3 k4 k5 k6): mild, the large coefficients an
+#: OpenCV rational calibration typically gives, a pure denominator, a barrel lens
+RATIONAL = [
+    (-0.1, 0.05, 0.0004, -0.0003, 0.01, 0.02, -0.01, 0.005),
+    (2.07, 0.61, -0.0003, 0.0002, 0.005, 2.4, 1.2, 0.08),
+    (0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0),
+    (-0.18, 0.04, 0.0006, -0.0004, 0.002, 0.12, 0.01, 0.0),
+]
+REFERENCE = Path(__file__).parent / 'data' / 'camera_plumb_bob_reference.json'
 
 
 def make_camera(dist=DISTORTIONS[1], position=(0.3, -2.5, 2.0), target=(1.4, 0.0, 0.1),
@@ -31,7 +44,7 @@ def table_points(n: int = 400, seed: int = 0) -> np.ndarray:
     return rng.uniform([-0.2, -0.9, 0.0], [2.9, 0.9, 0.6], size=(n, 3))
 
 
-@pytest.mark.parametrize('dist', DISTORTIONS)
+@pytest.mark.parametrize('dist', DISTORTIONS + RATIONAL)
 def test_project_matches_cv2(dist):
     cam = make_camera(dist)
     pts = table_points()
@@ -79,7 +92,7 @@ def test_center_and_quaternion_round_trip():
                                    atol=1e-12)
 
 
-@pytest.mark.parametrize('dist', DISTORTIONS)
+@pytest.mark.parametrize('dist', DISTORTIONS + RATIONAL)
 def test_undistort_matches_cv2(dist):
     cam = make_camera(dist)
     rng = np.random.default_rng(1)
@@ -93,7 +106,7 @@ def test_undistort_matches_cv2(dist):
                                ref_px.reshape(-1, 2), atol=1e-6)
 
 
-@pytest.mark.parametrize('dist', DISTORTIONS)
+@pytest.mark.parametrize('dist', DISTORTIONS + RATIONAL)
 def test_undistort_round_trip(dist):
     cam = make_camera(dist)
     pts = table_points()
@@ -105,7 +118,7 @@ def test_undistort_round_trip(dist):
                                atol=1e-8)
 
 
-@pytest.mark.parametrize('dist', DISTORTIONS)
+@pytest.mark.parametrize('dist', DISTORTIONS + RATIONAL)
 def test_ray_passes_through_point(dist):
     cam = make_camera(dist)
     pts = table_points()
@@ -162,6 +175,8 @@ def test_scaled_camera_projects_consistently():
     ('exposure', 0.01, 'exposure'),
     ('K', np.eye(2), 'K'),
     ('dist', [0.0, 0.0, 0.0], 'dist'),
+    ('dist', [0.0] * 6, 'dist: expected 5'),
+    ('dist', [0.0, 0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0], 'dist'),
     ('R_cam_from_table', np.diag([1.0, 1.0, -1.0]), 'R_cam_from_table'),
     ('t_cam_from_table', [0.0, np.nan, 0.0], 't_cam_from_table'),
     ('pixel_noise', -0.1, 'pixel_noise'),
@@ -189,3 +204,73 @@ def test_ray_one_is_ray_for_one_pixel():
             assert np.allclose(c1, center, rtol=0.0, atol=1e-12)
             assert np.allclose(d1, d, rtol=0.0, atol=1e-12)
             assert abs(np.linalg.norm(d1) - 1.0) < 1e-12
+
+
+def test_distortion_model_names():
+    assert make_camera(DISTORTIONS[1]).distortion_model == 'plumb_bob'
+    assert make_camera(RATIONAL[0]).distortion_model == 'rational_polynomial'
+    assert make_camera(RATIONAL[0]).scaled(0.5).dist.tolist() == list(RATIONAL[0])
+
+
+@pytest.mark.parametrize('dist', DISTORTIONS + RATIONAL)
+def test_distortion_jacobian_matches_differences(dist):
+    cam = make_camera(dist)
+    pc = cam.to_camera(table_points(100))
+    xy = pc[:, :2] / pc[:, 2:]
+    a, b, c, d = cam._distortion_jacobian(xy)
+    h = 1e-6
+    dx = (cam.distort_normalized(xy + [h, 0.0]) - cam.distort_normalized(xy - [h, 0.0])) / (2 * h)
+    dy = (cam.distort_normalized(xy + [0.0, h]) - cam.distort_normalized(xy - [0.0, h])) / (2 * h)
+    np.testing.assert_allclose(np.stack([a, c], axis=1), dx, atol=1e-8)
+    np.testing.assert_allclose(np.stack([b, d], axis=1), dy, atol=1e-8)
+    one = np.array([cam.distort_one(float(x), float(y)) for x, y in xy])
+    np.testing.assert_allclose(one[:, :2], cam.distort_normalized(xy), rtol=0.0, atol=1e-15)
+    np.testing.assert_allclose(one[:, 2:], np.stack([a, b, d], axis=1), rtol=0.0, atol=1e-14)
+
+
+@pytest.mark.parametrize('dist', RATIONAL)
+def test_rational_ray_one_and_apparent_radius(dist):
+    cam = make_camera(dist)
+    rng = np.random.default_rng(5)
+    uv = rng.uniform([0.0, 0.0], [cam.width, cam.height], (100, 2))
+    _, dirs = cam.ray(uv)
+    for (u, v), d in zip(uv, dirs):
+        assert np.allclose(cam.ray_one(float(u), float(v))[1], d, rtol=0.0, atol=1e-12)
+    p = np.array([1.4, 0.0, 0.1])
+    assert cam.apparent_radius(p)[0] == pytest.approx(_silhouette_radius(cam, p, 0.02),
+                                                      rel=0.01)
+
+
+def test_rational_monotonic_limit():
+    """The valid zone ends where the radius stops growing or the denominator reaches 0."""
+    assert make_camera(RATIONAL[0])._r2_max == math.inf
+    folding = make_camera((0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0))   # r / (1 + 0.5 r^2)
+    assert folding._r2_max == pytest.approx(2.0, abs=0.01)
+    pole = make_camera((0.0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.0, 0.0))     # r / (1 - 0.5 r^2)
+    assert pole._r2_max == pytest.approx(2.0, abs=0.01)
+    far = np.array([[0.0, 0.0, 1.0], [2.0, 0.0, 1.0]])                 # r2 = 0 and 4
+    cam = CameraModel(name='c', frame_id='c_optical', width=10000, height=10000, fps=100.0,
+                      exposure=0.001, K=intrinsic_matrix(100.0, 100.0, 4999.5, 4999.5),
+                      dist=pole.dist, R_cam_from_table=np.eye(3), t_cam_from_table=np.zeros(3))
+    assert cam.in_view(far).tolist() == [True, False]
+
+
+def test_plumb_bob_numbers_are_unchanged():
+    """The 5-coefficient model reproduces its reference numbers bit for bit."""
+    doc = json.loads(REFERENCE.read_text())
+    for ref in doc['cameras']:
+        cam = CameraModel(name='cam', frame_id='cam_optical', width=1280, height=1024,
+                          fps=169.0, exposure=0.002, K=ref['K'], dist=ref['dist'],
+                          R_cam_from_table=ref['R_cam_from_table'],
+                          t_cam_from_table=ref['t_cam_from_table'])
+        pts, uv = np.array(ref['points']), np.array(ref['pixels'])
+        assert cam.distortion_model == 'plumb_bob'
+        assert cam._r2_max == (math.inf if ref['r2_max'] is None else ref['r2_max'])
+        assert np.array_equal(cam.project(pts), ref['project'])
+        assert np.array_equal(cam.undistort_pixels(uv), ref['undistort_pixels'])
+        assert np.array_equal([cam.ray_one(float(u), float(v))[1] for u, v in uv[:6]],
+                              ref['ray_one'])
+        assert np.array_equal(cam.apparent_radius(pts), ref['apparent_radius'])
+        assert np.array_equal(cam._distortion_jacobian(cam.undistort_pixels(uv)),
+                              ref['jacobian'])
+        assert np.array_equal(cam.scaled(0.5).project(pts), ref['scaled_project'])

@@ -11,6 +11,10 @@ Publishes
   `markers_topic` (visualization_msgs/MarkerArray, transient local, depth 1, frame
     `frame_id`): the whole scene in each array (pp_viz.markers), at most `rate` arrays a
     second and only when something changed, so a late subscriber sees it all at once
+  `/tf` (tf2_msgs/TFMessage): the racket frame of each STATUS_OK goal (child
+    `racket_frame_id`, default `racket_goal`, of `frame_id`: the goal's racket pose),
+    stamped with the goal's hit time, sent when the goal arrives: a tf2 listener looks up
+    where the racket is to be at the hit
 
 The scene is pp_viz.markers's Visualizer; this module converts messages to its inputs
 and its markers to messages. Observing costs the graph little: the two streams are read
@@ -30,14 +34,17 @@ import numpy as np
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
 from rclpy.node import Node
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pp_viz import markers as viz
+from pp_common.diagnostics import Report
 from pp_common.faults import FaultLog
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
-from pp_common.ros_qos import best_effort, LATCHED_QOS, RELIABLE_QOS
+from pp_common.ros_qos import best_effort, LATCHED_QOS, RELIABLE_QOS, reliable
 from pp_common.stamps import from_time, to_time
+from pp_common.tf_msgs import tf_message, Transform
 from pp_msgs.msg import BallState, PredictedTrajectory, RefereeResult, StrikeGoal
 from pp_common.message_types import constant_names
 
@@ -158,6 +165,9 @@ class VizNode(Node):
             ('markers', 'viz/markers', 'MarkerArray output'))]
         params.append(('max_points', d.max_points, descriptor(
             'most points of a path (evenly thinned out)', int_range=(2, 100000), **ro)))
+        params.append(('racket_frame_id', 'racket_goal', descriptor(
+            "child frame of each STATUS_OK goal's racket pose on /tf, stamped with its hit "
+            "time ('' = none)", **ro)))
         with start_up_checks(self):
             for name, default, desc in params:
                 self.declare_parameter(name, default, desc)
@@ -174,13 +184,21 @@ class VizNode(Node):
         self._prediction: Optional[PredictedTrajectory] = None
         self._feed_prediction = self._input(feed_prediction)
         self.pub = self.create_publisher(MarkerArray, g('markers_topic').value, LATCHED_QOS)
+        self.racket_frame = g('racket_frame_id').value
+        self.tf_pub = (self.create_publisher(TFMessage, '/tf', reliable(100))
+                       if self.racket_frame else None)
+        feed_goal_markers = self._input(feed_goal)
+
+        def on_goal(msg: StrikeGoal):
+            feed_goal_markers(msg)
+            self._racket_tf(msg)
         self.subs = [
             self.create_subscription(BallState, g('state_topic').value,
                                      self._input(feed_state), STREAM_VIEW_QOS),
             self.create_subscription(PredictedTrajectory, g('prediction_topic').value,
                                      self._on_prediction, STREAM_VIEW_QOS),
-            self.create_subscription(StrikeGoal, g('goal_topic').value,
-                                     self._input(feed_goal), RELIABLE_QOS),
+            self.create_subscription(StrikeGoal, g('goal_topic').value, on_goal,
+                                     RELIABLE_QOS),
             self.create_subscription(RefereeResult, g('result_topic').value,
                                      self._input(feed_result), RELIABLE_QOS)]
         self.timer = self.create_timer(1.0 / config.rate, self._tick)
@@ -205,6 +223,26 @@ class VizNode(Node):
                 for line in self.faults.due(time.monotonic()):
                     self.get_logger().warning(line)
         return callback
+
+    def _racket_tf(self, msg: StrikeGoal) -> None:
+        """The racket frame of a STATUS_OK goal on /tf at its hit time (child
+        `racket_frame_id` of the goal's frame), for tf2 listeners and the 3D panels."""
+        if (self.tf_pub is None or msg.status != StrikeGoal.STATUS_OK or not msg.strike_valid
+                or msg.header.frame_id != self.frame_id):
+            return
+        p, o = msg.racket_pose.position, msg.racket_pose.orientation
+        try:
+            tf = Transform(self.frame_id, self.racket_frame, (p.x, p.y, p.z),
+                           (o.x, o.y, o.z, o.w))
+        except ValueError as exc:
+            self.faults.add('StrikeGoal refused', f'StrikeGoal refused: racket pose: {exc}')
+            return
+        self.tf_pub.publish(tf_message([tf], msg.hit_time))
+        self.counts['racket_transforms'] += 1
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics)."""
+        return Report(counts=dict(self.counts), faults=self.faults.counts)
 
     def _on_prediction(self, msg: PredictedTrajectory):
         self._prediction = msg

@@ -1,4 +1,5 @@
-"""`pp calibrate intrinsics|extrinsics|stereo`: calibrate a real rig into the rig YAML.
+"""`pp calibrate intrinsics|extrinsics|stereo|import|export`: calibrate a real rig into the
+rig YAML, and exchange a camera's calibration with ROS tools.
 
 `pp calibrate intrinsics --images DIR --board 13x9 --square 0.060 --camera NAME [--rig FILE]
 [--out FILE] [--json PATH]`: the camera's focal lengths, principal point and distortion from
@@ -12,6 +13,12 @@ the table features of the points file and, with `--images`, from a board lying a
 places the file's `boards` name (pp_vision.table_calibration); then the stereo check of every
 camera of the rig that the points file has points for. `pp calibrate stereo --rig FILE
 --points FILE` runs the stereo check alone.
+
+`pp calibrate import --camera-info FILE --camera NAME --rig FILE [--out FILE] [--json PATH]`:
+the resolution, K and D of a ROS `camera_calibration` / `camera_info_manager` YAML file
+(pp_vision.camera_info) replace those of the rig's camera, its pose kept; the rig is written
+back to `--rig` or to `--out`. `pp calibrate export --rig FILE --camera NAME --out FILE`
+writes the camera's calibration in that format.
 
 Every rig written carries the calibration's date and figures as metadata and is read back
 with `pp_vision.rig.load_rig`, the loader the nodes use. Format and procedure:
@@ -48,7 +55,8 @@ def _common(p, board_required: bool):
 
 
 def add_calibrate_rig_parsers(calibrate_sub):
-    """Add `intrinsics`, `extrinsics` and `stereo` to the subparsers of `pp calibrate`."""
+    """Add `intrinsics`, `extrinsics`, `stereo`, `import` and `export` to the subparsers of
+    `pp calibrate`."""
     p = _one_line(calibrate_sub.add_parser(
         'intrinsics', help="a camera's focal lengths, principal point and distortion from "
                            'checkerboard images'))
@@ -82,6 +90,22 @@ def add_calibrate_rig_parsers(calibrate_sub):
     p.add_argument('--rig', required=True, metavar='FILE', help='calibrated rig file')
     p.add_argument('--points', required=True, metavar='FILE', help='points file')
     p.add_argument('--json', metavar='PATH', help='write the figures as JSON')
+    p = _one_line(calibrate_sub.add_parser(
+        'import', help="a camera's resolution, K and D from a ROS calibration file "
+                       '(camera_calibration / camera_info_manager YAML), pose kept'))
+    p.add_argument('--camera-info', required=True, metavar='FILE',
+                   help='ROS camera calibration YAML to read')
+    p.add_argument('--camera', required=True, metavar='NAME', help='camera name in the rig')
+    p.add_argument('--rig', required=True, metavar='FILE', help='rig file whose camera is '
+                                                                'updated')
+    p.add_argument('--out', metavar='FILE', help='rig file to write (default: --rig)')
+    p.add_argument('--json', metavar='PATH', help='write the figures as JSON')
+    p = _one_line(calibrate_sub.add_parser(
+        'export', help="write a rig camera's calibration as a ROS calibration file "
+                       '(camera_info_manager YAML)'))
+    p.add_argument('--rig', required=True, metavar='FILE', help='rig file')
+    p.add_argument('--camera', required=True, metavar='NAME', help='camera name in the rig')
+    p.add_argument('--out', required=True, metavar='FILE', help='calibration YAML to write')
 
 
 def _now() -> str:
@@ -322,11 +346,81 @@ def cmd_stereo(args) -> int:
     return 0
 
 
-COMMANDS = {'intrinsics': cmd_intrinsics, 'extrinsics': cmd_extrinsics, 'stereo': cmd_stereo}
+# ---------------------------------------------------------------------- ROS files
+def _changes(old, new) -> list:
+    """Lines naming each calibration value that differs between cameras ``old`` and
+    ``new``."""
+    lines = []
+    if (old.width, old.height) != (new.width, new.height):
+        lines.append(f'resolution {old.width}x{old.height} -> {new.width}x{new.height}')
+    for key in ('fx', 'fy', 'cx', 'cy'):
+        a, b = getattr(old, key), getattr(new, key)
+        if a != b:
+            lines.append(f'{key} {a:.4f} -> {b:.4f} px')
+    if old.dist.shape != new.dist.shape or np.any(old.dist != new.dist):
+        lines.append(f'distortion ({old.distortion_model}) '
+                     + ' '.join(f'{v:.6g}' for v in old.dist)
+                     + f' -> ({new.distortion_model}) ' + ' '.join(f'{v:.6g}' for v in new.dist))
+    return lines
+
+
+def cmd_import(args) -> int:
+    from pp_vision.camera_info import camera_with_info, read_camera_info_yaml
+    _check_outputs(args)
+    rig = _load_rig(args.rig)
+    cam = _camera_in(rig, args.camera)
+    if not Path(args.camera_info).is_file():
+        raise FileNotFoundError(f'--camera-info {args.camera_info}: no such file')
+    info = read_camera_info_yaml(args.camera_info)
+    if info.k[1] != 0.0:
+        raise ValueError(f'{args.camera_info}: camera_matrix.data[1]: skew {info.k[1]!r} px, '
+                         'which the rig file cannot hold (intrinsics: fx, fy, cx, cy)')
+    if info.camera_name and info.camera_name != args.camera:
+        print(f'pp: warning: {args.camera_info} is the calibration of camera '
+              f'{info.camera_name!r}; imported as {args.camera}', file=sys.stderr)
+    if np.abs(np.array(info.r) - np.eye(3).reshape(-1)).max() > 1e-9:
+        print(f'pp: warning: {args.camera_info}: the rectification matrix is not the '
+              'identity (a stereo rectification); the rig keeps K and D only', file=sys.stderr)
+    new = camera_with_info(cam, info)
+    changes = _changes(cam, new)
+    for line in changes:
+        print(f'{args.camera}: {line}')
+    if not changes:
+        print(f'{args.camera}: the file has the calibration of the rig already')
+    source = f'camera_info:{Path(args.camera_info).name}'
+    out = args.out or args.rig
+    _write_rig(rig.with_camera(new, {'intrinsics': {'date': _now(), 'source': source}}), out)
+    if args.json:
+        from pp_common.jsonio import write_json
+        write_json(args.json, {
+            'camera': args.camera, 'camera_name_in_file': info.camera_name,
+            'resolution': [new.width, new.height], 'K': new.K.tolist(),
+            'distortion_model': new.distortion_model,
+            'D': [float(v) for v in new.dist], 'changed': changes, 'source': source,
+            'rig': str(out)})
+    return 0
+
+
+def cmd_export(args) -> int:
+    from pp_vision.camera_info import (
+        from_camera, read_camera_info_yaml, write_camera_info_yaml)
+    _check_outputs(args)
+    rig = _load_rig(args.rig)
+    info = from_camera(_camera_in(rig, args.camera))
+    write_camera_info_yaml(info, args.out)
+    read_camera_info_yaml(args.out)
+    print(f'{args.camera}: {info.width}x{info.height}, {info.distortion_model} with '
+          f'{len(info.d)} coefficients; wrote {args.out}')
+    return 0
+
+
+COMMANDS = {'intrinsics': cmd_intrinsics, 'extrinsics': cmd_extrinsics, 'stereo': cmd_stereo,
+            'import': cmd_import, 'export': cmd_export}
 
 
 def cmd_calibrate_rig(args) -> int:
-    """Run `pp calibrate intrinsics|extrinsics|stereo` (exit 1: a failed check)."""
+    """Run `pp calibrate intrinsics|extrinsics|stereo|import|export` (exit 1: a failed
+    check)."""
     try:
         return COMMANDS[args.calibrate_command](args)
     except CalibrationFailed as exc:
@@ -335,7 +429,8 @@ def cmd_calibrate_rig(args) -> int:
 
 
 def add_calibrate_parser(sub):
-    """Add `calibrate` (ball, intrinsics, extrinsics, stereo) to the `pp` subparsers."""
+    """Add `calibrate` (ball, intrinsics, extrinsics, stereo, import, export) to the `pp`
+    subparsers."""
     from pp_bringup.commands.detect import add_calibrate_ball_parser
     calibrate = sub.add_parser('calibrate', help='calibration tools')
     calsub = calibrate.add_subparsers(dest='calibrate_command', metavar='WHAT', required=True)
