@@ -23,8 +23,8 @@ from pp_sim.calibration_views import (
     BoardPose, BoardRenderer, board_poses, perturbed_camera, table_view_points)
 from pp_vision.camera import intrinsic_matrix
 from pp_vision.rig import load_rig, save_rig
-from pp_vision.rig_calibration import BoardSpec
-from pp_vision.table_calibration import (
+from pp_vision.calibration.rig_calibration import BoardSpec
+from pp_vision.calibration.table_calibration import (
     BoardPlacement, rotation_error_deg, TABLE_FEATURES, write_points_file)
 
 RIG = 'paper000'

@@ -11,7 +11,7 @@ import yaml
 
 from pp_bringup.cli import main
 from pp_common.config import config_path
-from pp_vision.camera_info import read_camera_info_yaml
+from pp_vision.calibration.camera_info import read_camera_info_yaml
 from pp_vision.rig import load_rig
 
 HAND_WRITTEN = (Path(__file__).resolve().parents[2] / 'src' / 'pp_vision' / 'test' / 'data'

@@ -3,7 +3,7 @@ the odd frames with the white preset (28 of 30 in the label box, no false detect
 written; the issue's target is 29), a calibration from 5 of the even frames doing no worse
 than the preset, the fixed camera's background, the hand-made cues alone (27 of 30, as
 before the learned cue), the per-frame report naming the cues, and the score weights
-refitted on the even frames giving back the constants of pp_vision.candidates.
+refitted on the even frames giving back the constants of pp_vision.search.candidates.
 
 The 58 labelled 1920x1080 frames of an amateur rally beside the checkout
 (``../shared/data/real/frames_amateur_rally/``, white ball, people, white walls; skipped when
@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from pp_bringup.detector_train import real_frames
-from pp_vision import detect_run as dr
-from pp_vision import candidates
-from pp_vision.ball_calibration import calibrate, fit_score_weights
-from pp_vision.presets import preset
+from pp_vision.search import detect_run as dr
+from pp_vision.search import candidates
+from pp_vision.search.ball_calibration import calibrate, fit_score_weights
+from pp_vision.search.presets import preset
 
 DATA = (Path(__file__).resolve().parents[2].parent / 'shared' / 'data' / 'real'
         / 'frames_amateur_rally')

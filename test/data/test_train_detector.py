@@ -10,7 +10,7 @@ import pytest
 
 from pp_bringup import detector_train as dt
 from pp_common import seeds
-from pp_vision.learned_cue import FORMAT, LearnedCue
+from pp_vision.search.learned_cue import FORMAT, LearnedCue
 
 
 def test_a_short_training_run_writes_a_validated_model(tmp_path, monkeypatch):

@@ -9,8 +9,8 @@ from pp_bench.vision_scenes import HARD_SCENE_DETECTOR, scene_settings
 from pp_vision.background import BackgroundModel
 from pp_vision.detector import BallDetector
 from pp_vision.detector_config import DetectorConfig
-from pp_vision.ball_calibration import calibrate
-from pp_vision.presets import preset
+from pp_vision.search.ball_calibration import calibrate
+from pp_vision.search.presets import preset
 
 ORANGE = (0, 115, 250)
 

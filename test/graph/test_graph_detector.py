@@ -154,8 +154,8 @@ def test_detector_node_with_a_calibrated_ball(tmp_path):
     """`pp calibrate ball`'s file as the node's `ball` parameter: the cluttered-frame
     search finds the white ball of a video; a file that is not a ball config stops the node
     at start with one line (exit 2)."""
-    from pp_vision.ball_calibration import calibrate, save_config
-    from pp_vision.presets import preset
+    from pp_vision.search.ball_calibration import calibrate, save_config
+    from pp_vision.search.presets import preset
     train = _white_frames(5, seed=3)
     boxes = [(f.center_uv[0], f.center_uv[1], 2 * f.radius_px + f.blur_px + 4,
               2 * f.radius_px + f.blur_px + 4) for f in train]

@@ -5,14 +5,14 @@ resolution (pp_sim.calibration_views):
 
 1. ``views`` checkerboard views (13 x 9 squares of 60 mm, paper 000's board) are rendered
    through the true camera and the corners found by the calibration's own detector
-   (`pp_vision.rig_calibration.find_corners`: OpenCV's detection and sub-pixel refinement);
-   four boards lying on the table (two per half) are rendered and detected the same way
-   where the camera sees them whole with squares of at least 10 px (smaller ones OpenCV
+   (`pp_vision.calibration.rig_calibration.find_corners`: OpenCV's detection and sub-pixel
+   refinement); four boards lying on the table (two per half) are rendered and detected the same
+   way where the camera sees them whole with squares of at least 10 px (smaller ones OpenCV
    does not find reliably, and a user would not photograph).
 2. Per corner-noise level, Gaussian noise of that standard deviation per coordinate is
    added to the detected corners and to the table features' true image points (the points
    a user clicks), then the intrinsics are calibrated (`calibrate_corners`) and the pose
-   solved (`pp_vision.table_calibration.solve_extrinsics`, starting from a nominal pose
+   solved (`pp_vision.calibration.table_calibration.solve_extrinsics`, starting from a nominal pose
    10 cm and 3 degrees off the truth, as a rig file's hand-measured pose is).
 3. The figures against the truth: focal length error (the worse of fx, fy) [%], principal
    point error [px], camera position error [mm], rotation error [deg], the calibration's
@@ -39,8 +39,8 @@ from pp_sim.calibration_views import (
     BoardPose, BoardRenderer, board_poses, perturbed_camera, table_view_points)
 from pp_vision.camera import CameraModel
 from pp_vision.rig import load_rig
-from pp_vision.rig_calibration import BoardSpec, calibrate_corners, find_corners
-from pp_vision.table_calibration import (
+from pp_vision.calibration.rig_calibration import BoardSpec, calibrate_corners, find_corners
+from pp_vision.calibration.table_calibration import (
     BoardPlacement, BoardView, rotation_error_deg, solve_extrinsics, TABLE_FEATURES)
 from pp_vision.triangulation import least_squares
 

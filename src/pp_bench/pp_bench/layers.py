@@ -12,8 +12,8 @@ is held against the rules of README's layout section:
 * pp_predict and pp_racket import of pp only pp_physics, pp_msgs and pp_common;
 * pp_vision imports none of pp_predict, pp_racket and pp_sim;
 * pp_bag (the recorder, player and bag tools a robot PC runs) imports of pp only pp_common
-  and pp_msgs, and pp_viz only those and pp_physics: neither imports a stage package of the
-  pipeline;
+  and pp_msgs, and pp_viz only those, pp_physics and pp_bag: neither imports a stage
+  package of the pipeline;
 * nothing but pp_bringup and pp_bench (and the cross-package tests in the root `test/`)
   imports pp_sim;
 * nothing but pp_bench imports pp_bringup, and no package imports pp_bench (the benchmarks
@@ -45,7 +45,7 @@ ALLOWED_PP: Dict[str, Optional[Set[str]]] = {
     'pp_racket': {'pp_msgs', 'pp_common', 'pp_physics'},
     'pp_sim': {'pp_msgs', 'pp_common', 'pp_physics', 'pp_vision'},
     'pp_bag': {'pp_msgs', 'pp_common'},
-    'pp_viz': {'pp_msgs', 'pp_common', 'pp_physics'},
+    'pp_viz': {'pp_msgs', 'pp_common', 'pp_physics', 'pp_bag'},
     'pp_bringup': {'pp_msgs', 'pp_common', 'pp_physics', 'pp_vision', 'pp_predict',
                    'pp_racket', 'pp_sim', 'pp_bag', 'pp_viz'},
     'pp_bench': None,

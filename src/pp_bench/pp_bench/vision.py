@@ -17,7 +17,7 @@ Timings are single-threaded (``cv2.setNumThreads(1)``) and cover the detector ca
 ``scene='hard'`` renders the harder scene instead (:func:`pp_sim.render.hard_scene`: white
 and orange static objects, lamp reflections on the table, moving people with rackets,
 exposure drift and steps, sensor noise, JPEG compression) with a white or an orange ball,
-and runs the detector with that ball's preset (:func:`pp_vision.presets.detector_config`);
+and runs the detector with that ball's preset (:func:`pp_vision.search.presets.detector_config`);
 the naive pipeline, which already fails on the default cluttered scene, is left out there.
 """
 
@@ -364,7 +364,7 @@ def bench_learned_cue(reps: int = 40, seed: int = seeds.VISION_BENCH) -> Dict[st
     """The learned cue's cost per full-frame search, one thread: ``{'model', 'parameters',
     'sizes': {'WxH': {mean_ms, p50_ms, p99_ms}}}`` (random frames: the cost does not depend
     on the content)."""
-    from pp_vision.learned_cue import LearnedCue
+    from pp_vision.search.learned_cue import LearnedCue
     cv2.setNumThreads(1)
     cue = LearnedCue()
     rng = np.random.default_rng(seed)
@@ -397,7 +397,7 @@ def format_learned_cue(res: Dict[str, object]) -> str:
 def learned_method(ball: str) -> Callable[[str], BallDetector]:
     """The hard scene's tracking detector for ``ball`` with the learned cue on its searches
     (``learned_model`` the shipped model, the other learned settings their defaults)."""
-    from pp_vision.learned_cue import DEFAULT_MODEL
+    from pp_vision.search.learned_cue import DEFAULT_MODEL
     _, config = scene_settings('hard', ball)
     cfg = replace(config, learned_model=DEFAULT_MODEL)
     return lambda camera: BallDetector(cfg)

@@ -10,7 +10,7 @@ import numpy as np
 from pp_sim.flight_samples import sample_truth
 from pp_sim.render import hard_scene, RenderConfig
 from pp_vision.detector_config import DetectorConfig
-from pp_vision.presets import detector_config as preset_detector_config
+from pp_vision.search.presets import detector_config as preset_detector_config
 
 RIG_FILE = 'rigs/paper000.yaml'
 EXPOSURE_SAMPLES = 5                #: truth positions per exposure (the renderer resamples)

@@ -1,7 +1,7 @@
-"""The cluttered-frame search on the stream (:class:`pp_vision.stream_search.StreamSearch`,
+"""The cluttered-frame search on the stream (:class:`pp_vision.search.stream_search.StreamSearch`,
 the detector node's ``ball`` mode) as a method of the harder-scene accuracy benchmark.
 
-Each camera gets its own ball calibration (:func:`pp_vision.ball_calibration.calibrate`,
+Each camera gets its own ball calibration (:func:`pp_vision.search.ball_calibration.calibrate`,
 what ``pp calibrate ball`` runs) from :data:`CALIBRATION_FRAMES` labelled frames of that
 camera, rendered from flights of another seed than the benchmark's (``seed +``
 :data:`pp_common.seeds.VISION_SEARCH_CALIBRATION_OFFSET`), the label box the rendered ball
@@ -19,10 +19,10 @@ from pp_common import seeds
 from pp_common.config import config_path
 from pp_sim.launcher import Launcher
 from pp_sim.render import Renderer
-from pp_vision.ball_calibration import calibrate
-from pp_vision.presets import preset
+from pp_vision.search.ball_calibration import calibrate
+from pp_vision.search.presets import preset
 from pp_vision.rig import load_rig
-from pp_vision.stream_search import StreamSearch
+from pp_vision.search.stream_search import StreamSearch
 from pp_bench.vision_scenes import flight_frames, frame_class, RIG_FILE, scene_settings
 
 #: Labelled frames per camera for its calibration (at most 5).

@@ -23,6 +23,9 @@ Commands:
   calibrate ball        learn a ball's colour and size from labelled images
   calibrate intrinsics|extrinsics|stereo
                         calibrate a real camera rig into the rig YAML
+  calibrate import|export
+                        a camera's calibration from / to ROS's camera_calibration YAML
+  viz serve             the live graph to Foxglove (WebSocket on 127.0.0.1:8765)
   sim generate          write a simulated trajectory data set
   sim stats             launcher calibration against figures from real play
   sim calibrate-real FILE
@@ -46,7 +49,8 @@ from pp_common.cli_errors import one_line, one_line_parsers
 #: setup.py, so `pp bench` exists where pp_bench is installed and pp_bringup imports none of it)
 COMMAND_GROUP = 'pp.commands'
 #: the order of `pp --help`'s commands; an entry not named here comes after them
-ORDER = ('demo', 'launch', 'bench', 'eval-predict', 'bag', 'train', 'detect', 'calibrate', 'sim')
+ORDER = ('demo', 'launch', 'bench', 'eval-predict', 'bag', 'train', 'detect', 'calibrate', 'sim',
+         'viz')
 
 
 def command_entry_points():

@@ -1,6 +1,6 @@
 """`pp train detector`: the learned ball cue, end to end (no rclpy).
 
-1. Training crops at the search's resolution (:mod:`pp_vision.learned_train`): the even
+1. Training crops at the search's resolution (:mod:`pp_vision.search.learned_train`): the even
    frames of the shared real rally (their balls, and crops clear of them), balls drawn onto
    those ball-less real crops, and rendered crops of the harder scene with strong
    randomisation (:func:`pp_sim.detector_data.rendered_crops`, seed
@@ -8,7 +8,7 @@
 2. The network trained with torch in two rounds: the first on those crops; then the places
    of the even frames where it peaks outside the label box are cut out as hard negatives
    and the second round goes on with them (a lower learning rate). Exported to ONNX.
-3. Validation, with the exported file through :class:`pp_vision.learned_cue.LearnedCue`:
+3. Validation, with the exported file through :class:`pp_vision.search.learned_cue.LearnedCue`:
    the odd real frames (the network alone: its highest peak in the label box) and rendered
    crops of seed :data:`pp_common.seeds.DETECTOR_VALIDATION` (peak within 2 px of the ball,
    and the share of ball-less crops with a peak of 0.3 or more). The odd frames are for
@@ -27,10 +27,10 @@ import numpy as np
 
 from pp_bringup.paths import repo_root
 from pp_common import seeds
-from pp_vision import learned_train as lt
-from pp_vision.detect_run import read_labels
+from pp_vision.search import learned_train as lt
+from pp_vision.search.detect_run import read_labels
 from pp_vision.images import area_shrink
-from pp_vision.learned_cue import DEFAULT_MODEL, LearnedCue, model_paths
+from pp_vision.search.learned_cue import DEFAULT_MODEL, LearnedCue, model_paths
 
 #: the shared real rally beside the checkout
 REAL_FRAMES = ('shared', 'data', 'real', 'frames_amateur_rally')

@@ -1,8 +1,8 @@
 """Simulated calibration data: checkerboard images and table-feature views of a known camera.
 
-The rig calibration (`pp_vision.rig_calibration`, `pp calibrate intrinsics|extrinsics`) is
-checked against cameras whose parameters are known: this module renders what such a camera
-would record.
+The rig calibration (`pp_vision.calibration.rig_calibration`, `pp calibrate
+intrinsics|extrinsics`) is checked against cameras whose parameters are known: this module renders
+what such a camera would record.
 
 * :class:`BoardRenderer` draws a planar checkerboard (``cols x rows`` squares of ``square``
   metres, a white margin of one square around them) at a pose in the camera's optical frame.
@@ -12,10 +12,10 @@ would record.
   a corner is the saddle point of the image); then a mild optics blur and sensor noise.
 * :func:`board_poses` draws board poses that fill different parts of the image at different
   depths and tilts (the views a person waving a board in front of the camera records).
-* :func:`table_view_points` projects the named table features (`pp_vision.table_calibration.
-  TABLE_FEATURES`) through the camera with pixel noise: the image points a user would click
-  in a view of the table (`pp_vision.table_calibration.write_points_file` writes them as a
-  points file).
+* :func:`table_view_points` projects the named table features
+  (`pp_vision.calibration.table_calibration. TABLE_FEATURES`) through the camera with pixel noise:
+  the image points a user would click in a view of the table
+  (`pp_vision.calibration.table_calibration.write_points_file` writes them as a points file).
 
 Board frame: origin at the first inner corner, x along the rows of corners (``cols - 1`` of
 them), y along the columns, z into the board's back; corner (i, j) is at
@@ -30,8 +30,8 @@ import cv2
 import numpy as np
 
 from pp_vision.camera import CameraModel
-from pp_vision.rig_calibration import BoardSpec
-from pp_vision.table_calibration import TABLE_FEATURES
+from pp_vision.calibration.rig_calibration import BoardSpec
+from pp_vision.calibration.table_calibration import TABLE_FEATURES
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ between balls). Parameter `output`:
               industrial camera's driver does (stamp: the middle of the exposure; frame
               id: the camera's optical frame), for pp_vision's detector node; no detection
 
-Either way the camera's sensor_msgs/CameraInfo (pp_vision.camera_info.from_camera of the
-rendered camera: its resolution, K, D, R, P; frame id its optical frame) is published on
+Either way the camera's sensor_msgs/CameraInfo (pp_vision.calibration.camera_info.from_camera of
+the rendered camera: its resolution, K, D, R, P; frame id its optical frame) is published on
 `<camera>/camera_info`, latched (transient local) at start and, with images, again beside
 each image with the image's stamp, as camera drivers do for image_proc.
 
@@ -45,7 +45,7 @@ from pp_sim.camera_sim import SimCamera
 from pp_sim.render import RenderConfig
 from pp_vision.adapters import (bgr_to_image_msg, camera_info_to_msg, DETECTOR_PARAM_PREFIX,
                                 detection_to_msg)
-from pp_vision.camera_info import from_camera
+from pp_vision.calibration.camera_info import from_camera
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.images import ENCODINGS
 from pp_vision.rig import load_rig

@@ -10,7 +10,7 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from pp_common.stamps import from_time, to_time
 from pp_msgs.msg import BallDetection, BallState
-from pp_vision.camera_info import camera_info_from_dict, CameraInfoData
+from pp_vision.calibration.camera_info import camera_info_from_dict, CameraInfoData
 from pp_vision.detector import Detection
 from pp_vision.detector_core import RawFrame
 from pp_vision.images import ENCODINGS, from_bgr, to_bgr
@@ -119,7 +119,7 @@ def camera_info_to_msg(info: CameraInfoData, stamp: Time, frame_id: str) -> Came
 
 def camera_info_from_msg(msg: CameraInfo, camera_name: str = '') -> CameraInfoData:
     """The plain camera info of a CameraInfo; ValueError names the bad field (checked as
-    a calibration file is: pp_vision.camera_info). Binning and a region of interest are
+    a calibration file is: pp_vision.calibration.camera_info). Binning and a region of interest are
     refused: the detections are in the full image's pixels."""
     if msg.binning_x > 1 or msg.binning_y > 1:
         raise ValueError(f'binning: {msg.binning_x}x{msg.binning_y} is not supported '

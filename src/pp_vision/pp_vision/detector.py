@@ -50,7 +50,7 @@ from typing import Deque, List, Optional, Tuple
 import cv2
 import numpy as np
 
-from pp_vision import learned_cue
+from pp_vision.search import learned_cue
 from pp_vision.background import BackgroundModel
 from pp_vision.colour import ColourModel
 from pp_vision.detector_config import DetectorConfig

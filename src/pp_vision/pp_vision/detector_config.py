@@ -118,7 +118,7 @@ class DetectorConfig:
         'whose second detection moved less, is a static or slow thing (an uncovered '
         'fragment, a person), not a ball in flight; 0: off')
     learned_model: str = _field(
-        '', 'the learned cue (pp_vision.learned_cue: a model name under config/models or a '
+        '', 'the learned cue (pp_vision.search.learned_cue: a model name under config/models or a '
         'path) for full-frame searches with colour candidates none of which is sure; '
         'empty: off (tracking never runs it)')
     learned_factor: int = _field(

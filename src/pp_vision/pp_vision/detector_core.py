@@ -7,7 +7,7 @@ drive it with any frame sequence:
   ``ball`` parameter empty, the tracking colour detector (pp_vision.detector.BallDetector)
   with the ``detector.*`` settings (pp_vision.detector_config.DetectorConfig); a preset
   name (white, orange) or a `pp calibrate ball` file, the cluttered-frame search
-  (pp_vision.stream_search.StreamSearch) for that ball with the ``stream.*`` settings.
+  (pp_vision.search.stream_search.StreamSearch) for that ball with the ``stream.*`` settings.
   New settings (:meth:`DetectorCore.configure`) make a new detector.
 * **frame admission** (:meth:`DetectorCore.admit`, on a :class:`RawFrame`: the fields of a
   ``sensor_msgs/Image``): an image of more than ``max_image_pixels`` is refused before it
@@ -33,12 +33,12 @@ import numpy as np
 
 from pp_common.config import find_config_file
 from pp_common.faults import FaultLog
-from pp_vision.ball_calibration import load_config
+from pp_vision.search.ball_calibration import load_config
 from pp_vision.detector import BallDetector, Detection
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.images import check_image, to_bgr
-from pp_vision.presets import BallAppearance, PRESETS
-from pp_vision.stream_search import StreamSearch, StreamSettings
+from pp_vision.search.presets import BallAppearance, PRESETS
+from pp_vision.search.stream_search import StreamSearch, StreamSettings
 
 _LOG = logging.getLogger(__name__)
 

@@ -17,12 +17,12 @@ Detectors (parameter `ball`, read-only):
               an HSV box, a background model and ROI tracking; its parameters are
               `detector.<field>` for every field of pp_vision.detector_config.DetectorConfig
   white, orange, or a file
-              the cluttered-frame search (pp_vision.stream_search.StreamSearch) for the
+              the cluttered-frame search (pp_vision.search.stream_search.StreamSearch) for the
               ball of that preset or of the YAML file `pp calibrate ball` writes (a path
               relative to config/ or absolute): colour, size, roundness, contrast and
               isolation on each frame, motion against a running median background and
               consistency with the track; its parameters are `stream.<field>` for every
-              field of pp_vision.stream_search.StreamSettings. Colour and Bayer frames
+              field of pp_vision.search.stream_search.StreamSettings. Colour and Bayer frames
               only (mono8 frames are rejected and counted)
 Both sets of parameters may change at run time (validated; a bad value is refused with
 the reason and the old configuration stays); a change resets the detector.
@@ -59,7 +59,7 @@ from pp_vision.adapters import (bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detecti
                                 raw_frame_from_msg)
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.detector_core import annotate, DetectorCore, MAX_IMAGE_PIXELS
-from pp_vision.stream_search import StreamSettings
+from pp_vision.search.stream_search import StreamSettings
 
 #: Prefix of the StreamSettings parameters.
 STREAM_PARAM_PREFIX = 'stream.'

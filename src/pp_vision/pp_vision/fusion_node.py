@@ -42,7 +42,7 @@ from pp_common.ros_qos import best_effort, LATCHED_QOS, STREAM_QOS
 from pp_msgs.msg import BallDetection, BallState
 from pp_physics.envelope import Envelope, ENVELOPE_PARAMETERS
 from pp_vision.adapters import camera_info_from_msg, detection_from_msg, state_to_msg
-from pp_vision.camera_info import camera_with_info
+from pp_vision.calibration.camera_info import camera_with_info
 from pp_vision.fusion import FusionCore
 from pp_vision.rig import load_rig
 from pp_vision.triangulation import TriangulationConfig

@@ -10,8 +10,8 @@ them):
       frame, else `table`.
   <camera>/camera_info (sensor_msgs/CameraInfo) for each camera of the rig when
       `camera_info` is true: its resolution, K, D (plumb_bob or rational_polynomial as the
-      rig's distortion is), R and P (pp_vision.camera_info.from_camera), the optical frame
-      id, stamped with the node's clock at start. A camera driver that publishes its own
+      rig's distortion is), R and P (pp_vision.calibration.camera_info.from_camera), the optical
+      frame id, stamped with the node's clock at start. A camera driver that publishes its own
       (the simulated cameras do) makes this false.
 
 The poses are 7 numbers `x y z qx qy qz qw` [m] (the pose of the child frame in its
@@ -30,7 +30,7 @@ from pp_common.ros_params import descriptor
 from pp_common.ros_qos import LATCHED_QOS
 from pp_common.tf_msgs import pose_transform, tf_message
 from pp_vision.adapters import camera_info_to_msg
-from pp_vision.camera_info import from_camera
+from pp_vision.calibration.camera_info import from_camera
 from pp_vision.rig import load_rig
 from pp_vision.rig_tf import rig_transforms
 

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pp_vision.ball_calibration import (calibrate, fit_score_weights, load_config,
-                                        save_config)
-from pp_vision.candidates import BallSearch
-from pp_vision.presets import preset
+from pp_vision.search.ball_calibration import (calibrate, fit_score_weights, load_config,
+                                               save_config)
+from pp_vision.search.candidates import BallSearch
+from pp_vision.search.presets import preset
 
 _spec = importlib.util.spec_from_file_location(
     'pp_vision_test_scenes', Path(__file__).with_name('test_detect_run.py'))

@@ -1,5 +1,5 @@
-"""Tests of the ROS calibration files (pp_vision.camera_info): a hand-written file in the
-camera_calibration format, the round trip through the rig's cameras, the one-line refusal of
+"""Tests of the ROS calibration files (pp_vision.calibration.camera_info): a hand-written file in
+the camera_calibration format, the round trip through the rig's cameras, the one-line refusal of
 each bad file, and the rational model of an imported camera against OpenCV."""
 
 import copy
@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from pp_common.config import config_path
-from pp_vision.camera_info import (
+from pp_vision.calibration.camera_info import (
     camera_info_from_dict, camera_with_info, CameraInfoData, from_camera, read_camera_info_yaml,
     write_camera_info_yaml)
 from pp_vision.rig import load_rig

@@ -14,10 +14,10 @@ import cv2
 import numpy as np
 import pytest
 
-from pp_vision import detect_run as dr
-from pp_vision.candidates import BallSearch, chi2_3_tail, unmixed_colour
+from pp_vision.search import detect_run as dr
+from pp_vision.search.candidates import BallSearch, chi2_3_tail, unmixed_colour
 from pp_vision.detector import Detection
-from pp_vision.presets import preset
+from pp_vision.search.presets import preset
 
 #: (u, v, streak vector) of the generated balls [px]
 BALLS = [(400.0, 260.0, (0.0, 0.0)), (470.0, 330.0, (24.0, 8.0)),

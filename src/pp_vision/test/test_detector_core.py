@@ -13,8 +13,8 @@ from pp_vision.detector_config import DetectorConfig
 from pp_vision.detector_core import (annotate, appearance_for, DETECTOR_FAULTS, DetectorCore,
                                      detector_for, MAX_IMAGE_PIXELS, RawFrame)
 from pp_vision.images import from_bgr
-from pp_vision.presets import PRESETS
-from pp_vision.stream_search import StreamSearch, StreamSettings
+from pp_vision.search.presets import PRESETS
+from pp_vision.search.stream_search import StreamSearch, StreamSettings
 
 BALL = (0, 115, 250)
 

@@ -10,10 +10,10 @@ import cv2
 import numpy as np
 import pytest
 
-from pp_vision import learned_cue
-from pp_vision.candidates import BallSearch
-from pp_vision.learned_cue import FORMAT, LearnedCue, model_paths
-from pp_vision.presets import preset
+from pp_vision.search import learned_cue
+from pp_vision.search.candidates import BallSearch
+from pp_vision.search.learned_cue import FORMAT, LearnedCue, model_paths
+from pp_vision.search.presets import preset
 
 
 def clutter(seed, h=270, w=480):
@@ -66,7 +66,7 @@ def plain(seed, h=270, w=480):
 
 @pytest.mark.parametrize('radius', [2.0, 4.0, 8.0])
 def test_the_shipped_network_finds_a_drawn_ball(radius):
-    from pp_vision.learned_train import paste_ball
+    from pp_vision.search.learned_train import paste_ball
     cue = LearnedCue()
     hits = 0
     for seed in range(8):

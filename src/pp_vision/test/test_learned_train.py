@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from pp_vision import learned_train as lt
-from pp_vision.learned_cue import FORMAT, LearnedCue, OUT_SCALE
+from pp_vision.search import learned_train as lt
+from pp_vision.search.learned_cue import FORMAT, LearnedCue, OUT_SCALE
 
 torch = pytest.importorskip('torch')
 

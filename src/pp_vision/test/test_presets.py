@@ -5,8 +5,8 @@ from dataclasses import replace
 import pytest
 
 from pp_vision.detector_config import DetectorConfig
-from pp_vision.presets import (appearance_from_dict, appearance_to_dict, BallAppearance,
-                               detector_config, preset, PRESETS)
+from pp_vision.search.presets import (appearance_from_dict, appearance_to_dict, BallAppearance,
+                                      detector_config, preset, PRESETS)
 
 
 def test_presets_are_valid_and_named():

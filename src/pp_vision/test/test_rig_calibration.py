@@ -1,5 +1,5 @@
-"""Tests of the rig calibration cores (pp_vision.rig_calibration, table_calibration) and the
-rig file's calibration metadata, on boards drawn here with OpenCV and on exact projections
+"""Tests of the rig calibration cores (pp_vision.calibration.rig_calibration, table_calibration)
+and the rig file's calibration metadata, on boards drawn here with OpenCV and on exact projections
 (the rendered end-to-end check is test/cli/test_calibrate_cli.py and `pp bench calibration`)."""
 
 import math
@@ -12,9 +12,9 @@ import yaml
 
 from pp_vision.camera import CameraModel, intrinsic_matrix
 from pp_vision.rig import load_rig, rig_from_dict, rig_to_dict, save_rig
-from pp_vision.rig_calibration import (
+from pp_vision.calibration.rig_calibration import (
     BoardSpec, calibrate_corners, calibrate_intrinsics, find_corners, parse_board)
-from pp_vision.table_calibration import (
+from pp_vision.calibration.table_calibration import (
     BoardPlacement, BoardView, points_from_dict, read_points_file, rotation_error_deg,
     solve_extrinsics, stereo_check, TABLE_FEATURES)
 

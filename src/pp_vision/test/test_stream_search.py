@@ -7,9 +7,9 @@ import cv2
 import numpy as np
 import pytest
 
-from pp_vision.candidates import BallSearch
-from pp_vision.presets import preset
-from pp_vision.stream_search import StreamSearch, StreamSettings
+from pp_vision.search.candidates import BallSearch
+from pp_vision.search.presets import preset
+from pp_vision.search.stream_search import StreamSearch, StreamSettings
 
 BALL = (222.0, 230.0, 236.0)
 

@@ -3,21 +3,21 @@ rig YAML, and exchange a camera's calibration with ROS tools.
 
 `pp calibrate intrinsics --images DIR --board 13x9 --square 0.060 --camera NAME [--rig FILE]
 [--out FILE] [--json PATH]`: the camera's focal lengths, principal point and distortion from
-checkerboard images (pp_vision.rig_calibration), a line per image (used, or the reason it
-was rejected) and the RMS reprojection error; with `--rig` the camera's intrinsics in that
+checkerboard images (pp_vision.calibration.rig_calibration), a line per image (used, or the reason
+it was rejected) and the RMS reprojection error; with `--rig` the camera's intrinsics in that
 rig are replaced and the rig written to `--out` (default: back to `--rig`).
 
 `pp calibrate extrinsics --camera NAME --rig FILE --points FILE [--images DIR --board 13x9
 --square 0.060] [--out FILE] [--json PATH]`: the camera's pose in the table frame by PnP from
 the table features of the points file and, with `--images`, from a board lying at the
-places the file's `boards` name (pp_vision.table_calibration); then the stereo check of every
-camera of the rig that the points file has points for. `pp calibrate stereo --rig FILE
+places the file's `boards` name (pp_vision.calibration.table_calibration); then the stereo check
+of every camera of the rig that the points file has points for. `pp calibrate stereo --rig FILE
 --points FILE` runs the stereo check alone.
 
 `pp calibrate import --camera-info FILE --camera NAME --rig FILE [--out FILE] [--json PATH]`:
 the resolution, K and D of a ROS `camera_calibration` / `camera_info_manager` YAML file
-(pp_vision.camera_info) replace those of the rig's camera, its pose kept; the rig is written
-back to `--rig` or to `--out`. `pp calibrate export --rig FILE --camera NAME --out FILE`
+(pp_vision.calibration.camera_info) replace those of the rig's camera, its pose kept; the rig is
+written back to `--rig` or to `--out`. `pp calibrate export --rig FILE --camera NAME --out FILE`
 writes the camera's calibration in that format.
 
 Every rig written carries the calibration's date and figures as metadata and is read back
@@ -147,7 +147,7 @@ def _r(v, digits=4):
 
 # ---------------------------------------------------------------------- intrinsics
 def cmd_intrinsics(args) -> int:
-    from pp_vision import rig_calibration as rc
+    from pp_vision.calibration import rig_calibration as rc
     board = rc.parse_board(args.board, args.square)
     if args.max_edge_px <= 0 or args.min_images < 3:
         raise ValueError('--max-edge-px must be > 0 and --min-images >= 3')
@@ -204,8 +204,8 @@ def cmd_intrinsics(args) -> int:
 # ---------------------------------------------------------------------- extrinsics
 def _board_views(args, cam, points_file, board):
     """The board-on-table views of camera ``cam`` from ``--images``."""
-    from pp_vision import rig_calibration as rc
-    from pp_vision.table_calibration import BoardView
+    from pp_vision.calibration import rig_calibration as rc
+    from pp_vision.calibration.table_calibration import BoardView
     if not args.images:
         return []
     if board is None:
@@ -240,8 +240,8 @@ def _board_views(args, cam, points_file, board):
 
 
 def cmd_extrinsics(args) -> int:
-    from pp_vision import rig_calibration as rc
-    from pp_vision import table_calibration as tc
+    from pp_vision.calibration import rig_calibration as rc
+    from pp_vision.calibration import table_calibration as tc
     board = None
     if args.board or args.square is not None:
         if not (args.board and args.square is not None):
@@ -308,7 +308,7 @@ def cmd_extrinsics(args) -> int:
 
 def _stereo(rig, pf):
     """Print the stereo check; (report, metadata) or None when no point has two cameras."""
-    from pp_vision.table_calibration import stereo_check
+    from pp_vision.calibration.table_calibration import stereo_check
     check = stereo_check(rig.cameras, pf.points, pf.features)
     if not check.errors_mm:
         print('stereo check: no known point is seen by two cameras of the points file')
@@ -332,7 +332,7 @@ def _stereo(rig, pf):
 
 
 def cmd_stereo(args) -> int:
-    from pp_vision import table_calibration as tc
+    from pp_vision.calibration import table_calibration as tc
     _check_outputs(args)
     rig = _load_rig(args.rig)
     pf = tc.read_points_file(args.points)
@@ -365,7 +365,7 @@ def _changes(old, new) -> list:
 
 
 def cmd_import(args) -> int:
-    from pp_vision.camera_info import camera_with_info, read_camera_info_yaml
+    from pp_vision.calibration.camera_info import camera_with_info, read_camera_info_yaml
     _check_outputs(args)
     rig = _load_rig(args.rig)
     cam = _camera_in(rig, args.camera)
@@ -402,7 +402,7 @@ def cmd_import(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from pp_vision.camera_info import (
+    from pp_vision.calibration.camera_info import (
         from_camera, read_camera_info_yaml, write_camera_info_yaml)
     _check_outputs(args)
     rig = _load_rig(args.rig)

@@ -2,11 +2,11 @@
 
 `pp detect --images DIR | --video FILE [--preset white|orange | --config FILE]
 [--labels CSV] [--annotate OUT_DIR] [--out CSV] [--json PATH] [--background]` searches every
-frame on its own (pp_vision.candidates; `--background`: against a fixed camera's median
+frame on its own (pp_vision.search.candidates; `--background`: against a fixed camera's median
 frame), prints a table (and, with labels, recall inside the label box,
 median centre error and false detections); `pp calibrate ball --images DIR --labels CSV
 [--max-images 5] --out FILE` learns the ball's colour and radius range from labelled images
-(pp_vision.ball_calibration) into the file `--config` reads. docs/VISION.md ("Real frames").
+(pp_vision.search.ball_calibration) into the file `--config` reads. docs/VISION.md ("Real frames").
 """
 
 import sys
@@ -73,8 +73,8 @@ def add_calibrate_ball_parser(calibrate_sub):
 
 
 def _appearance(args):
-    from pp_vision.ball_calibration import load_config
-    from pp_vision.presets import preset
+    from pp_vision.search.ball_calibration import load_config
+    from pp_vision.search.presets import preset
     if getattr(args, 'config', None):
         return load_config(args.config)
     return preset(args.preset or 'white')
@@ -86,7 +86,7 @@ def _warn(msg):
 
 def cmd_detect(args):
     """Run `pp detect`; 0 when every frame was read, 1 when some were not."""
-    from pp_vision import detect_run as dr
+    from pp_vision.search import detect_run as dr
     app = _appearance(args)
     if args.no_learned:
         app = replace(app, learned_model='')
@@ -180,9 +180,9 @@ def _print_table(result, boxes, figures):
 def cmd_calibrate_ball(args):
     """Run `pp calibrate ball`."""
     import cv2
-    from pp_vision import detect_run as dr
-    from pp_vision.ball_calibration import calibrate, save_config
-    from pp_vision.presets import preset
+    from pp_vision.search import detect_run as dr
+    from pp_vision.search.ball_calibration import calibrate, save_config
+    from pp_vision.search.presets import preset
     if args.max_images < 2:
         raise ValueError(f'--max-images {args.max_images}: need at least 2')
     files = {f.name: f for f in dr.list_images(args.images)}

@@ -254,7 +254,7 @@ def cmd_train_any(args):
 def cmd_train_detector(args):
     """`pp train detector`: the learned ball cue (pp_bringup.detector_train)."""
     from pp_bringup.detector_train import STEPS, train_detector
-    from pp_vision.learned_cue import DEFAULT_MODEL, model_paths
+    from pp_vision.search.learned_cue import DEFAULT_MODEL, model_paths
     steps = STEPS if args.steps is None else args.steps
     if steps < 1:
         raise ValueError(f'--steps {steps}: expected at least 1')

@@ -1,12 +1,12 @@
 """The learned ball cue: a small heatmap network run with OpenCV's ``cv2.dnn``.
 
 Pure core (numpy and OpenCV, no rclpy, no torch). The network (trained with torch by
-:mod:`pp_vision.learned_train`, ``pp train detector``, exported to ONNX) takes a frame
-already area-averaged to the search's resolution (:meth:`pp_vision.candidates.BallSearch.
+:mod:`pp_vision.search.learned_train`, ``pp train detector``, exported to ONNX) takes a frame
+already area-averaged to the search's resolution (:meth:`pp_vision.search.candidates.BallSearch.
 shrink`, ``coarse_factor`` 4 on a 1920x1080 camera) and gives, at half that resolution, the
 probability that each pixel is a ball's centre. It is one more cue of the cluttered-frame
 search, not a replacement: the search runs it only where the hand-made cues are unsure
-(:class:`pp_vision.candidates.BallSearch`), its peaks are measured at full resolution like
+(:class:`pp_vision.search.candidates.BallSearch`), its peaks are measured at full resolution like
 any candidate, and the probability at a candidate weighs into that candidate's score.
 
 **Model file**: ``NAME.onnx`` (input ``x``: 1x3xHxW float32, BGR scaled to [-0.5, 0.5],

@@ -6,7 +6,7 @@ Here (`pp calibrate extrinsics`, docs/CAMERAS.md "Calibrating a real rig"):
 * Known points: the table features of :data:`TABLE_FEATURES` (pp_physics' ITTF table),
   features a points file adds (markers with measured positions), and the inner corners of a
   checkerboard lying at a known place on the table (:class:`BoardPlacement`, detected in the
-  camera's image of it by `pp_vision.rig_calibration.find_corners`).
+  camera's image of it by `pp_vision.calibration.rig_calibration.find_corners`).
 * The pose (:func:`solve_extrinsics`): PnP on all of them (``cv2.solvePnP`` SQPnP, refined
   by ``cv2.solvePnPRefineLM``) with the camera's calibrated K and distortion, and the
   reprojection error of every point. A board's corner order is ambiguous (OpenCV may start

@@ -1,4 +1,4 @@
-"""Training the learned ball cue (:mod:`pp_vision.learned_cue`): data, network, ONNX export.
+"""Training the learned ball cue (:mod:`pp_vision.search.learned_cue`): data, network, ONNX export.
 
 Core (numpy, OpenCV, torch; no rclpy). Only ``pp train detector`` imports it: the nodes
 read the exported ONNX file with OpenCV and need no torch.
@@ -29,7 +29,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
-from pp_vision.learned_cue import FORMAT, OUT_SCALE
+from pp_vision.search.learned_cue import FORMAT, OUT_SCALE
 
 #: Side of a training crop at the search's resolution [px].
 CROP = 96
@@ -235,7 +235,7 @@ def hard_negatives(heatmap: Callable[[np.ndarray], np.ndarray],
     network so far) peaks at ``min_prob`` or more outside the label box, each frame seen
     at 0.75, 1 and 1.33 times ``factor``'s resolution, the peak at a random place in the
     crop: what the network takes for a ball and is not."""
-    from pp_vision.learned_cue import LearnedCue
+    from pp_vision.search.learned_cue import LearnedCue
     rng = np.random.default_rng(seed)
     spots = []
     for img, (u, v, bw, bh) in frames:
@@ -394,10 +394,10 @@ def metadata(**fields) -> Dict[str, object]:
 
 def peak_in_box(heat: np.ndarray, box: Tuple[float, float, float, float], scale: float,
                 min_prob: float = 0.05) -> Tuple[bool, float]:
-    """Whether the highest peak of ``heat`` (from :class:`pp_vision.learned_cue.LearnedCue`)
+    """Whether the highest peak of ``heat`` (from :class:`pp_vision.search.learned_cue.LearnedCue`)
     falls in a label box (u, v, w, h) of the full frame, the input having been shrunk by
     ``scale``; and that peak's probability."""
-    from pp_vision.learned_cue import LearnedCue
+    from pp_vision.search.learned_cue import LearnedCue
     pk = LearnedCue.peaks(heat, 1, min_prob)
     if not pk:
         return False, 0.0

@@ -43,7 +43,7 @@ their surroundings in the ball's colour* and scores each by what a ball is:
 
   The exponents and the fit weight are a conditional logit (which candidate of a frame is
   the ball) fitted on labelled frames
-  (:func:`pp_vision.ball_calibration.fit_score_weights`), scaled to the colour's exponent.
+  (:func:`pp_vision.search.ball_calibration.fit_score_weights`), scaled to the colour's exponent.
 
 The best candidate is the detection (``found`` when it scores ``min_score``); its centre is
 the coverage-weighted centroid (the streak's middle, the mid-exposure centre), at full
@@ -61,11 +61,11 @@ from typing import List, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
-from pp_vision import learned_cue
+from pp_vision.search import learned_cue
 from pp_vision.detector import Detection
 from pp_vision.fits import soft, streak_fit, streak_lm_fit
 from pp_vision.images import area_shrink, check_image
-from pp_vision.presets import BallAppearance
+from pp_vision.search.presets import BallAppearance
 
 _K3 = np.ones((3, 3), np.uint8)
 _GROW = np.ones((5, 5), np.uint8)      # the fitted component grown by 2 px (soft edge)
@@ -83,7 +83,7 @@ FIT_CANDIDATES = 5
 #: full-resolution fit's R^2, ``score = prod(term ** e) * exp(FIT_WEIGHT * (R^2 - 1))``: a
 #: conditional logit (which candidate of a frame is the ball) fitted on the even frames of
 #: the real development set, scaled to the colour's exponent
-#: (:func:`pp_vision.ball_calibration.fit_score_weights`, docs/VISION.md).
+#: (:func:`pp_vision.search.ball_calibration.fit_score_weights`, docs/VISION.md).
 TERM_EXPONENTS = (1.0, 0.54, 0.19, 0.04, 1.21)
 FIT_WEIGHT = 0.88
 #: Coverage level of the fitted component at full resolution: the ball's outline is its

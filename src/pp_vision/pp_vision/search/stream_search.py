@@ -1,6 +1,6 @@
 """The cluttered-frame search on one camera's stream: :class:`StreamSearch`.
 
-Pure core (numpy and OpenCV, no rclpy). :class:`pp_vision.candidates.BallSearch` judges one
+Pure core (numpy and OpenCV, no rclpy). :class:`pp_vision.search.candidates.BallSearch` judges one
 frame on its own (the ball's colour, size, roundness under blur, local contrast, isolation
 and a full-resolution fit). A fixed camera's stream adds two cues it cannot have alone:
 
@@ -37,10 +37,10 @@ from typing import Any, Deque, List, Optional, Tuple
 
 import numpy as np
 
-from pp_vision.candidates import BallSearch, Candidate, OPENING_PER_RADIUS
+from pp_vision.search.candidates import BallSearch, Candidate, OPENING_PER_RADIUS
 from pp_vision.detector import Detection
 from pp_vision.images import check_image
-from pp_vision.presets import BallAppearance
+from pp_vision.search.presets import BallAppearance
 
 #: Background samples needed before the motion term is used.
 MIN_BACKGROUND = 3

@@ -3,7 +3,7 @@
 Paper 000 (section 2.3.1, Tables 1-4) calibrated each camera from 30 images of a 13 x 9
 checkerboard of 60 mm squares. The same step for the rig YAML the vision nodes read
 (`pp calibrate intrinsics`, docs/CAMERAS.md "Calibrating a real rig"; the camera's pose in
-the table frame is `pp_vision.table_calibration`):
+the table frame is `pp_vision.calibration.table_calibration`):
 
 * per image, the board's inner corners by ``cv2.findChessboardCorners`` refined by
   ``cv2.cornerSubPix`` (``cv2.findChessboardCornersSB`` when that fails but a board of the

@@ -5,7 +5,7 @@ Pure core (numpy, OpenCV and PyYAML, no rclpy). ``pp calibrate ball`` runs
 :func:`calibrate` and :func:`save_config`; ``pp detect --config FILE`` runs
 :func:`load_config`.
 
-**Method.** In each labelled image a permissive search (:class:`pp_vision.candidates.
+**Method.** In each labelled image a permissive search (:class:`pp_vision.search.candidates.
 BallSearch` with the base appearance's colour spread four times wider, any radius from
 ``0.3`` to ``3`` times the base range and a low contrast floor) lists the candidates; the
 best-scoring one whose centre lies inside the label box is that image's ball (an image
@@ -44,11 +44,12 @@ A file with only ``ball: {name: orange}`` is the orange preset.
 
 **Score weights** (:func:`fit_score_weights`, offline, not part of ``pp calibrate ball``):
 the exponents of the search's score terms and the weight of its full-resolution fit
-(:data:`pp_vision.candidates.TERM_EXPONENTS`, :data:`~pp_vision.candidates.FIT_WEIGHT`) are
-a conditional logit: over the best candidates of each labelled image, ``P(candidate j is
-the ball) = exp(s_j) / sum_k exp(s_k)`` with ``s = sum_i w_i log(term_i) + w_fit R^2``,
-maximised with a ridge penalty, then scaled so that the colour's exponent is 1. Fitted on
-the even frames of the real development set (docs/VISION.md); five images are too few.
+(:data:`pp_vision.search.candidates.TERM_EXPONENTS`,
+:data:`~pp_vision.search.candidates.FIT_WEIGHT`) are a conditional logit: over the best candidates
+of each labelled image, ``P(candidate j is the ball) = exp(s_j) / sum_k exp(s_k)`` with ``s =
+sum_i w_i log(term_i) + w_fit R^2``, maximised with a ridge penalty, then scaled so that the
+colour's exponent is 1. Fitted on the even frames of the real development set (docs/VISION.md);
+five images are too few.
 """
 
 from dataclasses import dataclass, replace
@@ -59,8 +60,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import yaml
 
-from pp_vision.candidates import BallSearch, Candidate, FIT_CANDIDATES
-from pp_vision.presets import appearance_from_dict, appearance_to_dict, BallAppearance
+from pp_vision.search.candidates import BallSearch, Candidate, FIT_CANDIDATES
+from pp_vision.search.presets import appearance_from_dict, appearance_to_dict, BallAppearance
 
 #: Samples' worth of the base appearance's colour covariance in the calibrated one.
 PRIOR_WEIGHT = 8.0
@@ -168,7 +169,7 @@ def save_config(path: Union[str, Path], app: BallAppearance,
     doc: Dict[str, Any] = {'ball': appearance_to_dict(app)}
     if info:
         doc['calibration'] = info
-    text = ('# ball appearance for pp detect --config (pp_vision.ball_calibration)\n'
+    text = ('# ball appearance for pp detect --config (pp_vision.search.ball_calibration)\n'
             + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
     Path(path).write_text(text)
 

@@ -2,7 +2,7 @@
 detections to CSV, annotated images and a contact sheet, scoring against a labels CSV.
 
 Pure core (numpy, OpenCV, no rclpy). Every frame is searched on its own
-(:class:`pp_vision.candidates.BallSearch`, single-frame mode), or, for a fixed camera,
+(:class:`pp_vision.search.candidates.BallSearch`, single-frame mode), or, for a fixed camera,
 against the median of up to :data:`BACKGROUND_FRAMES` of its frames as the background. A
 frame that cannot be read is reported (one line in :attr:`RunResult.errors`) and counted as
 not found; the run goes on.
@@ -26,9 +26,9 @@ from typing import Dict, Iterator, List, Optional, Sequence, Tuple, Union
 import cv2
 import numpy as np
 
-from pp_vision.candidates import BallSearch
+from pp_vision.search.candidates import BallSearch
 from pp_vision.detector import Detection
-from pp_vision.presets import BallAppearance
+from pp_vision.search.presets import BallAppearance
 
 #: File name endings read as images from a folder.
 IMAGE_SUFFIXES = ('.jpg', '.jpeg', '.png', '.bmp', '.tif', '.tiff', '.webp')
@@ -139,7 +139,7 @@ def run(frames: Iterator[Tuple[str, Optional[np.ndarray]]], appearance: BallAppe
     """Search every frame.
 
     ``background``: frames of a fixed camera whose median is its scene without the ball
-    (:meth:`pp_vision.candidates.BallSearch.set_background`); None: single-frame mode.
+    (:meth:`pp_vision.search.candidates.BallSearch.set_background`); None: single-frame mode.
 
     With ``annotate_dir``: an annotated PNG per frame there (the detection, and the label box
     from ``boxes``, keyed by frame name) and :data:`CONTACT_SHEET`, the first

@@ -1,12 +1,12 @@
 """Ball appearance as configuration: :class:`BallAppearance` and the white and orange presets.
 
 Pure core (stdlib only). A :class:`BallAppearance` is everything the cluttered-frame search
-(:mod:`pp_vision.candidates`) needs to know about one camera's ball: its colour (the colour
+(:mod:`pp_vision.search.candidates`) needs to know about one camera's ball: its colour (the colour
 the background unmixing mixes towards, and a Gaussian in CIE Lab of the colour of the
 blob's core, as OpenCV's 8-bit Lab: L, a, b in 0-255, a = b = 128 neutral), the radius
 range the search measures on that camera, and the limits of the shape and contrast terms
 of the score. The presets are starting points for any camera; ``pp calibrate ball``
-(:mod:`pp_vision.ball_calibration`) learns the colour and the radius range of one camera
+(:mod:`pp_vision.search.ball_calibration`) learns the colour and the radius range of one camera
 from a few labelled images.
 
 Radii here are the ones the search measures: from the second moments of the ball's
@@ -27,7 +27,8 @@ def _field(default: Any, doc: str) -> Any:
 
 @dataclass(frozen=True)
 class BallAppearance:
-    """What the ball looks like on one camera, for :class:`pp_vision.candidates.BallSearch`."""
+    """What the ball looks like on one camera, for
+    :class:`pp_vision.search.candidates.BallSearch`."""
 
     name: str = _field('white', 'where it comes from: a preset name or "calibrated"')
     ball_bgr: Tuple[float, float, float] = _field(
@@ -60,7 +61,7 @@ class BallAppearance:
         '1.2 times it')
     min_score: float = _field(0.15, 'detections scoring below are reported as not found')
     learned_model: str = _field(
-        'ball_heatmap', 'the learned cue (pp_vision.learned_cue): a model name under '
+        'ball_heatmap', 'the learned cue (pp_vision.search.learned_cue): a model name under '
         'config/models or a path; empty: hand-made cues only')
     learned_sure: float = _field(
         0.6, 'a full-frame search whose best hand-made score reaches this, with the next '
