@@ -17,12 +17,17 @@ setup(
     description=(
         'The visualization node: ball states, predictions, strike goals and the table as a '
         'visualization_msgs/MarkerArray for RViz and Foxglove (pp_viz.markers, no rclpy, '
-        'and the node).'
+        "and the node), and pp viz serve: the live graph to Foxglove over foxglove-sdk's "
+        'WebSocket server.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'viz = pp_viz.viz_node:main',
+            'viz_serve = pp_viz.serve:main',
+        ],
+        'pp.commands': [
+            'viz = pp_viz.cli:add_viz_parser',
         ],
     },
 )

@@ -131,8 +131,8 @@ def _statuses(arrays):
 
 
 def test_every_node_kind_publishes_its_diagnostics(tmp_path):
-    """Each node of the graph (one of each kind the demo runs, and the bag recorder) says
-    once a second what it did: its counters and their rates, faults, latency."""
+    """Each node of the graph (one of each kind the demo runs, the bag recorder and the goal
+    guard) says once a second what it did: its counters and their rates, faults, latency."""
     specs = [NodeSpec('rig', 'pp_vision.rig_node', parameters={'rig': RIG}),
              NodeSpec('fusion', 'pp_vision.fusion_node', parameters={'rig': RIG}),
              NodeSpec('detector', 'pp_vision.detector_node'),
@@ -144,9 +144,10 @@ def test_every_node_kind_publishes_its_diagnostics(tmp_path):
              NodeSpec('cam_right', 'pp_sim.camera_node', parameters={
                  'camera': 'cam_right', 'rig': RIG, 'scale': 0.5, 'use_sim_time': True}),
              NodeSpec('recorder', 'pp_bag.recorder_node',
-                      parameters={'output': str(tmp_path / 'bag')})]
+                      parameters={'output': str(tmp_path / 'bag')}),
+             NodeSpec('guard', 'pp_racket.guard_node')]
     wanted = {'/rig', '/fusion', '/detector', '/predictor', '/planner', '/viz', '/sim',
-              '/cam_right: camera', '/recorder'}
+              '/cam_right: camera', '/recorder', '/guard'}
     with GraphHarness(tmp_path) as g:
         arrays = g.received.setdefault('diagnostics', [])
         g.subscribe(DiagnosticArray, 'diagnostics')
@@ -156,6 +157,10 @@ def test_every_node_kind_publishes_its_diagnostics(tmp_path):
         g.wait_for(lambda: all(sum(s.name == w for a in arrays for s in a.status) >= 2
                                for w in wanted),
                    f'two diagnostics from each of {sorted(wanted)}', timeout=90.0)
+        # the planner's racket identification is still its own status beside the node's
+        # (every report period of the planner)
+        g.wait_for(lambda: 'planner: racket identification' in _statuses(arrays),
+                   "the planner's racket identification status", timeout=30.0)
     seen = _statuses(arrays)
     for name in wanted:
         values = {kv.key: kv.value for kv in seen[name].values}
@@ -170,8 +175,7 @@ def test_every_node_kind_publishes_its_diagnostics(tmp_path):
     assert {'frames', 'visible', 'resolution'} <= keys['/cam_right: camera']
     assert {'world_time', 'world_time_rate_hz', 'balls'} <= keys['/sim']
     assert {'received', 'topics'} <= keys['/recorder']
-    # the planner's racket identification is still its own status beside the node's
-    assert 'planner: racket identification' in seen
+    assert {'received', 'forwarded', 'authenticated'} <= keys['/guard']
 
 
 def _detections(rig, point, stamp):

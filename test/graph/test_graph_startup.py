@@ -47,6 +47,7 @@ CASES = [
      'base.pose: expected 7 numbers'),
     ('pp_vision.rig_node', ['camera_info_topic:=info'], 'has no {camera}'),
     ('pp_vision.fusion_node', ['diagnostics_period:=-1.0'], 'diagnostics_period'),
+    ('pp_racket.guard_node', ["key_files:=['/nonexistent/pp_no_such_key']"], 'pp_no_such_key'),
     ('pp_bag.recorder_node', ['depth:=0'], 'depth'),
     ('pp_bag.player_node', ['bag:=/nonexistent/pp_no_such_bag'], 'pp_no_such_bag'),
     ('pp_bringup.relay_node', ['message_type:=pp_nothing/msg/Nothing'], 'pp_nothing'),
