@@ -59,3 +59,10 @@ planner:
     goal_topic: strike_goal
     pose_topic: racket/pose
     twist_topic: racket/twist
+    # authenticated goals (docs/NETWORK.md, "Who may command the robot"; read-only): the
+    # key file every goal is signed with (`pp auth keygen --out FILE`, mode 0600; never a
+    # file of the repository or of a graph file's folder, e.g. ~/.pp/goal.key) and the
+    # key's id in the goals ('': its default, the first 8 hex digits of its SHA-256).
+    # "": goals unsigned, as the simulated demo runs (the node warns once at start)
+    auth.key_file: ""
+    auth.key_id: ""

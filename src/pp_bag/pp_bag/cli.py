@@ -4,12 +4,15 @@
     pp bag export BAG --out CSV [--states TOPIC] [--json PATH]
     pp bag compare A B [--json PATH]
     pp bag play BAG [--rate R] [--loop] [--topics T ...] [--start S] [--clock [HZ]]
+                    [--exclude T ...] [--include-commands] [--dry-run]
     pp bag reindex BAG
 
 `play` runs the player node (pp_bag.player_node) in the user's ROS domain, like
-`ros2 bag play`. Tables are printed as markdown; `--json` writes the figures. A path that
-is no bag, or a topic the bag lacks, is one line on stderr and exit code 2; a failure while
-working, exit code 1.
+`ros2 bag play`, without the command topics (strike goals, racket pose and twist:
+pp_bag.replay.COMMAND_TOPICS) unless `--include-commands`; `--dry-run` prints what it
+would publish and starts no node. Tables are printed as markdown; `--json` writes the
+figures. A path that is no bag, or a topic the bag lacks, is one line on stderr and exit
+code 2; a failure while working, exit code 1.
 """
 
 import subprocess
@@ -51,6 +54,15 @@ def add_bag_parser(subparsers):
                    help='publish /clock from the bag time (default 100 Hz)')
     p.add_argument('--wait-for', nargs='+', default=[], metavar='T',
                    help='wait until these topics have subscribers before playing')
+    p.add_argument('--exclude', action='append', default=[], metavar='T',
+                   help='leave this topic out too (repeatable)')
+    p.add_argument('--include-commands', action='store_true',
+                   help='play the command topics too (strike_goal, racket/pose, '
+                        'racket/twist and the guarded/ ones, left out by default: a live '
+                        'driver would execute them)')
+    p.add_argument('--dry-run', action='store_true',
+                   help='print the topics it would publish, with their message counts, '
+                        'and the ones left out; publish nothing')
     p = sub.add_parser('reindex', help='write the metadata.yaml of a bag whose recording '
                                        'was killed')
     p.add_argument('bag', help='bag directory')
@@ -94,16 +106,30 @@ def _compare(args) -> int:
 
 
 def _play(args) -> int:
-    from pp_bag.replay import BagError, open_bag, PlayConfig, play_events
+    from pp_bag.replay import (BagError, open_bag, PlayConfig, play_events, play_selection,
+                               resolve_topic)
     from pp_common.node_args import ros_args
 
     try:
         config = PlayConfig(rate=args.rate, loop=args.loop, topics=tuple(args.topics),
-                            start_offset=args.start, clock_rate=args.clock or 0.0)
+                            start_offset=args.start, clock_rate=args.clock or 0.0,
+                            exclude=tuple(args.exclude),
+                            include_commands=args.include_commands)
     except ValueError as exc:
         raise BagError(str(exc)) from exc
+    if args.dry_run:
+        from pp_bag.tools import format_play_plan, play_plan
+        plan = play_plan(args.bag, config)
+        for name in args.wait_for:
+            if resolve_topic(name, plan['played']) is None:
+                raise BagError(f'--wait-for {name}: not a played topic')
+        if args.include_commands:
+            print('WARN: --include-commands: the command topics are played; a live driver '
+                  'would execute them', file=sys.stderr)
+        print(format_play_plan(plan))
+        return 0
     with open_bag(args.bag) as bag:       # refuse a bad path, topic or offset here
-        topics = bag.select(config.topics)
+        topics, _ = play_selection(bag, config)
         bag.check_types(topics)
         next(play_events(bag, config, topics), None)
         for name in args.wait_for:
@@ -112,6 +138,10 @@ def _play(args) -> int:
               'start_offset': float(args.start)}
     if args.topics:
         params['topics'] = list(args.topics)
+    if args.exclude:
+        params['exclude_topics'] = list(args.exclude)
+    if args.include_commands:
+        params['include_commands'] = True
     if args.wait_for:
         params['wait_for'] = list(args.wait_for)
     if args.clock is not None:

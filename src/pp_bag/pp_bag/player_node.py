@@ -3,7 +3,10 @@
 Like `ros2 bag play`: every message is published as the raw CDR bytes it was recorded as
 (nothing deserialized), with the QoS its publishers offered when it was recorded, at its
 recorded time since the start scaled by `rate` (pp_bag.replay has the time line).
-`topics` picks topics (empty = all), `start_offset` skips the start, `loop` plays again
+`topics` picks topics (empty = all but the command topics: strike goals, racket pose and
+twist, pp_bag.replay.COMMAND_TOPICS, which `include_commands` puts back with a warning, and
+those of `exclude_topics`, always left out; the topics left out are logged at start with
+why), `start_offset` skips the start, `loop` plays again
 and again, `clock` publishes /clock from the bag time at `clock_rate` Hz for nodes with
 use_sim_time (a bag that holds /clock replays its own instead, unless /clock is left out
 of `topics`), `wait_for` names topics whose subscribers must be matched before playing
@@ -26,7 +29,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pp_bag.replay import (Bag, BagError, CLOCK_TOPIC, open_bag, play_events,
-                           PlayConfig, ReplayQos, resolve_topic, start_time)
+                           play_selection, PlayConfig, ReplayQos, resolve_topic, start_time)
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
@@ -62,7 +65,12 @@ class PlayerNode(Node):
             'playback speed factor (2.0 = twice as fast)', float_range=(0.001, 1000.0), **ro))
         self.declare_parameter('loop', False, descriptor('play again at the end', **ro))
         self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, descriptor(
-            'topics to play; empty = all', **ro))
+            'topics to play; empty = all but the command topics and exclude_topics', **ro))
+        self.declare_parameter('exclude_topics', Parameter.Type.STRING_ARRAY, descriptor(
+            'topics never played (besides the command topics)', **ro))
+        self.declare_parameter('include_commands', False, descriptor(
+            'play the command topics (strike goals, racket pose and twist) too: a live '
+            'driver would execute them (warned at start)', **ro))
         self.declare_parameter('start_offset', 0.0, descriptor(
             'skip this much of the bag from its start [s]', float_range=(0.0, 1.0e6), **ro))
         self.declare_parameter('clock', False, descriptor(
@@ -84,8 +92,17 @@ class PlayerNode(Node):
         self.bag: Bag = open_bag(path)
         self.config = PlayConfig(rate=g('rate').value, loop=g('loop').value,
                                  topics=tuple(t for t in self._strings('topics') if t),
-                                 start_offset=g('start_offset').value)
-        self.topics = self.bag.select(self.config.topics)
+                                 start_offset=g('start_offset').value,
+                                 exclude=tuple(t for t in self._strings('exclude_topics') if t),
+                                 include_commands=g('include_commands').value)
+        self.topics, left_out = play_selection(self.bag, self.config)
+        if left_out:
+            self.get_logger().info('left out: ' + '; '.join(
+                f'{name} ({why})' for name, why in left_out.items()))
+        if self.config.include_commands:
+            self.get_logger().warning(
+                'include_commands: the command topics are played; a live driver would '
+                'execute them')
         start_time(self.bag, self.config)       # refuse an offset past the end now
         gen_clock = g('clock').value and resolve_topic(CLOCK_TOPIC, self.topics) is None
         if g('clock').value and not gen_clock:

@@ -11,6 +11,15 @@ with the wall-clock offset [s] from the start of playing at which it is due:
   the bag time at that instant (as ``ros2 bag play --clock``);
 * with ``loop``, the bag starts again right after its last message, the offsets counting on.
 
+**Commands are not replayed by accident.** A bag of a session holds the planner's strike
+goals and racket pose pair; played beside a live robot driver, they would replay the
+session's swings. :func:`play_selection` leaves out by default every command topic
+(:data:`COMMAND_TOPICS`, under any namespace, and any topic of a type in
+:data:`COMMAND_TYPES`, whatever its name) and every topic of ``exclude``;
+``include_commands`` puts the command topics back (the player warns), never the excluded
+ones. Naming a command topic in ``topics`` without ``include_commands``, or a topic both in
+``topics`` and in ``exclude``, is refused.
+
 The node only sleeps until each event's offset and publishes the raw bytes; time is passed
 in, nothing here reads a clock. :func:`replay_qos` picks the QoS a topic is replayed with
 from the QoS profiles its publishers offered when it was recorded.
@@ -31,6 +40,13 @@ from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 _LOG = logging.getLogger(__name__)
 
 CLOCK_TOPIC = '/clock'
+#: topics that command the robot (the planner's goals and pose pair, and the guard's,
+#: pp_racket.guard_node): left out of a play unless ``include_commands``; a topic matches
+#: by its name or its last segments (``/robot1/strike_goal`` is one)
+COMMAND_TOPICS = ('strike_goal', 'racket/pose', 'racket/twist', 'guarded/strike_goal',
+                  'guarded/racket/pose', 'guarded/racket/twist')
+#: types that are a command whatever the topic's name
+COMMAND_TYPES = ('pp_msgs/msg/StrikeGoal',)
 #: depth of a replayed topic's publisher when the bag recorded no offered QoS
 DEFAULT_DEPTH = 100
 
@@ -90,6 +106,8 @@ class PlayConfig:
     topics: Tuple[str, ...] = ()
     start_offset: float = 0.0
     clock_rate: float = 0.0          #: /clock ticks per wall second; 0 = none
+    exclude: Tuple[str, ...] = ()    #: topics always left out (present or not)
+    include_commands: bool = False   #: play the command topics too (COMMAND_TOPICS)
 
     def __post_init__(self):
         if not (isinstance(self.rate, (int, float)) and math.isfinite(self.rate)
@@ -100,6 +118,7 @@ class PlayConfig:
         if not (math.isfinite(self.clock_rate) and self.clock_rate >= 0.0):
             raise ValueError(f'clock_rate: must be >= 0 [Hz], got {self.clock_rate!r}')
         self.topics = tuple(self.topics)
+        self.exclude = tuple(self.exclude)
 
 
 @dataclass(frozen=True)
@@ -224,6 +243,48 @@ def resolve_topic(name: str, topics) -> Optional[str]:
     return None
 
 
+def command_reason(topic: BagTopic) -> Optional[str]:
+    """Why `topic` commands the robot (a name of COMMAND_TOPICS, a type of COMMAND_TYPES),
+    or None."""
+    name = topic.name.lstrip('/')
+    for command in COMMAND_TOPICS:
+        if name == command or name.endswith('/' + command):
+            return f'a command topic ({command})'
+    if topic.msgtype in COMMAND_TYPES:
+        return f'a command type ({topic.msgtype})'
+    return None
+
+
+def play_selection(bag: Bag, config: PlayConfig) -> Tuple[List[str], Dict[str, str]]:
+    """(the topics a play publishes, {each topic of the bag left out: why}): the topics
+    of ``config.topics`` (all when empty) but the command topics (unless
+    ``config.include_commands``) and the ``config.exclude`` ones. BagError for a topic the
+    bag lacks, a command topic named in ``topics`` without ``include_commands``, or a topic
+    both in ``topics`` and in ``exclude``."""
+    wanted = bag.select(config.topics)
+    excluded = {resolve_topic(n, bag.topics) for n in config.exclude} - {None}
+    named = set(wanted) if config.topics else set()
+    played, left_out = [], {}
+    for name in sorted(bag.topics):
+        command = command_reason(bag.topics[name])
+        if name in excluded:
+            if name in named:
+                raise BagError(f'topic {name} is both in the topics to play and in the '
+                               'ones to exclude')
+            left_out[name] = 'excluded (--exclude / exclude_topics)'
+        elif command is not None and not config.include_commands:
+            if name in named:
+                raise BagError(f'topic {name} is {command}: a live driver would execute '
+                               'it; add --include-commands (include_commands:=true) to play '
+                               'it')
+            left_out[name] = f'{command}; --include-commands plays it'
+        elif name not in wanted:
+            left_out[name] = 'not in --topics'
+        else:
+            played.append(name)
+    return [n for n in wanted if n in played], left_out
+
+
 def _recover(path: Path) -> Optional[Dict[str, int]]:
     """Write the missing metadata.yaml of an MCAP bag (pp_bag.recover), if present."""
     try:
@@ -304,10 +365,11 @@ def play_events(bag: Bag, config: PlayConfig, topics: Optional[Sequence[str]] = 
                 ) -> Iterator[Event]:
     """The time line of a play: messages and clock ticks, in offset order.
 
-    `topics` defaults to ``bag.select(config.topics)``. Endless with ``config.loop`` (and
+    `topics` defaults to the topics of :func:`play_selection` (no command topic unless
+    ``config.include_commands``). Endless with ``config.loop`` (and
     at least one message to play).
     """
-    topics = bag.select(config.topics) if topics is None else list(topics)
+    topics = play_selection(bag, config)[0] if topics is None else list(topics)
     t_start = start_time(bag, config)
     base = 0.0
     while True:

@@ -6,7 +6,9 @@
   predictions (`ball/prediction`) as a second CSV beside it;
 * :func:`compare`: two runs over the same session (e.g. two predictors on a replayed bag):
   per ball, the strike-point difference of the predictions after k observations and of the
-  last one, and of the strike goals' hit points; mean / p95 / max over the balls.
+  last one, and of the strike goals' hit points; mean / p95 / max over the balls;
+* :func:`play_plan`: what `pp bag play` would publish (`--dry-run`): the topics with their
+  message counts, and the ones left out with why (pp_bag.replay.play_selection).
 
 Messages are decoded with rclpy's serializer into the real message classes; a topic
 recorded with another definition of its type (a bag of another pp_msgs contract version)
@@ -20,7 +22,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from pp_bag.replay import BagError, open_bag, resolve_topic
+from pp_bag.replay import (BagError, CLOCK_TOPIC, open_bag, play_selection, PlayConfig,
+                           resolve_topic, start_time)
 from pp_common.stamps import from_time
 from pp_msgs.msg import StrikeGoal
 
@@ -95,6 +98,55 @@ def format_info(res: Dict[str, object]) -> str:
         lines.append(f'| {name} | {t["type"]} | {t["count"]} | {rate} | {qos} |')
     problems = [t['type_problem'] for t in res['topics'].values() if t.get('type_problem')]
     return '\n'.join(lines + ([''] + problems if problems else []))
+
+
+# ============================================================================ play plan
+def play_plan(path, config: PlayConfig) -> Dict[str, object]:
+    """What a play of the bag `path` with `config` would publish, publishing nothing:
+    ``played`` {topic: {type, count}} (the messages from ``config.start_offset`` on, one
+    pass), ``left_out`` {topic: {type, count, why}}, and ``clock``: whether /clock would be
+    generated at ``config.clock_rate`` (a bag that holds /clock replays its own). BagError
+    as the play itself would refuse (pp_bag.replay.play_selection, the start offset, a
+    type of another definition)."""
+    with open_bag(path) as bag:
+        played, left_out = play_selection(bag, config)
+        t_start = start_time(bag, config)
+        bag.check_types(played)
+        counts = dict.fromkeys(played, 0)
+        if config.start_offset > 0.0:
+            for topic, _, _ in bag.messages(played, t_start):
+                counts[topic] += 1
+        else:
+            counts = {n: bag.topics[n].count for n in played}
+        own_clock = resolve_topic(CLOCK_TOPIC, played) is not None
+        return {'path': str(bag.path), 'duration_s': bag.duration,
+                'start_offset_s': config.start_offset, 'rate': config.rate,
+                'include_commands': config.include_commands,
+                'played': {n: {'type': bag.topics[n].msgtype, 'count': counts[n]}
+                           for n in played},
+                'left_out': {n: {'type': bag.topics[n].msgtype,
+                                 'count': bag.topics[n].count, 'why': why}
+                             for n, why in left_out.items()},
+                'clock': bool(config.clock_rate > 0.0 and not own_clock)}
+
+
+def format_play_plan(res: Dict[str, object]) -> str:
+    """Markdown tables of a :func:`play_plan` result."""
+    played = res['played']
+    n = sum(t['count'] for t in played.values())
+    head = (f'dry run: bag {res["path"]} ({res["duration_s"]:.3f} s) would publish {n} '
+            f'messages on {len(played)} topics at rate {res["rate"]:g}'
+            + (f' from {res["start_offset_s"]:g} s' if res['start_offset_s'] else '')
+            + ('; /clock generated from the bag time' if res['clock'] else '')
+            + '; nothing published')
+    lines = [head, '', '| topic | type | messages |', '|---|---|---|']
+    lines += [f'| {name} | {t["type"]} | {t["count"]} |' for name, t in played.items()]
+    if res['left_out']:
+        lines += ['', 'left out:', '', '| topic | type | messages | why |',
+                  '|---|---|---|---|']
+        lines += [f'| {name} | {t["type"]} | {t["count"]} | {t["why"]} |'
+                  for name, t in res['left_out'].items()]
+    return '\n'.join(lines)
 
 
 # ============================================================================ export

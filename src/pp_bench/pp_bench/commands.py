@@ -118,6 +118,10 @@ def cmd_bench(args):
         from pp_bench.msgs import bench_msgs, format_msgs
         results.update(bench_msgs(reps=args.reps, samples=args.samples))
         print(format_msgs(results))
+    if args.what == 'auth':
+        from pp_bench.auth import bench_auth, format_auth
+        results.update(bench_auth(reps=args.reps))
+        print(format_auth(results))
     if args.what == 'calibration':
         from pp_bench.calibration import bench_calibration, format_calibration
         results.update(bench_calibration())
@@ -176,7 +180,7 @@ def add_bench_parser(sub):
     bench = sub.add_parser('bench', help='benchmarks (print tables; --json writes figures)')
     bench.add_argument('what', choices=['sim', 'vision', 'predict', 'hit', 'racket',
                                         'identification', 'e2e', 'graph', 'calibration',
-                                        'reliability', 'msgs'],
+                                        'reliability', 'msgs', 'auth'],
                        help='what to measure')
     bench.add_argument('--accuracy-frames', type=int, default=5000,
                        help='rendered frames for the detector accuracy (vision)')
@@ -240,7 +244,8 @@ def add_bench_parser(sub):
                        help='graph: leave out the images row (bayer frames into the '
                             'detector nodes)')
     bench.add_argument('--reps', type=int, default=2000,
-                       help='msgs: timed serialize + deserialize round trips per message')
+                       help='msgs: timed serialize + deserialize round trips per message; '
+                            'auth: timed goals per step')
     bench.add_argument('--samples', type=int, default=120,
                        help='msgs: samples of the predicted trajectory')
     bench.add_argument('--json', metavar='PATH', help='write the figures as JSON')

@@ -26,6 +26,7 @@ Commands:
   calibrate import|export
                         a camera's calibration from / to ROS's camera_calibration YAML
   viz serve             the live graph to Foxglove (WebSocket on 127.0.0.1:8765)
+  auth keygen|id        a strike-goal signing key (0600) and its key id
   sim generate          write a simulated trajectory data set
   sim stats             launcher calibration against figures from real play
   sim calibrate-real FILE
@@ -50,7 +51,7 @@ from pp_common.cli_errors import one_line, one_line_parsers
 COMMAND_GROUP = 'pp.commands'
 #: the order of `pp --help`'s commands; an entry not named here comes after them
 ORDER = ('demo', 'launch', 'bench', 'eval-predict', 'bag', 'train', 'detect', 'calibrate', 'sim',
-         'viz')
+         'viz', 'auth')
 
 
 def command_entry_points():

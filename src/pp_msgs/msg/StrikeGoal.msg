@@ -85,8 +85,9 @@ geometry_msgs/Point predicted_landing_point
 # (pp_racket.guard_node) forwards only goals that verify, are fresh and are newer than the
 # last it accepted. Unsigned (no key configured): auth_counter 0, key_id empty, signature
 # empty.
-#   auth_counter  increases by one with every goal the signing planner publishes (1, 2, ...)
-#                 and never repeats while the key lives; a verifier accepts only a counter
+#   auth_counter  starts at the signer's wall clock in microseconds when it starts and
+#                 increases by one with every goal it signs, so that it never repeats across
+#                 planner restarts while the key lives; a verifier accepts only a counter
 #                 above the last one it accepted for that key_id;
 #   key_id        the name of the key that signed (so that keys can be rotated);
 #   signature     HMAC-SHA256 (32 bytes) over every other field of the goal, in the

@@ -8,7 +8,9 @@ Subscribes
     flights identify the racket
 Publishes
   `goal_topic` (pp_msgs/StrikeGoal, reliable): every goal, also the rejected ones with
-    their reason, the too-late ones and the cancels
+    their reason, the too-late ones and the cancels; each signed just before it is
+    published when `auth.key_file` names a key (pp_racket.goal_auth; unsigned, with one
+    warning at start, when it is '')
   `pose_topic` (geometry_msgs/PoseStamped) and `twist_topic` (geometry_msgs/TwistStamped):
     the racket pose and velocity of each STATUS_OK goal, stamped with the hit time
   `identification.topic` (diagnostic_msgs/DiagnosticArray, default `diagnostics`): the
@@ -67,6 +69,7 @@ from std_srvs.srv import Trigger
 
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
+from pp_common.diagnostics import Report
 from pp_common.ros_params import declare_dataclass_parameters, descriptor, ValidatedParameters
 from pp_common.ros_qos import reliable, RELIABLE_QOS, STREAM_QOS
 from pp_common.stamps import from_time
@@ -75,6 +78,7 @@ from pp_physics.hit import DEFAULT_HEIGHT, DEFAULT_PLANE_X, DEFAULT_POLICY, HitP
 from pp_racket.adapters import (check_spin_source, pose_pair, SPIN_AUTO, SPIN_SOURCES,
                                 STATUS_NAMES, target_from_msg)
 from pp_racket.base import MAX_APEX_HEIGHT, MIN_NET_CLEARANCE, PlannerConfig, SPEED_MODES
+from pp_racket.goal_auth import GoalSigner, load_key
 from pp_racket.goals import GoalBook, GoalConfig
 from pp_racket.identification import Identification, STATUS_NAME
 from pp_racket.pipeline import PlannerCore
@@ -176,11 +180,20 @@ class PlannerNode(Node):
             ('goal_topic', 'strike_goal', descriptor('StrikeGoal output', **ro)),
             ('pose_topic', 'racket/pose', descriptor('PoseStamped output', **ro)),
             ('twist_topic', 'racket/twist', descriptor('TwistStamped output', **ro)),
+            ('auth.key_file', '', descriptor(
+                'key file every goal is signed with just before it is published (hex text, '
+                'mode 0600: pp auth keygen; pp_racket.goal_auth); empty: goals '
+                'unauthenticated',
+                **ro)),
+            ('auth.key_id', '', descriptor(
+                "the key's id in the goals ('': the first 8 hex digits of its SHA-256)",
+                **ro)),
         ]
         with start_up_checks(self):
             for name, default, desc in params:
                 self.declare_parameter(name, default, desc)
             self._configure()
+            self.signer = self._signer()
         g = self.get_parameter
         self.goal_pub = self.create_publisher(StrikeGoal, g('goal_topic').value, RELIABLE_QOS)
         self.pose_pub = self.create_publisher(PoseStamped, g('pose_topic').value, RELIABLE_QOS)
@@ -210,6 +223,11 @@ class PlannerNode(Node):
         self.get_logger().info(f'racket identification '
                                f'{"on" if self.identification.enabled else "off"}: '
                                f'{self.identification.loaded}')
+        if self.signer is None:
+            self.get_logger().warning(f'goals on {self.goal_pub.topic_name} are '
+                                      'unauthenticated: no auth.key_file given')
+        else:
+            self.get_logger().info(f'goals signed with key_id {self.signer.key_id}')
 
     def _configure(self):
         """Build the cores from the start-up parameters; ValueError names a bad one."""
@@ -319,6 +337,17 @@ class PlannerNode(Node):
         for line in self.core.faults.due(time.monotonic()):
             self.get_logger().warning(line)
 
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics); the racket estimate
+        is also its own status on `identification.topic`."""
+        counts = self.core.counts
+        return Report(counts={**self.received, **{k: n for k, n in counts.items()
+                                                  if k not in ('plan_seconds', 'plans')}},
+                      faults=self.core.faults.counts,
+                      timing={'plan': (counts['plan_seconds'], counts['plans'])},
+                      values={'planner': self.get_parameter('planner').value,
+                              'racket': self.identification.describe()})
+
     def _report(self):
         self._publish_identification()
         counts = {k: n for k, n in self.counts.items() if k != 'plan_seconds'}
@@ -421,7 +450,16 @@ class PlannerNode(Node):
                                         f'{exc}')
         return super().destroy_node()
 
+    def _signer(self) -> Optional[GoalSigner]:
+        """The signer of `auth.key_file` (None: none given); ValueError names a bad one."""
+        path = self.get_parameter('auth.key_file').value
+        if not path:
+            return None
+        return GoalSigner(load_key(path), key_id=self.get_parameter('auth.key_id').value)
+
     def _publish(self, goal: StrikeGoal):
+        if self.signer is not None:
+            self.signer.sign(goal)
         self.goal_pub.publish(goal)
         if goal.status == StrikeGoal.STATUS_OK:
             pose, twist = pose_pair(goal)
