@@ -30,6 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from pp_bag.replay import (Bag, BagError, CLOCK_TOPIC, open_bag, play_events,
                            play_selection, PlayConfig, ReplayQos, resolve_topic, start_time)
+from pp_common.diagnostics import Report
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor
@@ -138,6 +139,13 @@ class PlayerNode(Node):
             f'{self.bag.message_count} messages) at rate {self.config.rate}: '
             + ', '.join(f'{self.pubs[n].topic_name} ({self.bag.topics[n].count})'
                         for n in self.topics))
+
+    def diagnostics(self) -> Report:
+        """The node's 1 Hz diagnostics (pp_common.ros_diagnostics): the most a message
+        was sent after its recorded time so far."""
+        return Report(counts={'published': sum(self.counts.values())},
+                      latency_ms={'max_lag': 1e3 * self.max_lag},
+                      values={'bag': str(self.bag.path)})
 
     def _strings(self, name):
         """A string-array parameter, [] when it was not set (or set to [])."""

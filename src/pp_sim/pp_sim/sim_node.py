@@ -65,6 +65,10 @@ class SimNode(Node):
             self._start()
         self.get_logger().info(f'sim world running at rate {self.pacer.rate}, truth at '
                                f'{self.config.truth_rate:.0f} Hz, seed {self.settings.seed}')
+        self.get_logger().info(f'strike goals on {self.goal_sub.topic_name} are executed '
+                               'unauthenticated: the simulated world checks no signature '
+                               '(a robot driver sits behind pp_racket.guard_node, '
+                               'docs/NETWORK.md)')
 
     def _start(self):
         """Parameters (pp_sim.sim_settings), the world, its pacer, publishers."""
