@@ -198,3 +198,33 @@ def test_a_node_built_and_destroyed_writes_no_identification_file(tmp_path):
         assert not path.exists()
     finally:
         rclpy.try_shutdown()
+
+
+def test_with_a_key_every_goal_published_is_signed_and_verifies(tmp_path):
+    """auth.key_file: the planner signs each goal just before it publishes it, counters
+    increasing; the guard's verifier accepts them and refuses a replayed one."""
+    from pp_msgs.msg import StrikeGoal
+    from pp_racket.goal_auth import GoalVerifier, load_key, write_key_file
+    key_file = tmp_path / 'goal.key'
+    write_key_file(key_file)
+    rclpy.init(args=['--ros-args', '-p', f'auth.key_file:={key_file}'])
+    try:
+        n = PlannerNode()
+        sent = []
+        n.goal_pub.publish = sent.append
+        for k in range(3):
+            goal = StrikeGoal(trajectory_id=4, goal_id=k + 1, planner='physics',
+                              status=StrikeGoal.STATUS_CANCELLED)
+            goal.header.frame_id = 'table'
+            goal.header.stamp = to_time(100.0 + 0.01 * k)
+            n._publish(goal)
+        n.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert [len(g.signature) for g in sent] == [32, 32, 32]
+    counters = [g.auth_counter for g in sent]
+    assert counters == sorted(counters) and len(set(counters)) == 3
+    verifier = GoalVerifier(load_key(key_file), max_age_s=0.5)
+    assert [verifier.verify(g, 100.03) for g in sent] == [(True, 'ok')] * 3
+    ok, why = verifier.verify(sent[1], 100.03)
+    assert not ok and why.startswith('replayed')
