@@ -64,8 +64,8 @@ def test_demo_runs_the_closed_loop_and_reports_each_ball(tmp_path):
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     result = json.loads(out.read_text())
     assert result['ok'] and result['balls'] == 3
-    assert set(result['exit_codes']) == {'sim', 'cam_left', 'cam_right', 'cam_aux', 'fusion',
-                                         'predictor', 'planner', 'viz'}
+    assert set(result['exit_codes']) == {'sim', 'cam_left', 'cam_right', 'cam_aux', 'rig',
+                                         'fusion', 'predictor', 'planner', 'viz'}
     assert all(code == 0 for code in result['exit_codes'].values())
     assert sum(result['outcomes'].values()) == 3
     for ball in result['per_ball']:

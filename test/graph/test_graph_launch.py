@@ -241,5 +241,6 @@ def test_an_outside_robot_driver_receives_the_planners_poses(tmp_path):
              if ln.startswith('pose ')]
     # racket centres inside the workspace box (x: pp_racket.workspace's default range)
     assert poses and all(-0.2 <= float(x) <= 0.8 for _, _, x, _, _ in poses), poses
-    for name in ('sim', 'cam_right', 'cam_left', 'cam_aux', 'fusion', 'predictor', 'planner'):
+    for name in ('sim', 'cam_right', 'cam_left', 'cam_aux', 'rig', 'fusion', 'predictor',
+                 'planner'):
         assert f'{name}: exit code 0 (on SIGINT)' in text

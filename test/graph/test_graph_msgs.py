@@ -86,7 +86,10 @@ def test_every_message_type_crosses_processes(tmp_path):
             raws = [m for m in g.received[f'out/{name}'] if isinstance(m, bytes)]
             assert objs[0] == sent[name], name
             # CDR alignment padding bytes are unspecified, so compare length and content.
-            assert len(raws[0]) == len(serialize_message(sent[name])), name
+            # the wire may pad the payload to a multiple of 4 bytes (a message ending in a
+            # byte sequence: StrikeGoal's signature)
+            size = len(serialize_message(sent[name]))
+            assert len(raws[0]) in (size, size + (-size) % 4), name
             assert deserialize_message(raws[0], cls) == sent[name], name
         codes = g.stop()
     assert codes == {f'relay_{c.__name__.lower()}': 0 for c in TYPES}

@@ -37,8 +37,11 @@ def det(i: int) -> BallDetection:
 
 
 def start_recorder(g: GraphHarness, bag, recorded=(STATE, DETECTION), **params):
+    # no diagnostics: the graph holds only the topics these tests publish (a recorder's own
+    # /diagnostics would be recorded as any topic is)
     proc = g.start(NodeSpec('recorder', 'pp_bag.recorder_node', parameters={
-        'output': str(bag), 'chunk_period': 0.2, 'discovery_period': 0.1, **params}))
+        'output': str(bag), 'chunk_period': 0.2, 'discovery_period': 0.1,
+        'diagnostics_period': 0.0, **params}))
     pubs = {STATE: g.publisher(BallState, STATE, STREAM_QOS),
             DETECTION: g.publisher(BallDetection, DETECTION, SENSOR_QOS)}
     for topic in recorded:

@@ -19,7 +19,7 @@ def test_the_demo_graph_loads_with_its_parameter_files():
     specs = load_graph('graphs/demo.yaml')
     names = [s.name for s in specs]
     # one simulated camera per camera of the rig, in the rig file's order
-    assert names == ['sim', 'cam_right', 'cam_left', 'cam_aux', 'fusion', 'predictor',
+    assert names == ['sim', 'cam_right', 'cam_left', 'cam_aux', 'rig', 'fusion', 'predictor',
                      'planner', 'viz']
     modules = {s.name: s.module for s in specs}
     assert modules['sim'] == 'pp_sim.sim_node'
@@ -159,7 +159,7 @@ def test_for_each_camera_expands_over_the_rig_and_rig_overrides_it(tmp_path):
 
 def test_sim_group_predictor_planner_and_record_switches(tmp_path):
     no_sim = load_graph('graphs/demo.yaml', options=GraphOptions(sim=False))
-    assert [s.name for s in no_sim] == ['fusion', 'predictor', 'planner', 'viz']
+    assert [s.name for s in no_sim] == ['rig', 'fusion', 'predictor', 'planner', 'viz']
     specs = load_graph('graphs/demo.yaml', options=GraphOptions(
         predictor='dual_ann', planner='cascade', record='bags/run1'))
     by = {s.name: s for s in specs}

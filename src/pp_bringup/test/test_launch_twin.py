@@ -115,7 +115,7 @@ def test_the_launch_arguments_reach_the_graph_as_pp_launchs_options(launch_file,
         sim=False, predictor='dual_ann', params_files=[str(mine)],
         record=str(tmp_path / 'bag')))
     assert [n['name'] for n in nodes] == [s.name for s in specs] == [
-        'fusion', 'predictor', 'planner', 'viz', 'recorder']
+        'rig', 'fusion', 'predictor', 'planner', 'viz', 'recorder']
     by = {n['name']: n for n in nodes}
     assert by['predictor']['parameters'][-1]['predictor'] == 'dual_ann'
     assert by['planner']['parameters'][-2] == str(mine.resolve())
