@@ -226,3 +226,58 @@ def test_a_matched_publisher_that_sends_nothing_is_reported(tmp_path):
     text = log.read_text()
     assert 'no frame on /cam/image_raw in the last 5 s though 1 publisher(s) are matched ' \
         '(1 such reports so far)' in text
+
+
+def test_frames_are_checked_against_the_cameras_camera_info(tmp_path):
+    """camera_info_topic: frames of the CameraInfo's size and camera are detected; a frame
+    of another size (another camera mode) is refused and counted; the CameraInfo is in the
+    diagnostics."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import CameraInfo
+    from pp_common.ros_qos import LATCHED_QOS
+    from pp_vision.adapters import camera_info_to_msg
+    from pp_vision.calibration.camera_info import from_camera
+    cam = load_rig(str(config_path('rigs/paper000.yaml'))).scaled(0.5).cameras['cam_left']
+    frame = Renderer(cam, RenderConfig(), seed=0).render(
+        exposure_positions([0.6, 0.1, 0.25], [-6, 0, 0.5], cam.exposure, 5))
+    scaled = DetectorConfig().scaled(0.5)
+    params = {'image_topic': 'cam_left/image_raw', 'image_reliable': True,
+              'camera_info_topic': 'cam_left/camera_info',
+              'detector.min_radius': scaled.min_radius, 'detector.max_radius': scaled.max_radius,
+              'detector.coarse_factor': scaled.coarse_factor}
+    with GraphHarness(tmp_path) as g:
+        info_pub = g.publisher(CameraInfo, 'cam_left/camera_info', qos=LATCHED_QOS)
+        info_pub.publish(camera_info_to_msg(from_camera(cam), time_from_ns(0),
+                                            'cam_left_optical'))
+        g.start(NodeSpec('detector', 'pp_vision.detector_node', parameters=params))
+        dets = g.received.setdefault('ball/detections', [])
+        diags = g.received.setdefault('diagnostics', [])
+        g.subscribe(BallDetection, 'ball/detections', qos=QOS)
+        g.subscribe(DiagnosticArray, 'diagnostics')
+        pub = g.publisher(Image, 'cam_left/image_raw', qos=QoSProfile(depth=5))
+        g.wait_for(lambda: pub.get_subscription_count() > 0, 'detector subscribed')
+        log = tmp_path / 'detector.log'
+        g.wait_for(lambda: 'checked against the CameraInfo' in log.read_text(),
+                   'the detector took the CameraInfo')
+        half = image_msg(frame.image[::2, ::2].copy(), 'bgr8', 1000)
+        good = image_msg(frame.image, 'bgr8', 2000)
+        other = image_msg(frame.image, 'bgr8', 3000, frame_id='cam_right_optical')
+
+        def status():
+            for a in reversed(diags):
+                for s in a.status:
+                    if s.name == '/detector':
+                        return {kv.key: kv.value for kv in s.values}
+            return {}
+        g.wait_for(lambda: pub.publish(half) or pub.publish(other)
+                   or int(status().get('faults.camera_info_mismatch', 0)) >= 2,
+                   'both mismatched frames refused and counted', timeout=30.0)
+        g.wait_for(lambda: pub.publish(good) or any(d.header.stamp.nanosec == 2000
+                                                    for d in dets),
+                   'the detection of the matching frame', timeout=30.0)
+        assert status()['camera_info'].startswith('640x512 plumb_bob')
+        assert g.stop() == {'detector': 0}
+    assert not {d.header.stamp.nanosec for d in dets} & {1000, 3000}
+    [hit] = [d for d in dets if d.header.stamp.nanosec == 2000][:1]
+    assert hit.found and np.hypot(hit.u - frame.center_uv[0], hit.v - frame.center_uv[1]) < 0.5
+    assert 'is not the 640x512' in log.read_text()

@@ -26,7 +26,7 @@ text)``, ``level`` a stdlib logging level (default: this module's logger).
 
 from dataclasses import dataclass
 import logging
-from typing import Callable, Optional, Union
+from typing import Callable, Optional, Tuple, Union
 
 import cv2
 import numpy as np
@@ -47,7 +47,8 @@ MAX_IMAGE_PIXELS = 26_214_400
 #: the kinds of bad input counted: a message that is no Image (the node's), an image over
 #: ``max_image_pixels``, one that does not decode or is no image, a mono frame for the
 #: cluttered-frame search, a frame the detector failed on
-DETECTOR_FAULTS = ('malformed', 'oversized', 'bad_image', 'no_colour', 'detector_failed')
+DETECTOR_FAULTS = ('malformed', 'oversized', 'bad_image', 'no_colour', 'detector_failed',
+                   'camera_info_mismatch')
 
 Detector = Union[BallDetector, StreamSearch]
 Note = Callable[[int, str], None]
@@ -105,6 +106,9 @@ class DetectorCore:
         self.max_image_pixels = int(max_image_pixels)
         self.on_note = on_note
         self.faults = FaultLog(DETECTOR_FAULTS)
+        #: (width, height, frame id) of the camera's CameraInfo, when the node has one
+        #: (its `camera_info_topic`): a frame of another size or camera is refused
+        self.camera_info: Optional[Tuple[int, int, str]] = None
         self.frames = 0
         self.found = 0
         self._encodings = set()
@@ -142,6 +146,14 @@ class DetectorCore:
                 return None
         except TypeError as exc:
             self.faults.add('bad_image', f'image {where} rejected: {exc}')
+            return None
+        info = self.camera_info
+        if info is not None and ((frame.width, frame.height) != info[:2]
+                                 or (info[2] and frame.frame_id != info[2])):
+            self.faults.add('camera_info_mismatch', f'image {where} rejected: '
+                            f'{frame.width}x{frame.height} of {frame.frame_id!r} is not the '
+                            f'{info[0]}x{info[1]} of {info[2]!r} its CameraInfo gives (another '
+                            'camera mode than the calibrated one)')
             return None
         try:
             image = check_image(to_bgr(frame.data, frame.width, frame.height, frame.encoding,

@@ -37,6 +37,17 @@ frame for the cluttered-frame search, a frame the detector cannot search (smalle
 its coarse grid: the detector is reset). A change of encoding resets the detector:
 another camera mode, whose background is not the one it kept.
 
+The camera's calibration (`camera_info_topic`, default '' = none): the detector works in
+pixels and needs no intrinsics (the fusion node triangulates with them: its `camera_info`
+option takes them from the same CameraInfo, docs/ROS_INTERFACES.md), but given the
+camera's sensor_msgs/CameraInfo topic (latched or with every image, as image_proc users
+publish it) it checks every frame against it: a frame of another size or another camera
+frame id than the CameraInfo's is refused and counted (`camera_info_mismatch`: a camera
+running another mode than the calibrated one would give the fusion pixels its intrinsics
+do not fit); until the first CameraInfo comes, frames are detected unchecked and the
+diagnostics warn. The CameraInfo's resolution, model and focal lengths are in the
+diagnostics.
+
 Publishes `detection_topic` (pp_msgs/BallDetection, sensor-data QoS) and, when
 `debug_image_rate` > 0, an annotated `debug_image` (sensor_msgs/Image) at that rate.
 """
@@ -46,17 +57,17 @@ import time
 
 import cv2
 from rclpy.node import Node
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
 from pp_common.diagnostics import Report
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor, updated_dataclass,
                                   ValidatedParameters)
-from pp_common.ros_qos import reliable, SENSOR_QOS
+from pp_common.ros_qos import best_effort, LATCHED_QOS, reliable, SENSOR_QOS
 from pp_msgs.msg import BallDetection
-from pp_vision.adapters import (bgr_to_image_msg, DETECTOR_PARAM_PREFIX, detection_to_msg,
-                                raw_frame_from_msg)
+from pp_vision.adapters import (bgr_to_image_msg, camera_info_from_msg, DETECTOR_PARAM_PREFIX,
+                                detection_to_msg, raw_frame_from_msg)
 from pp_vision.detector_config import DetectorConfig
 from pp_vision.detector_core import annotate, DetectorCore, MAX_IMAGE_PIXELS
 from pp_vision.search.stream_search import StreamSettings
@@ -110,6 +121,12 @@ class DetectorNode(Node):
             'camera frame id for video frames (topic frames keep theirs)', **ro))
         self.declare_parameter('detection_topic', 'ball/detections', descriptor(
             'where BallDetection goes', **ro))
+        self.declare_parameter('camera_info_topic', '', descriptor(
+            "the camera's sensor_msgs/CameraInfo: each frame is checked against its size and "
+            "frame id ('' = no check)", **ro))
+        self.declare_parameter('camera_info_latched', True, descriptor(
+            'CameraInfo subscription: true transient local, reliable (a latched '
+            'publisher); false best effort, volatile (one with every image)', **ro))
         self.declare_parameter('debug_image_rate', 0.0, descriptor(
             'annotated debug image rate [Hz], 0 = off'))
         self.declare_parameter('ball', '', descriptor(
@@ -146,6 +163,12 @@ class DetectorNode(Node):
             where = f'{path} at {fps:.1f} fps'
         else:
             raise ValueError(f'parameter source: {source!r} is not one of topic, video')
+        self.info = None
+        info_topic = g('camera_info_topic').value
+        if info_topic:
+            qos = LATCHED_QOS if g('camera_info_latched').value else best_effort(5)
+            self.info_sub = self.create_subscription(CameraInfo, info_topic,
+                                                     self._on_camera_info, qos)
         self.create_timer(REPORT_PERIOD, self._report)
         self.get_logger().info(f'detecting the ball in {where} -> {self.pub.topic_name} '
                                f'with {self.core.description}')
@@ -166,11 +189,33 @@ class DetectorNode(Node):
         core = self.core
         silent = (hasattr(self, 'sub') and self._reported[0] == core.frames
                   and self.sub.get_publisher_count() > 0 and self.silent > 0)
+        values = {'detector': core.description}
+        warning = 'no frame though a camera is matched' if silent else ''
+        if hasattr(self, 'info_sub'):
+            if self.info is None:
+                warning = warning or f'no CameraInfo on {self.info_sub.topic_name} yet'
+            else:
+                values['camera_info'] = (f'{self.info.width}x{self.info.height} '
+                                         f'{self.info.distortion_model} fx {self.info.k[0]:.2f}'
+                                         f' fy {self.info.k[4]:.2f}')
         return Report(counts={'frames': core.frames, 'found': core.found},
                       faults=core.faults.counts,
                       timing={'detect': (self.detect_time, core.frames)},
-                      values={'detector': core.description},
-                      warning='no frame though a camera is matched' if silent else '')
+                      values=values, warning=warning)
+
+    def _on_camera_info(self, msg: CameraInfo):
+        try:
+            info = camera_info_from_msg(msg)
+        except ValueError as exc:
+            self.core.faults.add('malformed', f'CameraInfo on {self.info_sub.topic_name} '
+                                 f'refused: {exc}')
+            self._log_faults()
+            return
+        if info != self.info:
+            self.get_logger().info(f'frames checked against the CameraInfo of '
+                                   f'{msg.header.frame_id!r}: {info.width}x{info.height}')
+        self.info = info
+        self.core.camera_info = (info.width, info.height, msg.header.frame_id)
 
     def _report(self):
         core, faults = self.core, self.core.faults
