@@ -13,6 +13,7 @@ Commands:
   bench calibration     the rig calibration against simulated cameras of known parameters
   bench reliability     a fuzz per node, the planner's safety property, bad command lines
   bench msgs            rclpy's serialize + deserialize of every pp_msgs type
+  bench auth            the cost of signing and verifying a strike goal
   train dual-ann        train the dual network predictor (writes config/models/)
   train uncertainty     fit the strike covariance of papers 000/002/003 on validation flights
   train cascade         distil the physics planner into the cascade network (also
