@@ -137,9 +137,10 @@ class CameraNode(Node):
         # images, beside each image with its stamp (what image_proc's camera subscriber
         # pairs)
         self.info = from_camera(self.sim.camera)
+        self.info_msg = camera_info_to_msg(self.info, self.get_clock().now().to_msg(),
+                                           self.frame_id)
         self.info_pub = self.create_publisher(CameraInfo, f'{name}/camera_info', LATCHED_QOS)
-        self.info_pub.publish(camera_info_to_msg(self.info, self.get_clock().now().to_msg(),
-                                                 self.frame_id))
+        self.info_pub.publish(self.info_msg)
         self._last_image = -1e9
         self.images = 0
         self.now = None
@@ -214,7 +215,8 @@ class CameraNode(Node):
                 self._last_image = frame.stamp
                 self.image_pub.publish(bgr_to_image_msg(frame.truth.image, stamp,
                                                         self.frame_id, self.encoding))
-                self.info_pub.publish(camera_info_to_msg(self.info, stamp, self.frame_id))
+                self.info_msg.header.stamp = stamp      # built once: only the stamp moves
+                self.info_pub.publish(self.info_msg)
                 self.images += 1
 
 

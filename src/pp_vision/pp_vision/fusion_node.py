@@ -142,7 +142,7 @@ class FusionNode(Node):
         self.pub = self.create_publisher(BallState, g('state_topic').value, STREAM_QOS)
         self.sub = checked_subscription(self, BallDetection, g('detection_topic').value,
                                         self._on_detection, DETECTION_QOS, self._on_malformed)
-        self.informed = set()            # cameras whose CameraInfo has come (camera_info)
+        self.infos = {}                  # camera -> its latest CameraInfo (camera_info)
         self.info_subs = []
         if g('camera_info').value:
             pattern = g('camera_info_topic').value
@@ -188,18 +188,16 @@ class FusionNode(Node):
         faults = self.core.faults
         try:
             info = camera_info_from_msg(msg, name)
+            if self.infos.get(name) == info:
+                return                   # the same again (a driver's, beside every image)
             cam = camera_with_info(self.core.rig[name], info)
         except ValueError as exc:
             faults.add('bad_camera_info', f'CameraInfo of {name} refused: {exc}')
             for line in faults.due(time.monotonic()):
                 self.get_logger().warning(line)
             return
-        old = self.core.rig[name]
-        if name in self.informed and (old.width, old.height) == (cam.width, cam.height) \
-                and (old.K == cam.K).all() and (old.dist == cam.dist).all():
-            return
         self.core.set_camera(cam)
-        self.informed.add(name)
+        self.infos[name] = info
         self.get_logger().info(f'{name}: intrinsics from its CameraInfo: {cam.width}x'
                                f'{cam.height}, fx {cam.fx:.2f}, fy {cam.fy:.2f}, cx '
                                f'{cam.cx:.2f}, cy {cam.cy:.2f}, {info.distortion_model} '
@@ -214,7 +212,7 @@ class FusionNode(Node):
             if camera is None:
                 raise faults.refuse('unknown_camera', f'header.frame_id {frame_id!r} is no '
                                     f'camera of the rig ({sorted(self.by_frame)})')
-            if self.info_subs and camera not in self.informed:
+            if self.info_subs and camera not in self.infos:
                 raise faults.refuse('no_camera_info', f'detection of {camera} not fused: '
                                     'its CameraInfo has not come yet (camera_info true)')
             self._exact[stamp] = msg.header.stamp

@@ -187,18 +187,17 @@ class VizNode(Node):
         self.racket_frame = g('racket_frame_id').value
         self.tf_pub = (self.create_publisher(TFMessage, '/tf', reliable(100))
                        if self.racket_frame else None)
-        feed_goal_markers = self._input(feed_goal)
 
-        def on_goal(msg: StrikeGoal):
-            feed_goal_markers(msg)
+        def feed_goal_and_frame(core: viz.Visualizer, now: float, msg: StrikeGoal) -> None:
+            feed_goal(core, now, msg)
             self._racket_tf(msg)
         self.subs = [
             self.create_subscription(BallState, g('state_topic').value,
                                      self._input(feed_state), STREAM_VIEW_QOS),
             self.create_subscription(PredictedTrajectory, g('prediction_topic').value,
                                      self._on_prediction, STREAM_VIEW_QOS),
-            self.create_subscription(StrikeGoal, g('goal_topic').value, on_goal,
-                                     RELIABLE_QOS),
+            self.create_subscription(StrikeGoal, g('goal_topic').value,
+                                     self._input(feed_goal_and_frame), RELIABLE_QOS),
             self.create_subscription(RefereeResult, g('result_topic').value,
                                      self._input(feed_result), RELIABLE_QOS)]
         self.timer = self.create_timer(1.0 / config.rate, self._tick)
@@ -226,17 +225,12 @@ class VizNode(Node):
 
     def _racket_tf(self, msg: StrikeGoal) -> None:
         """The racket frame of a STATUS_OK goal on /tf at its hit time (child
-        `racket_frame_id` of the goal's frame), for tf2 listeners and the 3D panels."""
-        if (self.tf_pub is None or msg.status != StrikeGoal.STATUS_OK or not msg.strike_valid
-                or msg.header.frame_id != self.frame_id):
+        `racket_frame_id` of the goal's frame), for tf2 listeners and the 3D panels; a goal
+        `_input` admitted (its frame checked), a bad pose a ValueError it counts."""
+        if self.tf_pub is None or msg.status != StrikeGoal.STATUS_OK or not msg.strike_valid:
             return
         p, o = msg.racket_pose.position, msg.racket_pose.orientation
-        try:
-            tf = Transform(self.frame_id, self.racket_frame, (p.x, p.y, p.z),
-                           (o.x, o.y, o.z, o.w))
-        except ValueError as exc:
-            self.faults.add('StrikeGoal refused', f'StrikeGoal refused: racket pose: {exc}')
-            return
+        tf = Transform(self.frame_id, self.racket_frame, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
         self.tf_pub.publish(tf_message([tf], msg.hit_time))
         self.counts['racket_transforms'] += 1
 
