@@ -24,7 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'viz = pp_viz.viz_node:main',
-            'viz_serve = pp_viz.serve:main',
+            'viz_serve = pp_viz.serve_node:main',
         ],
         'pp.commands': [
             'viz = pp_viz.cli:add_viz_parser',

@@ -42,6 +42,7 @@ CASES = [
     ('pp_sim.camera_node', ['camera:=cam_nowhere'], 'cam_nowhere'),
     ('pp_sim.camera_node', ['rig:=rigs/no_such_rig.yaml'], 'no_such_rig.yaml'),
     ('pp_viz.viz_node', ['max_points:=1'], 'max_points'),
+    ('pp_viz.serve_node', ['host:=10.0.0.1'], 'not a loopback address'),
     ('pp_vision.rig_node', ['rig:=rigs/no_such_rig.yaml'], 'no_such_rig.yaml'),
     ('pp_vision.rig_node', ['base.frame_id:=robot_base', 'base.pose:=[0.0, 1.0]'],
      'base.pose: expected 7 numbers'),

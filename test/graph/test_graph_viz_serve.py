@@ -1,4 +1,4 @@
-"""`pp viz serve` (pp_viz.serve) in its own process: the graph's topics over DDS out to a
+"""`pp viz serve` (pp_viz.serve_node) in its own process: the graph's topics over DDS out to a
 Foxglove WebSocket client as `cdr` channels with `ros2msg` schemas."""
 
 import json
@@ -122,7 +122,7 @@ def test_serve_advertises_the_graph_and_forwards_cdr(tmp_path):
         published_markers = markers()
         latched.publish(published_markers)
         states = g.publisher(BallState, 'ball/state')
-        g.start(NodeSpec('viz_serve', 'pp_viz.serve',
+        g.start(NodeSpec('viz_serve', 'pp_viz.serve_node',
                          parameters={'port': port, 'discovery_period': 0.1}))
         client = connect_when_up(f'ws://127.0.0.1:{port}', g.spin_once)
         client.wait(lambda: client.server_info is not None, 'serverInfo')

@@ -33,7 +33,7 @@ from pp_bag.replay import (Bag, BagError, CLOCK_TOPIC, open_bag, play_events,
 from pp_common.diagnostics import Report
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node, start_up_checks
-from pp_common.ros_params import descriptor
+from pp_common.ros_params import descriptor, string_array
 
 #: exit status of the last player in this process (main() exits with it)
 _STATUS = {'code': 0}
@@ -92,9 +92,10 @@ class PlayerNode(Node):
             raise ValueError('parameter bag: give the bag directory (-p bag:=DIR)')
         self.bag: Bag = open_bag(path)
         self.config = PlayConfig(rate=g('rate').value, loop=g('loop').value,
-                                 topics=tuple(t for t in self._strings('topics') if t),
+                                 topics=tuple(t for t in string_array(self, 'topics') if t),
                                  start_offset=g('start_offset').value,
-                                 exclude=tuple(t for t in self._strings('exclude_topics') if t),
+                                 exclude=tuple(t for t in string_array(self, 'exclude_topics')
+                                               if t),
                                  include_commands=g('include_commands').value)
         self.topics, left_out = play_selection(self.bag, self.config)
         if left_out:
@@ -121,7 +122,7 @@ class PlayerNode(Node):
             self._clock_msg = Clock
             self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
         self.wait_for = []
-        for name in self._strings('wait_for'):
+        for name in string_array(self, 'wait_for'):
             if not name:
                 continue
             full = resolve_topic(name, self.pubs)
@@ -146,11 +147,6 @@ class PlayerNode(Node):
         return Report(counts={'published': sum(self.counts.values())},
                       latency_ms={'max_lag': 1e3 * self.max_lag},
                       values={'bag': str(self.bag.path)})
-
-    def _strings(self, name):
-        """A string-array parameter, [] when it was not set (or set to [])."""
-        return list(self.get_parameter_or(
-            name, Parameter(name, Parameter.Type.STRING_ARRAY, [])).value or [])
 
     def _wait_for_subscribers(self) -> bool:
         deadline = (time.monotonic() + self.wait_timeout) if self.wait_timeout > 0 else None

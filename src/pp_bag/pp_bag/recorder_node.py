@@ -28,7 +28,7 @@ from pp_bag.writer import BagWriter, qos_from_profile
 from pp_common.diagnostics import Report
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node, start_up_checks
-from pp_common.ros_params import descriptor
+from pp_common.ros_params import descriptor, string_array
 from pp_common.jsonio import write_json
 
 #: topics never recorded unless named in `topics` (as `ros2 bag record --all`)
@@ -48,6 +48,22 @@ def selected(topic: str, topics: Sequence[str], exclude: Sequence[str]) -> bool:
     if topics:
         return any(fnmatch.fnmatchcase(topic, p) for p in topics)
     return topic not in ALWAYS_EXCLUDED
+
+
+def topic_selectors(node: Node, names: Sequence[str]) -> List[str]:
+    """The topic names and fnmatch patterns of a `topics` / `exclude` parameter as full
+    names in ``node``'s namespace (a pattern prefixed with it, a name resolved as ROS
+    resolves it); empty entries dropped."""
+    out = []
+    for name in names:
+        if not name:
+            continue
+        if is_pattern(name):
+            ns = node.get_namespace().rstrip('/')
+            out.append(name if name.startswith('/') else f'{ns}/{name}')
+        else:
+            out.append(node.resolve_topic_name(name))
+    return out
 
 
 def subscription_qos(offered: Sequence[QoSProfile], depth: int) -> QoSProfile:
@@ -105,8 +121,8 @@ class RecorderNode(Node):
         output = g('output').value
         if not output:
             raise ValueError('output: no bag directory given (-p output:=DIR)')
-        self.topics = self._selectors(self._strings('topics'))
-        self.exclude = self._selectors(self._strings('exclude'))
+        self.topics = topic_selectors(self, string_array(self, 'topics'))
+        self.exclude = topic_selectors(self, string_array(self, 'exclude'))
         self.chunk_period = g('chunk_period').value
         self.discovery_period = g('discovery_period').value
         self.depth = g('depth').value
@@ -114,22 +130,6 @@ class RecorderNode(Node):
             self.writer = BagWriter(output, chunk_period=self.chunk_period)
         except (ValueError, OSError) as exc:
             raise ValueError(f'output {output!r}: {exc}') from exc
-
-    def _strings(self, name: str) -> List[str]:
-        empty = Parameter(name, Parameter.Type.STRING_ARRAY, [])
-        return list(self.get_parameter_or(name, empty).value or [])
-
-    def _selectors(self, names: Sequence[str]) -> List[str]:
-        out = []
-        for name in names:
-            if not name:
-                continue
-            if is_pattern(name):
-                ns = self.get_namespace().rstrip('/')
-                out.append(name if name.startswith('/') else f'{ns}/{name}')
-            else:
-                out.append(self.resolve_topic_name(name))
-        return out
 
     def discover(self):
         """Subscribe to every selected topic that has publishers and no subscription yet."""

@@ -29,6 +29,13 @@ def descriptor(description: str, read_only: bool = False,
     return d
 
 
+def string_array(node: Node, name: str) -> typing.List[str]:
+    """A string-array parameter's value, [] when it was not set (a STRING_ARRAY declared
+    without a default has none) or set to []."""
+    empty = Parameter(name, Parameter.Type.STRING_ARRAY, [])
+    return list(node.get_parameter_or(name, empty).value or [])
+
+
 def _param_value(value):
     return list(value) if isinstance(value, tuple) else value
 

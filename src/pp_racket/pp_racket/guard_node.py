@@ -38,7 +38,7 @@ from rclpy.parameter import Parameter
 from pp_common.diagnostics import Report
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
-from pp_common.ros_params import descriptor
+from pp_common.ros_params import descriptor, string_array
 from pp_common.ros_qos import reliable, RELIABLE_QOS
 from pp_msgs.msg import StrikeGoal
 from pp_racket.adapters import pose_pair
@@ -107,15 +107,10 @@ class GuardNode(Node):
                 f'{self.twist_pub.topic_name}; key ids {", ".join(v.key_ids)}; stamps '
                 f'within {v.max_age_s:g} s old, {v.max_ahead_s:g} s ahead')
 
-    def _strings(self, name):
-        """A string-array parameter, [] when it was not set."""
-        return list(self.get_parameter_or(
-            name, Parameter(name, Parameter.Type.STRING_ARRAY, [])).value or [])
-
     def _verifier(self):
         """The verifier of the key files (None: none given); ValueError names a bad one."""
-        files = [f for f in self._strings('key_files') if f]
-        ids = self._strings('key_ids')
+        files = [f for f in string_array(self, 'key_files') if f]
+        ids = string_array(self, 'key_ids')
         if ids and len(ids) != len(files):
             raise ValueError(f'parameter key_ids: {len(ids)} ids for {len(files)} key files')
         if not files:

@@ -1,12 +1,13 @@
 """`pp viz serve`: the live graph to Foxglove (a `pp.commands` entry point of pp_viz).
 
-The server is :mod:`pp_viz.serve`, run in this process; it (rclpy, foxglove-sdk) is
+The server is :mod:`pp_viz.serve_node`, run in this process; it (rclpy, foxglove-sdk) is
 imported only when the command runs, so that `pp --help` stays quick.
 """
 
 
 def cmd_viz_serve(args):
-    from pp_viz.serve import check_host, check_port, DEFAULT_HOST, DEFAULT_PORT, serve
+    from pp_viz.serve import check_host, check_port, DEFAULT_HOST, DEFAULT_PORT
+    from pp_viz.serve_node import serve
     host = DEFAULT_HOST if args.host is None else args.host
     port = DEFAULT_PORT if args.port is None else args.port
     try:                        # one line, exit 2, before anything starts
