@@ -24,6 +24,7 @@ import time
 from builtin_interfaces.msg import Time
 import rclpy
 import rclpy.logging
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -46,6 +47,10 @@ def qos_profile(q: ReplayQos) -> QoSProfile:
         reliability=ReliabilityPolicy.RELIABLE if q.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=(DurabilityPolicy.TRANSIENT_LOCAL if q.transient_local
                     else DurabilityPolicy.VOLATILE))
+
+
+#: [s] the longest wait at the end of a play for reliable subscribers' acknowledgements
+ACK_WAIT = 2.0
 
 
 class PlayerNode(Node):
@@ -172,6 +177,7 @@ class PlayerNode(Node):
             if self.delay > 0 and self._stop.wait(self.delay):
                 return
             self._play()
+            self._wait_for_acks()
             if not self._stop.is_set():
                 self.get_logger().info(
                     f'done (largest lag behind the schedule {self.max_lag * 1e3:.1f} ms): '
@@ -183,6 +189,17 @@ class PlayerNode(Node):
         finally:
             if not self._stop.is_set():
                 rclpy.try_shutdown(context=self.context)
+
+    def _wait_for_acks(self) -> None:
+        """Before the node ends: every reliable subscriber has acknowledged the last
+        messages, or ACK_WAIT has passed (a writer that exits at once can take the tail of
+        a play with it for a subscriber that is slow to read)."""
+        deadline = time.monotonic() + ACK_WAIT
+        for pub in self.pubs.values():
+            left = deadline - time.monotonic()
+            if left <= 0.0 or self._stop.is_set():
+                return
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
     def _play(self):
         t0 = time.monotonic()
