@@ -16,6 +16,7 @@ import rclpy.executors
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from pp_common.exit_timer import ExitTimer
 from pp_common.ros_diagnostics import declare_period, NodeDiagnostics
 from pp_common.ros_params import descriptor
 
@@ -187,6 +188,40 @@ def _on_interrupt(signum, frame):
         raise KeyboardInterrupt
 
 
+#: [s] the longest a node's teardown may take once inside rclpy's own `Node.destroy_node`
+#: (after the node's own clean-up: every pp node's override cleans up, then calls it) and
+#: `rclpy.try_shutdown`: the rmw node and context destroyed. Measured: milliseconds; one
+#: that hangs (rmw_destroy_node, seen in loaded CI runs: a node stuck there more than 13 s,
+#: holding the GIL) never ends, so the process then exits 0 (pp_common.exit_timer)
+MIDDLEWARE_TEARDOWN_S = 5.0
+
+
+class MiddlewareTeardownBound:
+    """Arms an ExitTimer(0) of `limit` seconds when the calling thread enters rclpy's
+    `Node.destroy_node` (a profile hook, this thread only), or at `enter()`, whichever is
+    first; `done()` disarms it. A clean-up of the node's own, however long, runs before
+    that entry and is never cut short."""
+
+    def __init__(self, limit: Optional[float] = None):
+        self.limit = MIDDLEWARE_TEARDOWN_S if limit is None else limit
+        self.timer = ExitTimer(0)
+
+    def _profile(self, frame, event, arg):
+        if event == 'call' and frame.f_code is Node.destroy_node.__code__:
+            self.enter()
+
+    def watch(self) -> None:
+        sys.setprofile(self._profile)
+
+    def enter(self) -> None:
+        sys.setprofile(None)
+        self.timer.arm(self.limit)
+
+    def done(self) -> None:
+        sys.setprofile(None)
+        self.timer.cancel()
+
+
 #: set once `prepare` has run in this process (a warm spare prepares before its node)
 _prepared = threading.Event()
 
@@ -219,7 +254,10 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
     Signals that arrive while the node is being destroyed are recorded, not raised, so
     that its clean-up (a bag closed) runs to its end; a node still alive
     `STOP_WATCHDOG_S` after its first stop signal dumps its stacks and exits (a hung
-    clean-up, with no launcher left to escalate, must not leave an orphan).
+    clean-up, with no launcher left to escalate, must not leave an orphan). A teardown
+    stuck inside rclpy itself (the rmw node's destruction, after the node's own clean-up)
+    for `MIDDLEWARE_TEARDOWN_S` ends the process with exit 0 and a WARN line
+    (:class:`MiddlewareTeardownBound`).
 
     SIGINT can land inside a message take, where pybind11 turns the KeyboardInterrupt
     into a RuntimeError ("Unable to convert call argument"); rclpy may not yet count as
@@ -248,10 +286,16 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
         # a second SIGINT/SIGTERM (a launcher's escalation, a parent's death signal after
         # its SIGINT) must not interrupt the clean-up (a bag being closed); SIGKILL remains
         _cleaning.set()
+        bound = MiddlewareTeardownBound()
+        bound.watch()
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
+        bound.enter()
         rclpy.try_shutdown()
+        bound.done()
+        if _interrupted.is_set():       # the stop watchdog again (the bound replaced it)
+            faulthandler.dump_traceback_later(STOP_WATCHDOG_S, exit=True)
     if bad:
         sys.exit(EXIT_BAD_CONFIGURATION)
