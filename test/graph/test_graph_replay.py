@@ -222,9 +222,12 @@ def test_pp_bag_play_keeps_the_timing_and_publishes_clock(tmp_path):
     with GraphHarness(tmp_path / 'logs') as g:
         arrivals = []
         clocks = []
-        g.node.create_subscription(BallState, 'ball/state',
-                                   lambda m: arrivals.append((time.monotonic(), m)),
-                                   STREAM_QOS)
+        # each state timed when the player sent it (its DDS source timestamp): the test
+        # process, starved under load, may take them late and in a burst
+        g.node.create_subscription(
+            BallState, 'ball/state',
+            lambda m, info: arrivals.append((info['source_timestamp'] * 1e-9, m)),
+            STREAM_QOS)
         g.node.create_subscription(Clock, '/clock', clocks.append, 100)
         cmd = [sys.executable, '-m', 'pp_bag.cli', 'play', str(bag), '--rate', '2',
                '--clock', '50', '--wait-for', 'ball/state']
