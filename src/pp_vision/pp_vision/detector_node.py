@@ -64,7 +64,8 @@ from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import (declare_dataclass_parameters, descriptor, updated_dataclass,
                                   ValidatedParameters)
-from pp_common.ros_qos import best_effort, LATCHED_QOS, reliable, SENSOR_QOS
+from pp_common.ros_qos import (camera_info_qos, declare_camera_info_latched, reliable,
+                               SENSOR_QOS)
 from pp_msgs.msg import BallDetection
 from pp_vision.adapters import (bgr_to_image_msg, camera_info_from_msg, DETECTOR_PARAM_PREFIX,
                                 detection_to_msg, raw_frame_from_msg)
@@ -124,9 +125,7 @@ class DetectorNode(Node):
         self.declare_parameter('camera_info_topic', '', descriptor(
             "the camera's sensor_msgs/CameraInfo: each frame is checked against its size and "
             "frame id ('' = no check)", **ro))
-        self.declare_parameter('camera_info_latched', True, descriptor(
-            'CameraInfo subscription: true transient local, reliable (a latched '
-            'publisher); false best effort, volatile (one with every image)', **ro))
+        declare_camera_info_latched(self)
         self.declare_parameter('debug_image_rate', 0.0, descriptor(
             'annotated debug image rate [Hz], 0 = off'))
         self.declare_parameter('ball', '', descriptor(
@@ -166,7 +165,7 @@ class DetectorNode(Node):
         self.info = None
         info_topic = g('camera_info_topic').value
         if info_topic:
-            qos = LATCHED_QOS if g('camera_info_latched').value else best_effort(5)
+            qos = camera_info_qos(self)
             self.info_sub = self.create_subscription(CameraInfo, info_topic,
                                                      self._on_camera_info, qos)
         self.create_timer(REPORT_PERIOD, self._report)

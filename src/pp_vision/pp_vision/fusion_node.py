@@ -38,7 +38,8 @@ from pp_common.faults import BadInput
 from pp_common.ros_checked import checked_subscription
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import declare_dataclass_parameters, descriptor
-from pp_common.ros_qos import best_effort, LATCHED_QOS, STREAM_QOS
+from pp_common.ros_qos import (best_effort, camera_info_qos, declare_camera_info_latched,
+                               STREAM_QOS)
 from pp_msgs.msg import BallDetection, BallState
 from pp_physics.envelope import Envelope, ENVELOPE_PARAMETERS
 from pp_vision.adapters import camera_info_from_msg, detection_from_msg, state_to_msg
@@ -116,9 +117,7 @@ class FusionNode(Node):
             'on camera_info_topic instead of the rig file (poses from the rig)', **ro))
         self.declare_parameter('camera_info_topic', '{camera}/camera_info', descriptor(
             'the CameraInfo topic of a camera ({camera}: its name in the rig)', **ro))
-        self.declare_parameter('camera_info_latched', True, descriptor(
-            'CameraInfo subscription: true transient local, reliable (a latched '
-            'publisher); false best effort, volatile (one with every image)', **ro))
+        declare_camera_info_latched(self)
         g = self.get_parameter
         self.rig = load_rig(find_config_file(g('rig').value))
         if g('rig_scale').value != 1.0:
@@ -148,7 +147,7 @@ class FusionNode(Node):
             pattern = g('camera_info_topic').value
             if '{camera}' not in pattern:
                 raise ValueError(f'parameter camera_info_topic: {pattern!r} has no {{camera}}')
-            qos = LATCHED_QOS if g('camera_info_latched').value else best_effort(5)
+            qos = camera_info_qos(self)
             for name in self.rig.names:
                 self.info_subs.append(self.create_subscription(
                     CameraInfo, pattern.format(camera=name),
