@@ -235,6 +235,48 @@ def error_figures(errors: Sequence[float]) -> Dict[str, float]:
     }
 
 
+def mean_or_nan(values: Sequence[float], scale: float = 1.0) -> float:
+    """The mean of `values` times `scale`; nan when there are none."""
+    return float(np.mean(values) * scale) if len(values) else math.nan
+
+
+def percentile_or_nan(values: Sequence[float], q: float) -> float:
+    """Percentile `q` of `values`; nan when there are none."""
+    return float(np.percentile(values, q)) if len(values) else math.nan
+
+
+def outcome_figures(predictor: Predictor, errors: Sequence[float], skipped: Counter,
+                    failures: Counter, messages: Counter,
+                    inside: Sequence[Optional[bool]]) -> Dict[str, object]:
+    """The keys each evaluation's result starts with: the predictor, the balls scored,
+    skipped and failed (by kind, with the commonest messages), the error figures (a
+    failure at an infinite error) and the covariance coverage of the known verdicts."""
+    return {
+        'predictor': predictor.name,
+        'n': len(errors),
+        'skipped': sum(skipped.values()),
+        'skipped_detail': skipped,
+        'failed_predictions': sum(failures.values()),
+        'failure_detail': failures,
+        'failure_messages': dict(messages.most_common(5)),
+        **error_figures(errors),
+        'covariance_coverage_95': covariance_coverage(inside),
+        'covariance_n': sum(v is not None for v in inside),
+    }
+
+
+def latency_figures(latencies: Sequence[float],
+                    step_latencies: Sequence[float]) -> Dict[str, float]:
+    """p50 and p99 [ms] of the whole-flight calls and of the one-step calls [s]."""
+    lat, step = np.asarray(latencies) * 1e3, np.asarray(step_latencies) * 1e3
+    return {
+        'p50_latency_ms': percentile_or_nan(lat, 50),
+        'p99_latency_ms': percentile_or_nan(lat, 99),
+        'p50_step_latency_ms': percentile_or_nan(step, 50),
+        'p99_step_latency_ms': percentile_or_nan(step, 99),
+    }
+
+
 def timed_prediction(predictor: Predictor, t_in, p_in, strike_x: float,
                      finish: Optional[Callable[[Prediction], Prediction]] = None
                      ) -> Tuple[Optional[Prediction], float, str, str]:
@@ -331,34 +373,14 @@ def evaluate(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
         if pred.bounce is not None:
             bounce_errors.append(float(np.linalg.norm(pred.bounce.point[:2]
                                                       - ref.bounce_point[:2])))
-    e = np.asarray(errors)
-    lat = np.asarray(latencies) * 1e3
-    step_lat = np.asarray(step_latencies) * 1e3
-    n = len(e)
-    known = [v for v in inside if v is not None]
     return {
-        'predictor': predictor.name,
-        'n': n,
-        'skipped': sum(skipped.values()),
-        'skipped_detail': skipped,
-        'failed_predictions': sum(failures.values()),
-        'failure_detail': failures,
-        'failure_messages': dict(messages.most_common(5)),
-        **error_figures(e),
-        'covariance_coverage_95': covariance_coverage(inside),
-        'covariance_n': len(known),
-        'bounce_error_mm': float(np.mean(bounce_errors) * 1e3) if bounce_errors else math.nan,
-        'strike_time_error_ms': float(np.mean(np.abs(time_errors)) * 1e3)
-        if time_errors else math.nan,
-        'p50_latency_ms': float(np.percentile(lat, 50)) if len(lat) else math.nan,
-        'p99_latency_ms': float(np.percentile(lat, 99)) if len(lat) else math.nan,
-        'p50_step_latency_ms': float(np.percentile(step_lat, 50)) if len(step_lat)
-        else math.nan,
-        'p99_step_latency_ms': float(np.percentile(step_lat, 99)) if len(step_lat)
-        else math.nan,
+        **outcome_figures(predictor, errors, skipped, failures, messages, inside),
+        'bounce_error_mm': mean_or_nan(bounce_errors, 1e3),
+        'strike_time_error_ms': mean_or_nan(np.abs(time_errors), 1e3),
+        **latency_figures(latencies, step_latencies),
         'protocol': 'lead_time' if lead_time is not None else 'observations',
         'observations': observations,
         'lead_time_s': lead_time,
-        'mean_observations_used': float(np.mean(used)) if used else math.nan,
+        'mean_observations_used': mean_or_nan(used),
         'strike_x': strike_x,
     }

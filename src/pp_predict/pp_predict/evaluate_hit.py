@@ -46,9 +46,10 @@ from pp_physics.hit import (choose_hit, HIT, HitBox, HitChoice, HitPolicy, NEVER
                             POLICY_PLANE, position_at)
 from pp_predict.base import Predictor
 from pp_predict.bounces import find_recorded_bounce
-from pp_predict.evaluate import (check_protocol, covariance_coverage, error_figures,
-                                 inside_quantile, LEAD_TIME_TOLERANCE, MIN_OBSERVATIONS,
-                                 ROBOT_HALF_X_MIN, step_latency_of, timed_prediction)
+from pp_predict.evaluate import (check_protocol, inside_quantile, latency_figures,
+                                 LEAD_TIME_TOLERANCE, mean_or_nan, MIN_OBSERVATIONS,
+                                 outcome_figures, ROBOT_HALF_X_MIN, step_latency_of,
+                                 timed_prediction)
 from pp_predict.hit import CHI2_3D_95, HitChooser, NO_HIT_CONFIDENCE
 
 #: [s] the reference's bounce time is taken this much before the bounce sample, so that
@@ -113,14 +114,6 @@ def inside_ellipsoid_95(covariance: Optional[np.ndarray], residual: np.ndarray
     if c.shape != (3, 3):
         raise ValueError(f'hit covariance must be (3, 3), got {c.shape}')
     return inside_quantile(c, residual, CHI2_3D_95)
-
-
-def _mean(values: Sequence[float], scale: float = 1.0) -> float:
-    return float(np.mean(values) * scale) if len(values) else math.nan
-
-
-def _percentile(values: Sequence[float], q: float) -> float:
-    return float(np.percentile(values, q)) if len(values) else math.nan
 
 
 def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory],
@@ -220,32 +213,19 @@ def evaluate_hit(predictor: Predictor, trajectories: Sequence[ObservedTrajectory
                 residuals.append((d, pred.strike_covariance))
     finally:
         predictor.end_x = end_x
-    e = np.asarray(errors)
-    n = len(e)
-    hit_time_error = _mean(np.abs(time_errors), 1e3)
+    n = len(errors)
+    hit_time_error = mean_or_nan(np.abs(time_errors), 1e3)
     return {
-        'predictor': predictor.name,
-        'n': n,
-        'skipped': sum(skipped.values()),
-        'skipped_detail': skipped,
-        'failed_predictions': sum(failures.values()),
-        'failure_detail': failures,
-        'failure_messages': dict(messages.most_common(5)),
-        **error_figures(e),
-        'covariance_coverage_95': covariance_coverage(inside),
-        'covariance_n': sum(v is not None for v in inside),
-        'bounce_error_mm': _mean(bounce_errors, 1e3),
+        **outcome_figures(predictor, errors, skipped, failures, messages, inside),
+        'bounce_error_mm': mean_or_nan(bounce_errors, 1e3),
         'strike_time_error_ms': hit_time_error,
         'hit_time_error_ms': hit_time_error,
-        'p50_latency_ms': _percentile(np.asarray(latencies) * 1e3, 50),
-        'p99_latency_ms': _percentile(np.asarray(latencies) * 1e3, 99),
-        'p50_step_latency_ms': _percentile(np.asarray(step_latencies) * 1e3, 50),
-        'p99_step_latency_ms': _percentile(np.asarray(step_latencies) * 1e3, 99),
+        **latency_figures(latencies, step_latencies),
         'protocol': 'lead_time' if lead_time is not None else 'observations',
         'observations': observations,
         'lead_time_s': lead_time,
-        'mean_observations_used': _mean(used),
-        'mean_lead_s': _mean(leads),
+        'mean_observations_used': mean_or_nan(used),
+        'mean_lead_s': mean_or_nan(leads),
         'strike_x': policy.plane_x if policy.name == POLICY_PLANE else None,
         'hit_box': box.as_list(),
         'hit_policy': policy.name,
