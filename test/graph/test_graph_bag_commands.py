@@ -59,16 +59,9 @@ def bag(tmp_path_factory):
 
 def play(g, bag, *options):
     """`pp bag play BAG OPTIONS` in its own process, to its end; its output."""
-    cmd = [sys.executable, '-m', 'pp_bag.cli', 'play', str(bag), '--wait-for', 'ball/state',
-           *options]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        g.wait_for(lambda: proc.poll() is not None, 'pp bag play to end', timeout=60.0)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    out = proc.stdout.read()
-    assert proc.returncode == 0, out
+    code, out = g.run([sys.executable, '-m', 'pp_bag.cli', 'play', str(bag), '--wait-for',
+                       'ball/state', *options], 'pp bag play')
+    assert code == 0, out
     return out
 
 

@@ -13,7 +13,6 @@ The typical use of the bag tools, every node a real process over Fast DDS:
 
 import json
 import math
-import subprocess
 import sys
 import time
 
@@ -229,17 +228,9 @@ def test_pp_bag_play_keeps_the_timing_and_publishes_clock(tmp_path):
             lambda m, info: arrivals.append((info['source_timestamp'] * 1e-9, m)),
             STREAM_QOS)
         g.node.create_subscription(Clock, '/clock', clocks.append, 100)
-        cmd = [sys.executable, '-m', 'pp_bag.cli', 'play', str(bag), '--rate', '2',
-               '--clock', '50', '--wait-for', 'ball/state']
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True)
-        try:
-            g.wait_for(lambda: proc.poll() is not None, 'pp bag play to end', timeout=60.0)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-        out = proc.stdout.read()
-        assert proc.returncode == 0, out
+        code, out = g.run([sys.executable, '-m', 'pp_bag.cli', 'play', str(bag), '--rate',
+                           '2', '--clock', '50', '--wait-for', 'ball/state'], 'pp bag play')
+        assert code == 0, out
         g.wait_for(lambda: len(arrivals) >= 50, 'all 50 states', timeout=5.0)
     assert '/ball/state: published 50' in out
     assert [m.trajectory_id for _, m in arrivals] == list(range(50))

@@ -11,9 +11,10 @@ Every wait spins the probe node until its condition holds or a steady-clock dead
 passes, and fails at once, with the node's last output, when a node process dies.
 """
 
+import subprocess
 import time
 from pathlib import Path
-from typing import Callable, Dict, Iterator, List, Optional
+from typing import Callable, Dict, Iterator, List, Optional, Tuple
 
 import rclpy
 from rclpy.context import Context
@@ -143,6 +144,22 @@ class GraphHarness:
         """Wait until `topic` has `n` subscribers in the graph."""
         self.wait_for(lambda: self.node.count_subscribers(topic) >= n,
                       f'{n} subscriber(s) on {topic}', timeout)
+
+    def run(self, cmd: List[str], what: str, timeout: float = 60.0) -> Tuple[int, str]:
+        """Run `cmd` (a `pp bag play`, say) in its own process to its end, spinning the
+        probe meanwhile (its subscriptions take what the command publishes); its exit code
+        and its output (stdout and stderr). A command still running after `timeout` is
+        killed and GraphTimeout raised."""
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True)
+        try:
+            self.wait_for(lambda: proc.poll() is not None, f'{what} to end', timeout)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            out = proc.stdout.read()
+            proc.stdout.close()
+        return proc.wait(), out
 
     def stop(self, timeout: float = 10.0) -> Dict[str, int]:
         """Stop the node processes (SIGINT); returns their exit codes."""
