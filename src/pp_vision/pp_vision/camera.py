@@ -124,6 +124,28 @@ def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
     return -q if q[3] < 0 else q
 
 
+def _distort_point(x: float, y: float, k: Tuple[float, ...], rational: bool
+                   ) -> Tuple[float, float, float, float, float]:
+    """The distortion of one normalised point in plain floats, and its Jacobian: ``(xd, yd,
+    a, b, d)`` with a = dxd/dx, b = dxd/dy = dyd/dx, d = dyd/dy. ``k``: k1 k2 p1 p2 k3 k4 k5
+    k6 (the last three used only when ``rational``). :meth:`CameraModel.distort_one` and
+    the Newton steps of :meth:`CameraModel.ray_one`."""
+    k1, k2, p1, p2, k3, k4, k5, k6 = k
+    r2 = x * x + y * y
+    radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+    if rational:
+        den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
+        radial = radial / den
+        dradial = (dradial - radial * (k4 + r2 * (2.0 * k5 + 3.0 * k6 * r2))) / den
+    xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+    yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+    a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
+    b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
+    d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
+    return xd, yd, a, b, d
+
+
 @dataclass(eq=False)
 class CameraModel:
     """One calibrated camera: intrinsics, OpenCV distortion, extrinsics and timing.
@@ -307,21 +329,14 @@ class CameraModel:
         Returns ``(xd, yd, a, b, d)``: the distorted coordinates and dxd/dx, dxd/dy (=
         dyd/dx) and dyd/dy, without the per-call cost of numpy arrays.
         """
-        k1, k2, p1, p2, k3 = self.dist[:5]
-        r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
-        if self.dist.size == 8:
-            k4, k5, k6 = self.dist[5:]
-            den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
-            radial = radial / den
-            dradial = (dradial - radial * (k4 + r2 * (2.0 * k5 + 3.0 * k6 * r2))) / den
-        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-        a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
-        b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
-        d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
-        return xd, yd, a, b, d
+        return _distort_point(x, y, *self._coefficients())
+
+    def _coefficients(self) -> Tuple[Tuple[float, ...], bool]:
+        """The 8 coefficients as floats (k4 = k5 = k6 = 0 for plumb_bob) and whether the
+        model is the rational one."""
+        k = [float(c) for c in self.dist]
+        rational = len(k) == 8
+        return tuple(k if rational else k + [0.0, 0.0, 0.0]), rational
 
     def undistort_normalized(self, xy_distorted: np.ndarray) -> np.ndarray:
         """Invert :meth:`distort_normalized` for (N, 2) points (Newton's method)."""
@@ -429,10 +444,9 @@ class CameraModel:
         ty = (v - cy) / fy
         tx = (u - cx - skew * ty) / fx
         x, y = tx, ty
-        k1, k2, p1, p2, k3 = (float(c) for c in self.dist[:5])
-        rational = self.dist.size == 8
-        k4, k5, k6 = (float(c) for c in self.dist[5:]) if rational else (0.0, 0.0, 0.0)
-        if k1 or k2 or p1 or p2 or k3 or k4 or k5 or k6:
+        coefficients, rational = self._coefficients()
+        k1, k2, p1, p2, k3, k4, k5, k6 = coefficients
+        if any(coefficients):
             for _ in range(3):          # OpenCV's fixed-point start, as undistort_normalized
                 r2 = x * x + y * y
                 icdist = 1.0 / (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
@@ -442,21 +456,10 @@ class CameraModel:
                 dy = p1 * (r2 + 2.0 * y ** 2) + 2.0 * p2 * x * y
                 x, y = (tx - dx) * icdist, (ty - dy) * icdist
             for _ in range(_NEWTON_ITERATIONS):
-                r2 = x * x + y * y
-                radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-                if rational:
-                    den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
-                    radial = radial / den
-                rx = tx - (x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x))
-                ry = ty - (y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y)
+                xd, yd, a, b, d = _distort_point(x, y, coefficients, rational)
+                rx, ry = tx - xd, ty - yd
                 if max(abs(rx), abs(ry)) < _NEWTON_TOLERANCE:
                     break
-                dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
-                if rational:
-                    dradial = (dradial - radial * (k4 + r2 * (2.0 * k5 + 3.0 * k6 * r2))) / den
-                a = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x
-                b = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y
-                d = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x
                 det = a * d - b * b
                 if abs(det) < 1e-12:
                     det = 1e-12
