@@ -43,7 +43,8 @@ from pp_common.ros_qos import (best_effort, camera_info_qos, declare_camera_info
 from pp_msgs.msg import BallDetection, BallState
 from pp_physics.envelope import Envelope, ENVELOPE_PARAMETERS
 from pp_vision.adapters import camera_info_from_msg, detection_from_msg, state_to_msg
-from pp_vision.calibration.camera_info import camera_with_info
+from pp_vision.calibration.camera_info import (CAMERA_INFO_TOPIC, camera_info_topics,
+                                               camera_with_info)
 from pp_vision.fusion import FusionCore
 from pp_vision.rig import load_rig
 from pp_vision.triangulation import TriangulationConfig
@@ -115,7 +116,7 @@ class FusionNode(Node):
         self.declare_parameter('camera_info', False, descriptor(
             "take each camera's intrinsics, distortion and resolution from its CameraInfo "
             'on camera_info_topic instead of the rig file (poses from the rig)', **ro))
-        self.declare_parameter('camera_info_topic', '{camera}/camera_info', descriptor(
+        self.declare_parameter('camera_info_topic', CAMERA_INFO_TOPIC, descriptor(
             'the CameraInfo topic of a camera ({camera}: its name in the rig)', **ro))
         declare_camera_info_latched(self)
         g = self.get_parameter
@@ -144,14 +145,11 @@ class FusionNode(Node):
         self.infos = {}                  # camera -> its latest CameraInfo (camera_info)
         self.info_subs = []
         if g('camera_info').value:
-            pattern = g('camera_info_topic').value
-            if '{camera}' not in pattern:
-                raise ValueError(f'parameter camera_info_topic: {pattern!r} has no {{camera}}')
             qos = camera_info_qos(self)
-            for name in self.rig.names:
+            for name, topic in camera_info_topics(g('camera_info_topic').value,
+                                                  self.rig.names).items():
                 self.info_subs.append(self.create_subscription(
-                    CameraInfo, pattern.format(camera=name),
-                    lambda msg, n=name: self._on_camera_info(n, msg), qos))
+                    CameraInfo, topic, lambda msg, n=name: self._on_camera_info(n, msg), qos))
         self.received = 0
         self.published = 0
         self.age_seconds = 0.0           # sum of the published states' age at publishing [s]

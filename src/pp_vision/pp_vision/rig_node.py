@@ -30,7 +30,8 @@ from pp_common.ros_params import descriptor
 from pp_common.ros_qos import LATCHED_QOS
 from pp_common.tf_msgs import pose_transform, tf_message
 from pp_vision.adapters import camera_info_to_msg
-from pp_vision.calibration.camera_info import from_camera
+from pp_vision.calibration.camera_info import (CAMERA_INFO_TOPIC, camera_info_topics,
+                                               from_camera)
 from pp_vision.rig import load_rig
 from pp_vision.rig_tf import rig_transforms
 
@@ -56,7 +57,7 @@ class RigNode(Node):
         self.declare_parameter('camera_info', True, descriptor(
             "publish each camera's CameraInfo on <camera>/camera_info (false when the "
             'camera drivers publish their own)', **ro))
-        self.declare_parameter('camera_info_topic', '{camera}/camera_info', descriptor(
+        self.declare_parameter('camera_info_topic', CAMERA_INFO_TOPIC, descriptor(
             'the CameraInfo topic of a camera ({camera}: its name in the rig)', **ro))
         self.declare_parameter('base.frame_id', '', descriptor(
             "the robot base's frame ('' = none in the tree)", **ro))
@@ -84,12 +85,9 @@ class RigNode(Node):
         self.tf_pub = self.create_publisher(TFMessage, '/tf_static', LATCHED_QOS)
         self.info_pubs = {}
         if g('camera_info').value:
-            pattern = g('camera_info_topic').value
-            if '{camera}' not in pattern:
-                raise ValueError(f'parameter camera_info_topic: {pattern!r} has no {{camera}}')
-            for name in self.rig.names:
-                self.info_pubs[name] = self.create_publisher(
-                    CameraInfo, pattern.format(camera=name), LATCHED_QOS)
+            for name, topic in camera_info_topics(g('camera_info_topic').value,
+                                                  self.rig.names).items():
+                self.info_pubs[name] = self.create_publisher(CameraInfo, topic, LATCHED_QOS)
         self.sent = 0
         self.publish()
         period = g('republish_period').value

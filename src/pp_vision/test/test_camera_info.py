@@ -262,3 +262,15 @@ def test_camera_info_data_checks_its_fields(rig, field, value, message):
     with pytest.raises(ValueError) as exc:
         CameraInfoData(**fields)
     assert str(exc.value).startswith(message), exc.value
+
+
+def test_camera_info_topics_by_pattern():
+    from pp_vision.calibration.camera_info import CAMERA_INFO_TOPIC, camera_info_topics
+    assert camera_info_topics(CAMERA_INFO_TOPIC, ['cam_left', 'cam_right']) == {
+        'cam_left': 'cam_left/camera_info', 'cam_right': 'cam_right/camera_info'}
+    assert camera_info_topics('/rig/{camera}/info', ['a']) == {'a': '/rig/a/info'}
+    with pytest.raises(ValueError, match=r"camera_info_topic: 'info' has no \{camera\}"):
+        camera_info_topics('info', ['a'])
+    with pytest.raises(ValueError, match=r"camera_info_topic: '\{camera\}/\{x\}' is no "
+                                         r'pattern of \{camera\} alone'):
+        camera_info_topics('{camera}/{x}', ['a'])

@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 import math
 import os
 import re
-from typing import Any, Mapping, Sequence, Tuple, Union
+from typing import Any, Dict, Mapping, Sequence, Tuple, Union
 
 import numpy as np
 import yaml
@@ -130,6 +130,23 @@ def camera_with_info(cam: CameraModel, data: CameraInfoData) -> CameraModel:
                    t_cam_from_table=cam.t_cam_from_table.copy())
 
 
+#: the default CameraInfo topic of a rig camera (``{camera}``: its name in the rig)
+CAMERA_INFO_TOPIC = '{camera}/camera_info'
+
+
+def camera_info_topics(pattern: str, names: Sequence[str]) -> Dict[str, str]:
+    """Camera name -> its CameraInfo topic by ``pattern`` (the nodes' parameter
+    ``camera_info_topic``); ValueError when the pattern has no ``{camera}`` or another
+    field."""
+    if '{camera}' not in pattern:
+        raise ValueError(f'parameter camera_info_topic: {pattern!r} has no {{camera}}')
+    try:
+        return {name: pattern.format(camera=name) for name in names}
+    except (KeyError, IndexError, ValueError) as exc:
+        raise ValueError(f'parameter camera_info_topic: {pattern!r} is no pattern of '
+                         f'{{camera}} alone ({type(exc).__name__}: {exc})') from exc
+
+
 # ---------------------------------------------------------------------- reading
 def _number(value: Any, where: str) -> float:
     """A finite float from a YAML number (or a number printed as YAML 1.2 does)."""
@@ -147,6 +164,18 @@ def _positive_int(value: Any, where: str) -> int:
     return value
 
 
+def _check_keys(entry: Mapping[str, Any], prefix: str, allowed: Sequence[str],
+                required: Sequence[str]) -> None:
+    """ValueError naming the first key of ``entry`` not in ``allowed`` or the first of
+    ``required`` missing, after ``prefix`` (``camera_matrix.``)."""
+    unknown = sorted(set(map(str, entry)) - set(allowed))
+    if unknown:
+        raise ValueError(f'{prefix}{unknown[0]}: unknown key (allowed: {", ".join(allowed)})')
+    for key in required:
+        if key not in entry:
+            raise ValueError(f'{prefix}{key}: missing')
+
+
 def _matrix(data: Mapping[str, Any], key: str, shape: Tuple[int, int]) -> Tuple[float, ...]:
     """The ``data`` numbers of matrix ``key`` ({rows, cols, data}), checked against
     ``shape`` (cols 0: any number of columns, one row)."""
@@ -154,12 +183,7 @@ def _matrix(data: Mapping[str, Any], key: str, shape: Tuple[int, int]) -> Tuple[
     if not isinstance(entry, Mapping):
         raise ValueError(f'{key}: expected a mapping of rows, cols and data, got '
                          f'{type(entry).__name__}')
-    unknown = sorted(set(map(str, entry)) - set(_MATRIX_KEYS))
-    if unknown:
-        raise ValueError(f'{key}.{unknown[0]}: unknown key (allowed: rows, cols, data)')
-    for sub in _MATRIX_KEYS:
-        if sub not in entry:
-            raise ValueError(f'{key}.{sub}: missing')
+    _check_keys(entry, f'{key}.', _MATRIX_KEYS, _MATRIX_KEYS)
     rows = _positive_int(entry['rows'], f'{key}.rows')
     cols = _positive_int(entry['cols'], f'{key}.cols')
     if rows != shape[0]:
@@ -189,12 +213,7 @@ def _fields(data: Any) -> CameraInfoData:
     if not isinstance(data, Mapping):
         raise ValueError(f'expected a mapping of camera calibration keys, got '
                          f'{type(data).__name__}')
-    unknown = sorted(set(map(str, data)) - set(FILE_KEYS))
-    if unknown:
-        raise ValueError(f'{unknown[0]}: unknown key (allowed: {", ".join(FILE_KEYS)})')
-    for key in _REQUIRED:
-        if key not in data:
-            raise ValueError(f'{key}: missing')
+    _check_keys(data, '', FILE_KEYS, _REQUIRED)
     width = _positive_int(data['image_width'], 'image_width')
     height = _positive_int(data['image_height'], 'image_height')
     name = data.get('camera_name')
