@@ -11,7 +11,8 @@ invalid values) inside a block into one count of kind ``numeric`` instead of lin
 """
 
 from contextlib import contextmanager
-from typing import Dict, Iterable, Iterator, List
+import time
+from typing import Dict, Iterable, Iterator, List, Optional
 import warnings
 
 
@@ -66,6 +67,12 @@ class FaultLog:
         for w in caught:
             if not issubclass(w.category, RuntimeWarning):
                 warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+    def warn_due(self, logger, now: Optional[float] = None) -> None:
+        """Each line :meth:`due` at ``now`` (default: ``time.monotonic()``) as a warning of
+        ``logger`` (a node's rclpy logger, or any with ``warning``)."""
+        for line in self.due(time.monotonic() if now is None else now):
+            logger.warning(line)
 
     def due(self, now: float) -> List[str]:
         """The warning lines due at ``now`` [s, any steady clock]: for each kind counted

@@ -37,3 +37,20 @@ def test_numpy_warnings_are_counted_not_printed():
             np.array([1e300]) * 1e300
             1 / 0
     assert log.counts['numeric'] == 2
+
+
+def test_warn_due_logs_the_due_lines_as_warnings():
+    class Logger:
+        def __init__(self):
+            self.lines = []
+
+        def warning(self, line):
+            self.lines.append(line)
+    log, logger = FaultLog(['late'], period=1.0), Logger()
+    log.add('late', 'late one')
+    log.warn_due(logger, 0.0)
+    log.add('late', 'late two')
+    log.warn_due(logger, 0.5)                   # told 0.5 s ago: not yet
+    assert logger.lines == ['late one (late: 1 so far)']
+    log.warn_due(logger)                        # the steady clock, long past 1 s
+    assert logger.lines[-1] == 'late two (late: 2 so far)'

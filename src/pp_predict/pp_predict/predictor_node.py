@@ -217,8 +217,7 @@ class PredictorNode(Node):
             self.get_logger().info(line)
 
     def _log_faults(self):
-        for line in self.core.faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        self.core.faults.warn_due(self.get_logger())
 
     def _on_malformed(self, exc: Exception):
         self.core.on_malformed(self.sub.topic_name, exc)

@@ -28,7 +28,6 @@ key file stops the node at start with one FATAL line naming it (exit 2).
     python -m pp_racket.guard_node --ros-args -p key_files:="['/etc/pp/goal.key']"
 """
 
-import time
 
 import rclpy.logging
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -130,8 +129,7 @@ class GuardNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _log_faults(self) -> None:
-        for line in self.core.faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        self.core.faults.warn_due(self.get_logger())
 
     def _on_malformed(self, exc: Exception) -> None:
         self.received += 1

@@ -59,7 +59,6 @@ core's FaultLog (pp_common.faults) and warned about at most once a second per ki
 the running count; the counts are in the report every 5 s.
 """
 
-import time
 from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -334,8 +333,7 @@ class PlannerNode(Node):
     def _log_faults(self) -> None:
         """The refusals' log lines due (pp_common.faults.FaultLog: at most one a second for
         each kind, so that a flood of one kind does not hide another, with its count)."""
-        for line in self.core.faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        self.core.faults.warn_due(self.get_logger())
 
     def diagnostics(self) -> Report:
         """The node's 1 Hz diagnostics (pp_common.ros_diagnostics); the racket estimate

@@ -26,7 +26,6 @@ itself or before the truth already held) is dropped whole and counted (`bad_trut
 pp_common.faults.FaultLog, warned about throttled, with its count).
 """
 
-import time
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -174,8 +173,7 @@ class CameraNode(Node):
             bad = f', bad input {self.faults.counts}' if self.faults.total else ''
             self.get_logger().info(f'{self.frames} frames, ball visible in {self.visible}'
                                    f'{detected}{sent}{bad}')
-        for line in self.faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        self.faults.warn_due(self.get_logger())
 
     def _start(self, t: float):
         if self.now is None:
@@ -191,8 +189,7 @@ class CameraNode(Node):
             ids = sorted(set(msg.trajectory_id))[:3]
             self.faults.add('bad_truth_batch', f'truth batch of {len(msg.sample_times)} '
                             f'samples (ball {ids}) dropped: {exc}')
-            for line in self.faults.due(time.monotonic()):
-                self.get_logger().warning(line)
+            self.faults.warn_due(self.get_logger())
             return
         self.now = max(self.now, float(batch.t[-1]))
         self._emit()

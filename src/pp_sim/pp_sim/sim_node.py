@@ -133,8 +133,7 @@ class SimNode(Node):
                 f'{self.pacer.held} times)')
         if self.faults.total:
             self.get_logger().info(f'bad input {self.faults.counts}')
-        for line in self.faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        self.faults.warn_due(self.get_logger())
 
     def _on_detection(self, msg: BallDetection):
         self.pacer.observe(msg.header.frame_id, from_time(msg.header.stamp), time.monotonic())
@@ -160,8 +159,7 @@ class SimNode(Node):
         except ValueError as exc:
             self.faults.add('bad_goal', f'strike goal {msg.goal_id} for ball '
                             f'{msg.trajectory_id} ignored: {exc}')
-            for line in self.faults.due(time.monotonic()):
-                self.get_logger().warning(line)
+            self.faults.warn_due(self.get_logger())
             return
         result = self.world.receive(goal, now)
         self.goal_results[result] = self.goal_results.get(result, 0) + 1

@@ -180,8 +180,7 @@ class DetectorNode(Node):
             self.get_logger().info(text, throttle_duration_sec=NOTE_THROTTLE)
 
     def _log_faults(self) -> None:
-        for line in self.core.faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        self.core.faults.warn_due(self.get_logger())
 
     def diagnostics(self) -> Report:
         """The node's 1 Hz diagnostics (pp_common.ros_diagnostics)."""

@@ -26,7 +26,6 @@ cameras) or best effort, volatile (a driver that publishes one with every image)
 used.)
 """
 
-import time
 from collections import OrderedDict
 
 from rclpy.node import Node
@@ -178,8 +177,7 @@ class FusionNode(Node):
         faults = self.core.faults
         faults.add('malformed', f'a message on {self.sub.topic_name} is no BallDetection: '
                    f'{exc}')
-        for line in faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        faults.warn_due(self.get_logger())
 
     def _on_camera_info(self, name: str, msg: CameraInfo):
         faults = self.core.faults
@@ -190,8 +188,7 @@ class FusionNode(Node):
             cam = camera_with_info(self.core.rig[name], info)
         except ValueError as exc:
             faults.add('bad_camera_info', f'CameraInfo of {name} refused: {exc}')
-            for line in faults.due(time.monotonic()):
-                self.get_logger().warning(line)
+            faults.warn_due(self.get_logger())
             return
         self.core.set_camera(cam)
         self.infos[name] = info
@@ -227,8 +224,7 @@ class FusionNode(Node):
             now = self.get_clock().now().nanoseconds * 1e-9
             self.published += len(states)
             self.age_seconds += sum(now - s.stamp for s in states)
-        for line in faults.due(time.monotonic()):
-            self.get_logger().warning(line)
+        faults.warn_due(self.get_logger())
 
     def _exact_stamp(self, stamp: float):
         """The detections' builtin Time of a fused stamp [s] (the core may give it back a

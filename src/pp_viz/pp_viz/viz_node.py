@@ -26,7 +26,6 @@ Every parameter is read at start (read-only); a bad value stops the node with on
 saying which.
 """
 
-import time
 from collections import Counter
 from typing import Iterable, Optional
 
@@ -219,8 +218,7 @@ class VizNode(Node):
             except ValueError as exc:
                 what = f'{type(msg).__name__} refused'
                 self.faults.add(what, f'{what}: {exc}')
-                for line in self.faults.due(time.monotonic()):
-                    self.get_logger().warning(line)
+                self.faults.warn_due(self.get_logger())
         return callback
 
     def _racket_tf(self, msg: StrikeGoal) -> None:
