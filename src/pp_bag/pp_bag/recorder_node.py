@@ -15,68 +15,20 @@ SIGKILL leaves the chunks flushed every `chunk_period` s; `pp_bag.recover.recove
 makes that bag readable.
 """
 
-import fnmatch
 import time
-from typing import Dict, List, Sequence
+from typing import Dict
 
 import rclpy.logging
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pp_bag.ros_topics import selected, subscription_qos, topic_selectors
 from pp_bag.writer import BagWriter, qos_from_profile
 from pp_common.diagnostics import Report
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node, start_up_checks
 from pp_common.ros_params import descriptor, string_array
 from pp_common.jsonio import write_json
-
-#: topics never recorded unless named in `topics` (as `ros2 bag record --all`)
-ALWAYS_EXCLUDED = ('/rosout', '/parameter_events')
-
-
-def is_pattern(name: str) -> bool:
-    """Whether a topic selector is an fnmatch pattern rather than a name."""
-    return any(c in name for c in '*?[')
-
-
-def selected(topic: str, topics: Sequence[str], exclude: Sequence[str]) -> bool:
-    """Whether `topic` (fully qualified) is recorded for the selectors `topics` (empty:
-    all but /rosout and /parameter_events) and `exclude` (names or fnmatch patterns)."""
-    if any(fnmatch.fnmatchcase(topic, p) for p in exclude):
-        return False
-    if topics:
-        return any(fnmatch.fnmatchcase(topic, p) for p in topics)
-    return topic not in ALWAYS_EXCLUDED
-
-
-def topic_selectors(node: Node, names: Sequence[str]) -> List[str]:
-    """The topic names and fnmatch patterns of a `topics` / `exclude` parameter as full
-    names in ``node``'s namespace (a pattern prefixed with it, a name resolved as ROS
-    resolves it); empty entries dropped."""
-    out = []
-    for name in names:
-        if not name:
-            continue
-        if is_pattern(name):
-            ns = node.get_namespace().rstrip('/')
-            out.append(name if name.startswith('/') else f'{ns}/{name}')
-        else:
-            out.append(node.resolve_topic_name(name))
-    return out
-
-
-def subscription_qos(offered: Sequence[QoSProfile], depth: int) -> QoSProfile:
-    """A QoS that matches every offered publisher QoS: best effort if any publisher is
-    best effort, else reliable; transient local only if all publishers are; keep last
-    `depth`."""
-    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
-    latched = bool(offered) and all(
-        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 class RecorderNode(Node):

@@ -112,8 +112,8 @@ def play_plan(path, config: PlayConfig) -> Dict[str, object]:
         played, left_out = play_selection(bag, config)
         t_start = start_time(bag, config)
         bag.check_types(played)
-        counts = dict.fromkeys(played, 0)
         if config.start_offset > 0.0:
+            counts = dict.fromkeys(played, 0)
             for topic, _, _ in bag.messages(played, t_start):
                 counts[topic] += 1
         else:

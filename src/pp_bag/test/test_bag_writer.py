@@ -22,7 +22,7 @@ from ruamel.yaml import YAML
 from pp_bag import typestore
 from pp_bag.recover import recover, scan_mcap
 from pp_bag.writer import BagWriter, qos_from_profile
-from pp_bag.recorder_node import selected, subscription_qos
+from pp_bag.ros_topics import selected, subscription_qos
 from pp_common.ros_qos import LATCHED_QOS, STREAM_QOS
 from pp_msgs.msg import BallDetection, BallState
 

@@ -12,7 +12,7 @@ encoding `cdr` and a `ros2msg` schema: the message definition with its dependenc
 the live view and a recorded bag describe a type alike). Topics are subscribed over DDS
 only while a Foxglove client subscribes to their channel (raw: the CDR bytes are
 forwarded as they came, never deserialized), with a QoS their publishers can serve
-(`pp_bag.recorder_node.subscription_qos`: best effort if any publisher is, transient
+(`pp_bag.ros_topics.subscription_qos`: best effort if any publisher is, transient
 local if all are). A latched topic (viz/markers, /tf_static, camera_info) is subscribed
 anew for each client that joins, so that its publishers send their last message again.
 Each message is logged with its receive time (system clock) as the Foxglove log time.

@@ -10,7 +10,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 
-from pp_bag.recorder_node import selected, subscription_qos, topic_selectors
+from pp_bag.ros_topics import selected, subscription_qos, topic_selectors
 from pp_common.diagnostics import Report
 from pp_common.message_types import import_message
 from pp_common.ros_node import run_node, start_up_checks
