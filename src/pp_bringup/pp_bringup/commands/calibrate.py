@@ -402,13 +402,11 @@ def cmd_import(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from pp_vision.calibration.camera_info import (
-        from_camera, read_camera_info_yaml, write_camera_info_yaml)
+    from pp_vision.calibration.camera_info import from_camera, write_camera_info_yaml
     _check_outputs(args)
     rig = _load_rig(args.rig)
     info = from_camera(_camera_in(rig, args.camera))
     write_camera_info_yaml(info, args.out)
-    read_camera_info_yaml(args.out)
     print(f'{args.camera}: {info.width}x{info.height}, {info.distortion_model} with '
           f'{len(info.d)} coefficients; wrote {args.out}')
     return 0
