@@ -52,6 +52,15 @@ class Sent:
         self.msgs.append(msg)
 
 
+def started(made, node_class):
+    """A node of `node_class` (rclpy initialised by `ros`), destroyed at the test's end,
+    whose goal, pose and twist publishers keep what they are given."""
+    node = node_class()
+    made.append(node)
+    node.goal_pub, node.pose_pub, node.twist_pub = Sent(), Sent(), Sent()
+    return node
+
+
 @pytest.fixture
 def ros():
     made = []
@@ -70,9 +79,7 @@ def test_the_planner_signs_every_goal_just_before_publishing(tmp_path, ros):
     from pp_racket.planner_node import PlannerNode
     path = key_file(tmp_path)
     made = ros(**{'auth.key_file': str(path), 'auth.key_id': 'lab'})
-    node = PlannerNode()
-    made.append(node)
-    node.goal_pub, node.pose_pub, node.twist_pub = Sent(), Sent(), Sent()
+    node = started(made, PlannerNode)
     for tid in (1, 2):
         g = example_goal()
         g.trajectory_id, g.auth_counter, g.key_id = tid, 0, ''
@@ -90,9 +97,7 @@ def test_the_planner_signs_every_goal_just_before_publishing(tmp_path, ros):
 def test_the_planner_without_a_key_sends_unsigned_goals(ros):
     from pp_racket.planner_node import PlannerNode
     made = ros()
-    node = PlannerNode()
-    made.append(node)
-    node.goal_pub, node.pose_pub, node.twist_pub = Sent(), Sent(), Sent()
+    node = started(made, PlannerNode)
     node._publish(example_goal())
     assert node.signer is None and len(node.goal_pub.msgs[0].signature) == 0
 
@@ -110,9 +115,7 @@ def test_the_guard_node_forwards_goals_that_verify_with_their_pose_pair(tmp_path
     from pp_racket.guard_node import GuardNode
     a, b = key_file(tmp_path, KEY, 'a.key'), key_file(tmp_path, OTHER, 'b.key')
     made = ros(key_files=f"['{a}', '{b}']", max_age=1.0)
-    node = GuardNode()
-    made.append(node)
-    node.goal_pub, node.pose_pub, node.twist_pub = Sent(), Sent(), Sent()
+    node = started(made, GuardNode)
     now = node.get_clock().now().nanoseconds * 1e-9
     good = signed(t=now)
     cancel = signed(t=now, signer=GoalSigner(OTHER))
@@ -133,9 +136,7 @@ def test_the_guard_node_forwards_goals_that_verify_with_their_pose_pair(tmp_path
 def test_the_guard_node_without_keys_forwards_everything(ros):
     from pp_racket.guard_node import GuardNode
     made = ros()
-    node = GuardNode()
-    made.append(node)
-    node.goal_pub, node.pose_pub, node.twist_pub = Sent(), Sent(), Sent()
+    node = started(made, GuardNode)
     node._on_goal(example_goal())
     assert not node.core.authenticated and len(node.goal_pub.msgs) == 1
 
